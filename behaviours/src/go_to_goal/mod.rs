@@ -1,0 +1,47 @@
+//! `go_to_goal`: the baseline unicycle point controller. It turns towards the
+//! goal in proportion to the heading error and drives at a speed proportional
+//! to the distance, scaled down while the goal is off to the side.
+
+mod plugin;
+#[cfg(test)]
+mod tests;
+
+use serde::Deserialize;
+use swarmsim_engine::prelude::*;
+
+pub use plugin::{GoToGoalPlugin, steer_to_goal};
+
+#[derive(Component, Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct GoToGoal {
+    /// Speed per metre of distance to the goal, 1/s (capped by v_max).
+    pub k_v: f64,
+    /// Turn rate per radian of heading error, 1/s (capped by omega_max).
+    pub k_omega: f64,
+}
+
+impl Default for GoToGoal {
+    fn default() -> Self {
+        Self {
+            k_v: 1.0,
+            k_omega: 3.0,
+        }
+    }
+}
+
+impl Behaviour for GoToGoal {
+    const NAME: &'static str = "go_to_goal";
+    const SUMMARY: &'static str = "unicycle point controller straight to the goal (no avoidance)";
+
+    fn validate(&self) -> Result<(), ParamError> {
+        for (field, value) in [("k_v", self.k_v), ("k_omega", self.k_omega)] {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ParamError::field(
+                    field,
+                    format!("must be a finite number above 0, got {value}"),
+                ));
+            }
+        }
+        Ok(())
+    }
+}

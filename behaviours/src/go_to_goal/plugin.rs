@@ -1,0 +1,51 @@
+use swarmsim_engine::prelude::*;
+
+use super::GoToGoal;
+
+pub struct GoToGoalPlugin;
+
+impl SimPlugin for GoToGoalPlugin {
+    fn build(&self, sim: &mut SimBuilder<'_>) {
+        sim.behaviour::<GoToGoal>()
+            .add_systems(Phase::Act, steer_to_goal);
+    }
+}
+
+/// The command that drives a robot at `pose` towards `goal`.
+pub fn command_towards(
+    params: &GoToGoal,
+    limits: &KinematicLimits,
+    pose: &Pose,
+    goal: &Goal,
+) -> VelocityCommand {
+    let to_goal = goal.position - pose.position;
+    let distance = to_goal.length();
+    if distance <= goal.tolerance {
+        return VelocityCommand::default();
+    }
+    let error = wrap_angle(to_goal.y.atan2(to_goal.x) - pose.heading);
+    VelocityCommand {
+        v: (params.k_v * distance).min(limits.v_max) * error.cos().max(0.0),
+        omega: params.k_omega * error,
+    }
+}
+
+/// Sets every go-to-goal robot's command.
+pub fn steer_to_goal(
+    goals: Query<&Goal>,
+    mut robots: Query<(
+        &GoToGoal,
+        &KinematicLimits,
+        &Pose,
+        Option<&GoalRef>,
+        &mut VelocityCommand,
+    )>,
+) {
+    let mut items: Vec<_> = robots.iter_mut().collect();
+    for_each_item(&mut items, |(params, limits, pose, goal, command)| {
+        **command = match goal.and_then(|g| goals.get(g.0).ok()) {
+            Some(goal) => command_towards(params, limits, pose, goal),
+            None => VelocityCommand::default(),
+        };
+    });
+}

@@ -1,0 +1,16 @@
+//! # swarmsim-behaviours
+//!
+//! One folder per behaviour. Each is a [`SimPlugin`] that registers its
+//! parameters under a scenario name and adds systems to engine phases.
+//! [`all_plugins`] is the list the command line runs with.
+
+use std::sync::Arc;
+
+use swarmsim_engine::plugin::SimPlugin;
+
+pub mod go_to_goal;
+
+/// Every behaviour this crate ships, for [`swarmsim_engine::sim::Engine::new`].
+pub fn all_plugins() -> Vec<Arc<dyn SimPlugin>> {
+    vec![Arc::new(go_to_goal::GoToGoalPlugin)]
+}

@@ -1,0 +1,138 @@
+//! The components that make up robots, goals, obstacles and sensors.
+//!
+//! Every entity that takes part in a result carries a stable id component
+//! (`RobotId`, `GoalId`, `ObstacleId`); systems order by those ids, never by
+//! `Entity` or query order, so spawn order never changes a result.
+
+use bevy_ecs::prelude::*;
+use glam::DVec2;
+
+pub use crate::geometry::{Footprint, ObstacleShape};
+
+/// Stable robot id: the robot's index in the scenario (explicit robots first,
+/// then groups in file order).
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct RobotId(pub u32);
+
+/// Human-readable robot name from the scenario (defaults to `robot_<id>`).
+#[derive(Component, Clone, Debug, PartialEq, Eq)]
+pub struct RobotName(pub String);
+
+/// Planar pose in the world frame.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct Pose {
+    pub position: DVec2,
+    /// Heading in radians, counter-clockwise from +x, kept in (-pi, pi].
+    pub heading: f64,
+}
+
+/// The pose at the start of the current step (for path length and for undoing a blocked move).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct PreviousPose(pub Pose);
+
+/// The robot's actual velocity after limits, in its own frame.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct Twist {
+    /// Forward speed, m/s.
+    pub v: f64,
+    /// Turn rate, rad/s.
+    pub omega: f64,
+}
+
+/// What the behaviour asks for this step; the engine applies limits when integrating.
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct VelocityCommand {
+    pub v: f64,
+    pub omega: f64,
+}
+
+/// The robot's body in its own frame.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct Body(pub Footprint);
+
+/// Velocity and acceleration limits. Infinite acceleration means none.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct KinematicLimits {
+    pub v_max: f64,
+    pub omega_max: f64,
+    pub accel_max: f64,
+    pub alpha_max: f64,
+    /// Whether the robot may drive backwards (unicycle robots usually may; behaviours decide).
+    pub reverse: bool,
+}
+
+/// Task priority (the F2 method's Tp); higher clears its way first.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct Priority(pub f64);
+
+/// Which model preset the robot was built from.
+#[derive(
+    Component, Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
+)]
+#[serde(rename_all = "snake_case")]
+pub enum RobotModel {
+    Amigo,
+    P3dx,
+    Disc,
+}
+
+impl RobotModel {
+    pub fn name(self) -> &'static str {
+        match self {
+            RobotModel::Amigo => "amigo",
+            RobotModel::P3dx => "p3dx",
+            RobotModel::Disc => "disc",
+        }
+    }
+}
+
+/// Name of the behaviour that drives this robot (as written in the scenario).
+#[derive(Component, Clone, Debug, PartialEq, Eq)]
+pub struct BehaviourName(pub String);
+
+/// Links a robot to the goal entity it is heading for.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GoalRef(pub Entity);
+
+/// Stable goal id (the owning robot's id for per-robot goals).
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct GoalId(pub u32);
+
+/// A place a robot should reach.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct Goal {
+    pub position: DVec2,
+    /// A robot is at the goal when its origin is within this distance.
+    pub tolerance: f64,
+}
+
+/// Stable obstacle id: the obstacle's index in the scenario.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ObstacleId(pub u32);
+
+/// A static obstacle.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct Obstacle(pub ObstacleShape);
+
+/// Marks a robot stopped for good by a collision (collision response `stop`).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Halted;
+
+/// What kind of sensor a mount carries.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum SensorKind {
+    Sonar,
+}
+
+/// A sensor entity, spawned as a child of its robot (`ChildOf`), with its pose
+/// in the robot's frame.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct SensorMount {
+    pub kind: SensorKind,
+    /// Index on the robot's ring, 0-based (reports number them from 1).
+    pub index: u16,
+    /// Mount position in the robot frame, m.
+    pub offset: DVec2,
+    /// Mount heading in the robot frame, rad.
+    pub heading: f64,
+}

@@ -1,0 +1,94 @@
+//! Things that happen during a step: goal reached, collisions, mode switches.
+//! Collected per step into [`StepEvents`] and sorted before recording, so the
+//! log order never depends on which system or thread wrote first.
+
+use bevy_ecs::prelude::*;
+
+use crate::components::{ObstacleId, RobotId};
+
+/// What a robot touched.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum ContactWith {
+    Obstacle(ObstacleId),
+    Robot(RobotId),
+    /// The arena's edge (when `walls = true`).
+    Arena,
+}
+
+impl std::fmt::Display for ContactWith {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ContactWith::Obstacle(id) => write!(f, "obstacle {}", id.0),
+            ContactWith::Robot(id) => write!(f, "robot {}", id.0),
+            ContactWith::Arena => write!(f, "the arena wall"),
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum EventKind {
+    GoalReached,
+    Collision {
+        with: ContactWith,
+    },
+    /// A behaviour changed mode (names are the behaviour's own).
+    ModeSwitch {
+        from: String,
+        to: String,
+    },
+    /// Free text from a behaviour.
+    Note(String),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct SimEvent {
+    pub step: u64,
+    pub robot: RobotId,
+    pub kind: EventKind,
+}
+
+impl SimEvent {
+    fn rank(&self) -> u8 {
+        match self.kind {
+            EventKind::Collision { .. } => 0,
+            EventKind::GoalReached => 1,
+            EventKind::ModeSwitch { .. } => 2,
+            EventKind::Note(_) => 3,
+        }
+    }
+
+    /// One line for logs and the text timeline.
+    pub fn describe(&self) -> String {
+        match &self.kind {
+            EventKind::GoalReached => format!("robot {} reached its goal", self.robot.0),
+            EventKind::Collision { with } => format!("robot {} collided with {with}", self.robot.0),
+            EventKind::ModeSwitch { from, to } => {
+                format!("robot {} switched from {from} to {to}", self.robot.0)
+            }
+            EventKind::Note(text) => format!("robot {}: {text}", self.robot.0),
+        }
+    }
+}
+
+/// The events of the current step.
+#[derive(Resource, Default, Debug)]
+pub struct StepEvents(pub Vec<SimEvent>);
+
+impl StepEvents {
+    pub fn push(&mut self, event: SimEvent) {
+        self.0.push(event);
+    }
+}
+
+/// Puts the step's events in a canonical order: by robot, then kind, then
+/// detail. The sort is stable, so equal keys keep the order systems wrote them.
+pub fn sort_step_events(mut events: ResMut<StepEvents>) {
+    events.0.sort_by(|a, b| {
+        (a.robot, a.rank())
+            .cmp(&(b.robot, b.rank()))
+            .then_with(|| match (&a.kind, &b.kind) {
+                (EventKind::Collision { with: x }, EventKind::Collision { with: y }) => x.cmp(y),
+                _ => std::cmp::Ordering::Equal,
+            })
+    });
+}

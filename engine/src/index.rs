@@ -1,0 +1,202 @@
+//! Spatial indexes that systems share: the static obstacles (built once) and a
+//! snapshot of every robot (rebuilt after each move). Entries are stored by
+//! stable id, so neighbour visits come in an order that spawn order cannot change.
+
+use bevy_ecs::prelude::*;
+use glam::DVec2;
+
+use crate::components::{Body, Footprint, Halted, ObstacleId, ObstacleShape, Pose, RobotId};
+use crate::geometry::Aabb;
+use crate::spatial::UniformGrid;
+
+/// The arena: its bounds, and whether its edges are walls.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct Arena {
+    pub bounds: Aabb,
+    pub walls: bool,
+}
+
+/// Every obstacle, by id, with a grid over their bounding boxes.
+#[derive(Resource, Clone, Debug)]
+pub struct ObstacleIndex {
+    pub shapes: Vec<ObstacleShape>,
+    grid: UniformGrid,
+}
+
+impl ObstacleIndex {
+    /// `shapes[i]` is obstacle id `i`.
+    pub fn new(arena: &Aabb, shapes: Vec<ObstacleShape>) -> Self {
+        let area = arena.size().x * arena.size().y;
+        // About four obstacles per cell on average, and no cell under 0.5 m.
+        let cell = (4.0 * area / shapes.len().max(1) as f64).sqrt().max(0.5);
+        let mut bounds = arena.expanded(1.0);
+        for s in &shapes {
+            let b = s.aabb();
+            bounds.min = bounds.min.min(b.min);
+            bounds.max = bounds.max.max(b.max);
+        }
+        let mut grid = UniformGrid::new(bounds, cell);
+        grid.rebuild(shapes.iter().map(ObstacleShape::aabb));
+        Self { shapes, grid }
+    }
+
+    /// Calls `f(id, shape)` for each obstacle whose box overlaps `query`.
+    pub fn for_each_near(&self, query: Aabb, mut f: impl FnMut(ObstacleId, &ObstacleShape)) {
+        self.grid
+            .for_each_in(query, |i| f(ObstacleId(i), &self.shapes[i as usize]));
+    }
+
+    /// The obstacle nearest to a body, if any lies within `max_distance`; ties go to the lower id.
+    pub fn nearest_to_body(
+        &self,
+        body: &Footprint,
+        position: DVec2,
+        heading: f64,
+        max_distance: f64,
+    ) -> Option<(ObstacleId, f64)> {
+        let reach = body.circumradius();
+        self.grid
+            .nearest(position, max_distance + reach, |i| {
+                // The grid's ring bound is on the centre; the body reaches `reach` further.
+                self.shapes[i as usize].distance_to_body(body, position, heading) + reach
+            })
+            .map(|(i, d)| (ObstacleId(i), d - reach))
+    }
+}
+
+/// A robot as the index saw it after the last move.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotEntry {
+    pub entity: Entity,
+    pub id: RobotId,
+    pub pose: Pose,
+    pub body: Footprint,
+    pub radius: f64,
+    pub halted: bool,
+}
+
+/// All robots, by id, with a grid over their positions.
+#[derive(Resource, Debug, Default)]
+pub struct RobotIndex {
+    /// `slots[id]`, `None` for ids not (or no longer) in the world.
+    slots: Vec<Option<RobotEntry>>,
+    /// Ids present, ascending; grid item `k` is `members[k]`.
+    members: Vec<u32>,
+    grid: UniformGrid,
+    max_radius: f64,
+}
+
+impl RobotIndex {
+    pub fn new(arena: &Aabb, expected_robots: usize, max_radius: f64) -> Self {
+        let area = arena.size().x * arena.size().y;
+        let cell = (2.0 * max_radius).max((area / expected_robots.max(1) as f64).sqrt());
+        Self {
+            grid: UniformGrid::new(arena.expanded(1.0), cell),
+            ..Default::default()
+        }
+    }
+
+    pub fn get(&self, id: RobotId) -> Option<&RobotEntry> {
+        self.slots.get(id.0 as usize).and_then(Option::as_ref)
+    }
+
+    /// Robots in ascending id order.
+    pub fn iter(&self) -> impl Iterator<Item = &RobotEntry> + '_ {
+        self.members
+            .iter()
+            .filter_map(|&id| self.slots[id as usize].as_ref())
+    }
+
+    pub fn len(&self) -> usize {
+        self.members.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.members.is_empty()
+    }
+
+    /// The largest body circumradius among the robots.
+    pub fn max_radius(&self) -> f64 {
+        self.max_radius
+    }
+
+    /// Calls `f` for each robot whose centre lies within `reach` of `p` in
+    /// both axes (a box query; callers check their own distance).
+    pub fn for_each_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry)) {
+        self.grid.for_each_in(Aabb::around(p, reach), |k| {
+            if let Some(entry) = &self.slots[self.members[k as usize] as usize] {
+                f(entry);
+            }
+        });
+    }
+
+    /// The nearest other robot's body distance from robot `id`, within `max_distance`.
+    pub fn nearest_other(&self, me: &RobotEntry, max_distance: f64) -> Option<(RobotId, f64)> {
+        let reach = me.radius + self.max_radius;
+        self.grid
+            .nearest(me.pose.position, max_distance + reach, |k| {
+                let other = self.slots[self.members[k as usize] as usize]
+                    .as_ref()
+                    .expect("member present");
+                if other.id == me.id {
+                    return f64::INFINITY;
+                }
+                me.body.distance_to_body(
+                    me.pose.position,
+                    me.pose.heading,
+                    &other.body,
+                    other.pose.position,
+                    other.pose.heading,
+                ) + reach
+            })
+            .filter(|(_, d)| d.is_finite())
+            .map(|(k, d)| (RobotId(self.members[k as usize]), d - reach))
+    }
+
+    fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
+        for slot in &mut self.slots {
+            *slot = None;
+        }
+        self.max_radius = 0.0;
+        for entry in robots {
+            let i = entry.id.0 as usize;
+            if i >= self.slots.len() {
+                self.slots.resize(i + 1, None);
+            }
+            self.max_radius = self.max_radius.max(entry.radius);
+            self.slots[i] = Some(entry);
+        }
+        self.members.clear();
+        self.members.extend(
+            self.slots
+                .iter()
+                .enumerate()
+                .filter(|(_, s)| s.is_some())
+                .map(|(i, _)| i as u32),
+        );
+        let slots = &self.slots;
+        self.grid.rebuild(self.members.iter().map(|&id| {
+            let e = slots[id as usize].as_ref().expect("member present");
+            Aabb::around(e.pose.position, 0.0)
+        }));
+    }
+}
+
+/// Rebuilds the robot index from the current poses.
+pub fn index_robots(
+    mut index: ResMut<RobotIndex>,
+    robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>,
+) {
+    index.rebuild(
+        robots
+            .iter()
+            .map(|(entity, id, pose, body, halted)| RobotEntry {
+                entity,
+                id: *id,
+                pose: *pose,
+                body: body.0,
+                radius: body.0.circumradius(),
+                halted,
+            }),
+    );
+}

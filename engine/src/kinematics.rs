@@ -1,0 +1,128 @@
+//! Unicycle integration with velocity and acceleration limits.
+
+use bevy_ecs::prelude::*;
+
+use crate::components::{Halted, KinematicLimits, Pose, PreviousPose, Twist, VelocityCommand};
+use crate::geometry::{unit, wrap_angle};
+use crate::parallel::for_each_item;
+use crate::schedule::SimClock;
+
+/// Moves `current` towards `target` by at most `max_change`.
+fn approach(current: f64, target: f64, max_change: f64) -> f64 {
+    current + (target - current).clamp(-max_change, max_change)
+}
+
+/// The twist a robot actually gets for `command` this step.
+pub fn limited_twist(
+    limits: &KinematicLimits,
+    current: Twist,
+    command: VelocityCommand,
+    dt: f64,
+) -> Twist {
+    // A behaviour that produced NaN or infinity asks for nothing rather than poisoning the pose.
+    let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
+    let v_min = if limits.reverse { -limits.v_max } else { 0.0 };
+    let v_target = finite(command.v).clamp(v_min, limits.v_max);
+    let omega_target = finite(command.omega).clamp(-limits.omega_max, limits.omega_max);
+    Twist {
+        v: approach(current.v, v_target, limits.accel_max * dt),
+        omega: approach(current.omega, omega_target, limits.alpha_max * dt),
+    }
+}
+
+/// Applies one Euler step of the unicycle model: x += v cos(th) dt,
+/// y += v sin(th) dt, th += omega dt.
+pub fn integrate_pose(pose: Pose, twist: Twist, dt: f64) -> Pose {
+    Pose {
+        position: pose.position + unit(pose.heading) * (twist.v * dt),
+        heading: wrap_angle(pose.heading + twist.omega * dt),
+    }
+}
+
+/// Integrates every robot's command into its pose.
+pub fn integrate_unicycles(
+    clock: Res<SimClock>,
+    mut robots: Query<(
+        &KinematicLimits,
+        &VelocityCommand,
+        &mut Twist,
+        &mut Pose,
+        &mut PreviousPose,
+        Has<Halted>,
+    )>,
+) {
+    let dt = clock.dt;
+    let mut items: Vec<_> = robots.iter_mut().collect();
+    for_each_item(
+        &mut items,
+        |(limits, command, twist, pose, previous, halted)| {
+            previous.0 = **pose;
+            if *halted {
+                **twist = Twist::default();
+                return;
+            }
+            let next = limited_twist(limits, **twist, **command, dt);
+            **twist = next;
+            **pose = integrate_pose(**pose, next, dt);
+        },
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use glam::DVec2;
+
+    fn limits() -> KinematicLimits {
+        KinematicLimits {
+            v_max: 1.0,
+            omega_max: 2.0,
+            accel_max: 0.5,
+            alpha_max: f64::INFINITY,
+            reverse: false,
+        }
+    }
+
+    #[test]
+    fn limits_clamp_speed_turn_rate_and_acceleration() {
+        let t = limited_twist(
+            &limits(),
+            Twist::default(),
+            VelocityCommand {
+                v: 5.0,
+                omega: -9.0,
+            },
+            0.1,
+        );
+        assert!(
+            (t.v - 0.05).abs() < 1e-15,
+            "acceleration limit: 0.5 m/s^2 x 0.1 s"
+        );
+        assert_eq!(t.omega, -2.0);
+        let t = limited_twist(
+            &limits(),
+            Twist { v: 1.0, omega: 0.0 },
+            VelocityCommand {
+                v: -1.0,
+                omega: f64::NAN,
+            },
+            0.1,
+        );
+        assert!((t.v - 0.95).abs() < 1e-15);
+        assert_eq!(t.omega, 0.0);
+    }
+
+    #[test]
+    fn euler_step_matches_the_unicycle_equations() {
+        let p = integrate_pose(
+            Pose {
+                position: DVec2::new(1.0, 2.0),
+                heading: std::f64::consts::FRAC_PI_2,
+            },
+            Twist { v: 2.0, omega: 1.0 },
+            0.5,
+        );
+        assert!((p.position - DVec2::new(1.0, 3.0)).length() < 1e-12);
+        assert!((p.heading - (std::f64::consts::FRAC_PI_2 + 0.5)).abs() < 1e-12);
+    }
+}

@@ -1,0 +1,152 @@
+//! The extension point: plugins add systems to phases and register behaviours
+//! by name, so a scenario's `behaviour = { type = "..." }` finds them.
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::InternedSystemSet;
+use bevy_ecs::system::ScheduleSystem;
+use serde::de::DeserializeOwned;
+
+use crate::schedule::Phase;
+
+/// A parameter problem found while reading a behaviour table.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ParamError {
+    /// The parameter at fault, when one is.
+    pub field: Option<String>,
+    pub message: String,
+}
+
+impl ParamError {
+    pub fn field(field: &str, message: impl Into<String>) -> Self {
+        Self {
+            field: Some(field.to_owned()),
+            message: message.into(),
+        }
+    }
+}
+
+/// A behaviour's per-robot parameters: read from the scenario's behaviour table
+/// (all fields but `type`), checked, then inserted on the robot entity.
+pub trait Behaviour: Component + Clone + DeserializeOwned + Send + Sync + 'static {
+    /// The name scenarios use in `behaviour = { type = NAME }`.
+    const NAME: &'static str;
+
+    /// One-line description for `swarmsim list` and error messages.
+    const SUMMARY: &'static str = "";
+
+    /// Range checks beyond what serde's types catch.
+    fn validate(&self) -> Result<(), ParamError> {
+        Ok(())
+    }
+
+    /// Puts the behaviour on a robot. Override to add per-robot state too.
+    fn spawn(&self, robot: &mut EntityWorldMut<'_>) {
+        robot.insert(self.clone());
+    }
+}
+
+type SpawnFn = Box<dyn Fn(&mut EntityWorldMut<'_>) + Send + Sync>;
+type ParseFn = dyn Fn(&toml::Table) -> Result<SpawnFn, ParamError> + Send + Sync;
+
+/// Name -> parser for every registered behaviour.
+#[derive(Clone, Default)]
+pub struct BehaviourRegistry {
+    entries: BTreeMap<&'static str, (Arc<ParseFn>, &'static str)>,
+}
+
+impl BehaviourRegistry {
+    pub fn register<B: Behaviour>(&mut self) {
+        let parse: Arc<ParseFn> = Arc::new(|table: &toml::Table| {
+            let params: B =
+                toml::Value::Table(table.clone())
+                    .try_into()
+                    .map_err(|e: toml::de::Error| {
+                        let message = e.message().to_owned();
+                        ParamError {
+                            field: field_named_in(&message),
+                            message,
+                        }
+                    })?;
+            params.validate()?;
+            Ok(Box::new(move |robot: &mut EntityWorldMut<'_>| params.spawn(robot)) as SpawnFn)
+        });
+        self.entries.insert(B::NAME, (parse, B::SUMMARY));
+    }
+
+    pub fn names(&self) -> impl Iterator<Item = (&'static str, &'static str)> + '_ {
+        self.entries
+            .iter()
+            .map(|(name, (_, summary))| (*name, *summary))
+    }
+
+    pub fn contains(&self, name: &str) -> bool {
+        self.entries.contains_key(name)
+    }
+
+    /// Reads and checks a behaviour's parameters, returning what spawns it.
+    pub fn parse(&self, name: &str, params: &toml::Table) -> Result<SpawnFn, ParamError> {
+        let Some((parse, _)) = self.entries.get(name) else {
+            let known: Vec<&str> = self.entries.keys().copied().collect();
+            return Err(ParamError {
+                field: None,
+                message: format!(
+                    "unknown behaviour `{name}`; known behaviours: {}",
+                    known.join(", ")
+                ),
+            });
+        };
+        parse(params)
+    }
+}
+
+/// serde names the field in "unknown field `x`" and "missing field `x`" messages.
+fn field_named_in(message: &str) -> Option<String> {
+    for prefix in ["unknown field `", "missing field `", "duplicate field `"] {
+        if let Some(rest) = message.split(prefix).nth(1) {
+            return rest.split('`').next().map(str::to_owned);
+        }
+    }
+    None
+}
+
+/// What a plugin sees while the simulation is assembled.
+pub struct SimBuilder<'a> {
+    pub world: &'a mut World,
+    pub(crate) schedule: &'a mut Schedule,
+    pub(crate) registry: &'a mut BehaviourRegistry,
+}
+
+impl SimBuilder<'_> {
+    /// Registers a behaviour so scenarios can name it.
+    pub fn behaviour<B: Behaviour>(&mut self) -> &mut Self {
+        self.registry.register::<B>();
+        self
+    }
+
+    /// Adds systems to a phase of the step schedule.
+    pub fn add_systems<M>(
+        &mut self,
+        phase: Phase,
+        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
+    ) -> &mut Self {
+        self.schedule.add_systems(systems.in_set(phase));
+        self
+    }
+
+    /// Configures system sets inside the step schedule (for a plugin's own sub-ordering).
+    pub fn configure_sets<M>(
+        &mut self,
+        sets: impl IntoScheduleConfigs<InternedSystemSet, M>,
+    ) -> &mut Self {
+        self.schedule.configure_sets(sets);
+        self
+    }
+}
+
+/// A unit of functionality: behaviours, sensors, recorders.
+pub trait SimPlugin: Send + Sync {
+    fn build(&self, sim: &mut SimBuilder<'_>);
+}

@@ -1,0 +1,261 @@
+//! A uniform grid over the arena for neighbour and obstacle queries.
+//!
+//! Robots move every step, so their index is rebuilt every step; a counting
+//! sort into flat arrays does that in two linear passes with no allocation
+//! after the first step, which is why this is hand-written rather than an
+//! R-tree (rstar's bulk load sorts, and its queries chase pointers; see the
+//! README's note on the benchmark). Items are reported in ascending item order
+//! within a cell, so a query's visiting order depends only on the inputs.
+
+use glam::DVec2;
+
+use crate::geometry::Aabb;
+
+/// Most cells a grid will allocate; past that the cells grow instead.
+const MAX_CELLS: usize = 1 << 22;
+
+#[derive(Clone, Debug, Default)]
+pub struct UniformGrid {
+    origin: DVec2,
+    cell: f64,
+    inv_cell: f64,
+    nx: usize,
+    ny: usize,
+    /// `starts[c]..starts[c + 1]` indexes `entries` for cell `c`.
+    starts: Vec<u32>,
+    entries: Vec<u32>,
+    /// Cell range (x0, y0, x1, y1) of each item.
+    ranges: Vec<[u32; 4]>,
+}
+
+impl UniformGrid {
+    /// A grid covering `bounds` with cells of about `cell` metres (grown if the
+    /// count would exceed [`MAX_CELLS`]).
+    pub fn new(bounds: Aabb, cell: f64) -> Self {
+        let size = bounds.size().max(DVec2::splat(1e-9));
+        let mut cell = if cell.is_finite() && cell > 0.0 {
+            cell
+        } else {
+            size.x.max(size.y)
+        };
+        while ((size.x / cell).ceil() * (size.y / cell).ceil()) as usize > MAX_CELLS {
+            cell *= 2.0;
+        }
+        let nx = ((size.x / cell).ceil() as usize).max(1);
+        let ny = ((size.y / cell).ceil() as usize).max(1);
+        Self {
+            origin: bounds.min,
+            cell,
+            inv_cell: 1.0 / cell,
+            nx,
+            ny,
+            starts: vec![0; nx * ny + 1],
+            entries: Vec::new(),
+            ranges: Vec::new(),
+        }
+    }
+
+    pub fn cell_size(&self) -> f64 {
+        self.cell
+    }
+
+    pub fn len(&self) -> usize {
+        self.ranges.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ranges.is_empty()
+    }
+
+    fn cell_of(&self, p: DVec2) -> (u32, u32) {
+        let fx = ((p.x - self.origin.x) * self.inv_cell).floor();
+        let fy = ((p.y - self.origin.y) * self.inv_cell).floor();
+        // Clamping also maps NaN to 0, so a broken position cannot index out of range.
+        let cx = fx.clamp(0.0, (self.nx - 1) as f64) as u32;
+        let cy = fy.clamp(0.0, (self.ny - 1) as f64) as u32;
+        (cx, cy)
+    }
+
+    fn range_of(&self, b: &Aabb) -> [u32; 4] {
+        let (x0, y0) = self.cell_of(b.min);
+        let (x1, y1) = self.cell_of(b.max);
+        [x0, y0, x1, y1]
+    }
+
+    /// Replaces the contents with `items` (item `i` is the i-th box), reusing buffers.
+    pub fn rebuild(&mut self, items: impl IntoIterator<Item = Aabb>) {
+        self.ranges.clear();
+        for b in items {
+            let r = self.range_of(&b);
+            self.ranges.push(r);
+        }
+        self.starts.iter_mut().for_each(|s| *s = 0);
+        for r in &self.ranges {
+            for cy in r[1]..=r[3] {
+                for cx in r[0]..=r[2] {
+                    self.starts[cy as usize * self.nx + cx as usize + 1] += 1;
+                }
+            }
+        }
+        for c in 1..self.starts.len() {
+            self.starts[c] += self.starts[c - 1];
+        }
+        let total = *self.starts.last().unwrap_or(&0) as usize;
+        self.entries.clear();
+        self.entries.resize(total, 0);
+        // Fill with a moving cursor per cell; items go in ascending order.
+        let mut cursor: Vec<u32> = self.starts[..self.starts.len() - 1].to_vec();
+        for (i, r) in self.ranges.iter().enumerate() {
+            for cy in r[1]..=r[3] {
+                for cx in r[0]..=r[2] {
+                    let c = cy as usize * self.nx + cx as usize;
+                    self.entries[cursor[c] as usize] = i as u32;
+                    cursor[c] += 1;
+                }
+            }
+        }
+    }
+
+    fn cell_items(&self, cx: u32, cy: u32) -> &[u32] {
+        let c = cy as usize * self.nx + cx as usize;
+        &self.entries[self.starts[c] as usize..self.starts[c + 1] as usize]
+    }
+
+    /// Calls `f` once for every item whose box may overlap `query`.
+    pub fn for_each_in(&self, query: Aabb, mut f: impl FnMut(u32)) {
+        let q = self.range_of(&query);
+        for cy in q[1]..=q[3] {
+            for cx in q[0]..=q[2] {
+                for &item in self.cell_items(cx, cy) {
+                    // An item spanning several cells is reported only from the
+                    // first cell that both it and the query cover.
+                    let r = self.ranges[item as usize];
+                    if cx == r[0].max(q[0]) && cy == r[1].max(q[1]) {
+                        f(item);
+                    }
+                }
+            }
+        }
+    }
+
+    /// The item nearest to `p` by `distance`, among those within `max_distance`,
+    /// searching outwards ring by ring. `distance` must never be less than the
+    /// distance from `p` to the item's box.
+    pub fn nearest(
+        &self,
+        p: DVec2,
+        max_distance: f64,
+        mut distance: impl FnMut(u32) -> f64,
+    ) -> Option<(u32, f64)> {
+        let (pcx, pcy) = self.cell_of(p);
+        let mut best: Option<(u32, f64)> = None;
+        let max_ring = self.nx.max(self.ny) as i64;
+        for ring in 0..=max_ring {
+            let x0 = pcx as i64 - ring;
+            let x1 = pcx as i64 + ring;
+            let y0 = pcy as i64 - ring;
+            let y1 = pcy as i64 + ring;
+            for cy in y0.max(0)..=y1.min(self.ny as i64 - 1) {
+                let on_edge_row = cy == y0 || cy == y1;
+                let mut cx = x0.max(0);
+                while cx <= x1.min(self.nx as i64 - 1) {
+                    for &item in self.cell_items(cx as u32, cy as u32) {
+                        let d = distance(item);
+                        let better = match best {
+                            None => true,
+                            Some((bi, bd)) => d < bd || (d == bd && item < bi),
+                        };
+                        if better && d <= max_distance {
+                            best = Some((item, d));
+                        }
+                    }
+                    // Inside rows only the two ends belong to this ring.
+                    cx = if on_edge_row || cx == x1 { cx + 1 } else { x1 };
+                }
+            }
+            // Every cell of the next ring is at least `ring` cells from `p`.
+            let reach = ring as f64 * self.cell;
+            if best.is_some_and(|(_, d)| d <= reach) || reach > max_distance {
+                break;
+            }
+        }
+        best
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn random_boxes(n: usize, seed: u64) -> Vec<Aabb> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| {
+                let c = DVec2::new(rng.random_range(-5.0..25.0), rng.random_range(-5.0..25.0));
+                Aabb::around(c, rng.random_range(0.0..2.0))
+            })
+            .collect()
+    }
+
+    fn overlaps(a: &Aabb, b: &Aabb) -> bool {
+        a.min.x <= b.max.x && b.min.x <= a.max.x && a.min.y <= b.max.y && b.min.y <= a.max.y
+    }
+
+    #[test]
+    fn box_query_finds_each_overlapping_item_once() {
+        let items = random_boxes(500, 1);
+        let mut grid = UniformGrid::new(
+            Aabb {
+                min: DVec2::ZERO,
+                max: DVec2::splat(20.0),
+            },
+            1.3,
+        );
+        grid.rebuild(items.iter().copied());
+        for q in random_boxes(200, 2) {
+            let mut found = Vec::new();
+            grid.for_each_in(q, |i| found.push(i));
+            let mut sorted = found.clone();
+            sorted.sort();
+            sorted.dedup();
+            assert_eq!(sorted.len(), found.len(), "an item was reported twice");
+            for (i, b) in items.iter().enumerate() {
+                if overlaps(b, &q) {
+                    assert!(found.contains(&(i as u32)), "missed item {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn nearest_matches_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let points: Vec<DVec2> = (0..300)
+            .map(|_| DVec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)))
+            .collect();
+        let mut grid = UniformGrid::new(
+            Aabb {
+                min: DVec2::ZERO,
+                max: DVec2::splat(20.0),
+            },
+            0.7,
+        );
+        grid.rebuild(points.iter().map(|p| Aabb::around(*p, 0.0)));
+        for _ in 0..200 {
+            let q = DVec2::new(rng.random_range(-2.0..22.0), rng.random_range(-2.0..22.0));
+            let got = grid.nearest(q, f64::INFINITY, |i| (points[i as usize] - q).length());
+            let want = points
+                .iter()
+                .map(|p| (*p - q).length())
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(got.map(|g| g.1), Some(want));
+        }
+        assert!(
+            grid.nearest(DVec2::splat(10.0), 1e-6, |i| (points[i as usize]
+                - DVec2::splat(10.0))
+            .length())
+                .is_none()
+        );
+    }
+}

@@ -1,0 +1,132 @@
+//! Command-line arguments (clap) and dispatch.
+
+use std::path::PathBuf;
+
+use clap::{Args, Parser, Subcommand};
+use swarmsim_engine::Result;
+use swarmsim_engine::scenario::Overrides;
+
+use crate::{catalogue, engine, run};
+
+#[derive(Parser, Debug)]
+#[command(name = "swarmsim", version, about = "Deterministic multi-robot simulation", long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a scenario (the showcase when none is given) and print a per-robot summary.
+    Run(RunArgs),
+    /// Check scenario files and report every problem with file, line and field.
+    Validate {
+        /// Scenario files or shipped scenario names.
+        #[arg(required = true)]
+        scenarios: Vec<String>,
+    },
+    /// List the shipped scenarios and the behaviours they can use.
+    List,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
+    /// A scenario file, or the name of a shipped scenario.
+    #[arg(default_value = catalogue::DEFAULT_SCENARIO)]
+    pub scenario: String,
+    /// Seed for the run (overrides the file's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Most steps to run (overrides the file's max_steps).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub steps: Option<u64>,
+    /// Folder for the run's recordings.
+    #[arg(long, default_value = "recordings")]
+    pub out: PathBuf,
+    /// Worker threads for the simulation's systems.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub threads: u64,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+impl RunArgs {
+    pub fn overrides(&self) -> Overrides {
+        Overrides {
+            seed: self.seed,
+            max_steps: self.steps,
+        }
+    }
+}
+
+impl Default for RunArgs {
+    fn default() -> Self {
+        match Cli::parse_from(["swarmsim", "run"]).command {
+            Some(Command::Run(args)) => args,
+            _ => unreachable!("`swarmsim run` parses as the run command"),
+        }
+    }
+}
+
+pub fn dispatch(cli: Cli) -> Result<()> {
+    match cli
+        .command
+        .unwrap_or_else(|| Command::Run(RunArgs::default()))
+    {
+        Command::Run(args) => run::run(&args).map(|_| ()),
+        Command::Validate { scenarios } => validate(&scenarios),
+        Command::List => {
+            list();
+            Ok(())
+        }
+    }
+}
+
+fn validate(scenarios: &[String]) -> Result<()> {
+    let engine = engine();
+    let mut first_error = None;
+    for arg in scenarios {
+        match catalogue::resolve(arg).and_then(|path| engine.load(&path, Overrides::default())) {
+            Ok(s) => println!(
+                "{}: ok ({} robots, {} obstacles, {} steps at most)",
+                s.source.file,
+                s.robots.len(),
+                s.obstacles.len(),
+                s.max_steps
+            ),
+            Err(e) => {
+                eprintln!("{e}");
+                first_error.get_or_insert(e);
+            }
+        }
+    }
+    first_error.map_or(Ok(()), Err)
+}
+
+fn list() {
+    let engine = engine();
+    println!(
+        "Shipped scenarios ({}):",
+        catalogue::shipped_dir().display()
+    );
+    for path in catalogue::shipped() {
+        let name = path
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let line = match engine.load(&path, Overrides::default()) {
+            Ok(s) => format!(
+                "{} robots: {}",
+                s.robots.len(),
+                s.description.lines().next().unwrap_or("")
+            ),
+            Err(_) => "INVALID (run `swarmsim validate` on it)".to_owned(),
+        };
+        println!("  {name:<28} {line}");
+    }
+    println!("\nBehaviours:");
+    for (name, summary) in engine.registry().names() {
+        println!("  {name:<28} {summary}");
+    }
+}

@@ -1,0 +1,3 @@
+fn main() -> std::process::ExitCode {
+    swarmsim::main_with(std::env::args_os())
+}
