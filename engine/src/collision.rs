@@ -99,10 +99,7 @@ pub fn detect_contacts(
         let separation = me
             .and_then(|me| robots_index.nearest_other(&me, f64::INFINITY))
             .map_or(f64::INFINITY, |(_, d)| d);
-        **proximity = Proximity {
-            clearance,
-            separation,
-        };
+        **proximity = Proximity { clearance, separation };
     });
 }
 

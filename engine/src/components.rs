@@ -66,9 +66,7 @@ pub struct KinematicLimits {
 pub struct Priority(pub f64);
 
 /// Which model preset the robot was built from.
-#[derive(
-    Component, Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize,
-)]
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RobotModel {
     Amigo,

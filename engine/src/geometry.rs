@@ -56,17 +56,11 @@ pub fn segments_intersect(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> bool {
     let d2 = cross(b - a, d - a);
     let d3 = cross(d - c, a - c);
     let d4 = cross(d - c, b - c);
-    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0))
-        && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0))
-    {
+    if ((d1 > 0.0 && d2 < 0.0) || (d1 < 0.0 && d2 > 0.0)) && ((d3 > 0.0 && d4 < 0.0) || (d3 < 0.0 && d4 > 0.0)) {
         return true;
     }
     let on = |p: DVec2, q: DVec2, r: DVec2, o: f64| {
-        o == 0.0
-            && r.x >= p.x.min(q.x)
-            && r.x <= p.x.max(q.x)
-            && r.y >= p.y.min(q.y)
-            && r.y <= p.y.max(q.y)
+        o == 0.0 && r.x >= p.x.min(q.x) && r.x <= p.x.max(q.x) && r.y >= p.y.min(q.y) && r.y <= p.y.max(q.y)
     };
     on(a, b, c, d1) || on(a, b, d, d2) || on(c, d, a, d3) || on(c, d, b, d4)
 }
@@ -246,18 +240,11 @@ impl Footprint {
             (_, Footprint::Disc { radius }) => {
                 (self.distance_to_point(position, heading, other_position) - radius).max(0.0)
             }
-            (None, _) => {
-                other.distance_to_body(other_position, other_heading, self, position, heading)
-            }
+            (None, _) => other.distance_to_body(other_position, other_heading, self, position, heading),
             (Some(c), _) => {
                 let mut d = f64::INFINITY;
                 for i in 0..4 {
-                    d = d.min(other.distance_to_segment(
-                        other_position,
-                        other_heading,
-                        c[i],
-                        c[(i + 1) % 4],
-                    ));
+                    d = d.min(other.distance_to_segment(other_position, other_heading, c[i], c[(i + 1) % 4]));
                 }
                 d
             }
@@ -342,12 +329,7 @@ impl ObstacleShape {
                 }
                 let mut d = f64::INFINITY;
                 for i in 0..ring.len() {
-                    d = d.min(body.distance_to_segment(
-                        position,
-                        heading,
-                        ring[i],
-                        ring[(i + 1) % ring.len()],
-                    ));
+                    d = d.min(body.distance_to_segment(position, heading, ring[i], ring[(i + 1) % ring.len()]));
                 }
                 d
             }
@@ -374,15 +356,9 @@ mod tests {
             half_width: 0.2,
         };
         // Straight ahead, 1 m from the origin: 0.8 m from the front face.
-        assert!(
-            (body.distance_to_point(DVec2::ZERO, 0.0, DVec2::new(1.0, 0.0)) - 0.8).abs() < 1e-12
-        );
+        assert!((body.distance_to_point(DVec2::ZERO, 0.0, DVec2::new(1.0, 0.0)) - 0.8).abs() < 1e-12);
         // Rotated by 90 degrees the front faces +y.
-        let d = body.distance_to_point(
-            DVec2::ZERO,
-            std::f64::consts::FRAC_PI_2,
-            DVec2::new(0.0, 1.0),
-        );
+        let d = body.distance_to_point(DVec2::ZERO, std::f64::consts::FRAC_PI_2, DVec2::new(0.0, 1.0));
         assert!((d - 0.8).abs() < 1e-12);
         // Inside is negative.
         assert!(body.distance_to_point(DVec2::ZERO, 0.0, DVec2::new(0.0, 0.1)) < 0.0);

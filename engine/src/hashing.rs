@@ -59,10 +59,7 @@ mod tests {
         // Pinned so an accidental change to the mixing (which would break every
         // stored recording's hashes) fails here first.
         // The value was computed independently (a Python transcription of the same mixing).
-        assert_eq!(
-            StableHasher::new(1).write_u64(2).finish(),
-            0x1eea_1db1_87e9_d00d
-        );
+        assert_eq!(StableHasher::new(1).write_u64(2).finish(), 0x1eea_1db1_87e9_d00d);
     }
 
     #[test]

@@ -102,9 +102,7 @@ impl RobotIndex {
 
     /// Robots in ascending id order.
     pub fn iter(&self) -> impl Iterator<Item = &RobotEntry> + '_ {
-        self.members
-            .iter()
-            .filter_map(|&id| self.slots[id as usize].as_ref())
+        self.members.iter().filter_map(|&id| self.slots[id as usize].as_ref())
     }
 
     pub fn len(&self) -> usize {
@@ -183,20 +181,13 @@ impl RobotIndex {
 }
 
 /// Rebuilds the robot index from the current poses.
-pub fn index_robots(
-    mut index: ResMut<RobotIndex>,
-    robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>,
-) {
-    index.rebuild(
-        robots
-            .iter()
-            .map(|(entity, id, pose, body, halted)| RobotEntry {
-                entity,
-                id: *id,
-                pose: *pose,
-                body: body.0,
-                radius: body.0.circumradius(),
-                halted,
-            }),
-    );
+pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>) {
+    index.rebuild(robots.iter().map(|(entity, id, pose, body, halted)| RobotEntry {
+        entity,
+        id: *id,
+        pose: *pose,
+        body: body.0,
+        radius: body.0.circumradius(),
+        halted,
+    }));
 }

@@ -13,12 +13,7 @@ fn approach(current: f64, target: f64, max_change: f64) -> f64 {
 }
 
 /// The twist a robot actually gets for `command` this step.
-pub fn limited_twist(
-    limits: &KinematicLimits,
-    current: Twist,
-    command: VelocityCommand,
-    dt: f64,
-) -> Twist {
+pub fn limited_twist(limits: &KinematicLimits, current: Twist, command: VelocityCommand, dt: f64) -> Twist {
     // A behaviour that produced NaN or infinity asks for nothing rather than poisoning the pose.
     let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
     let v_min = if limits.reverse { -limits.v_max } else { 0.0 };
@@ -53,19 +48,16 @@ pub fn integrate_unicycles(
 ) {
     let dt = clock.dt;
     let mut items: Vec<_> = robots.iter_mut().collect();
-    for_each_item(
-        &mut items,
-        |(limits, command, twist, pose, previous, halted)| {
-            previous.0 = **pose;
-            if *halted {
-                **twist = Twist::default();
-                return;
-            }
-            let next = limited_twist(limits, **twist, **command, dt);
-            **twist = next;
-            **pose = integrate_pose(**pose, next, dt);
-        },
-    );
+    for_each_item(&mut items, |(limits, command, twist, pose, previous, halted)| {
+        previous.0 = **pose;
+        if *halted {
+            **twist = Twist::default();
+            return;
+        }
+        let next = limited_twist(limits, **twist, **command, dt);
+        **twist = next;
+        **pose = integrate_pose(**pose, next, dt);
+    });
 }
 
 #[cfg(test)]
@@ -88,16 +80,10 @@ mod tests {
         let t = limited_twist(
             &limits(),
             Twist::default(),
-            VelocityCommand {
-                v: 5.0,
-                omega: -9.0,
-            },
+            VelocityCommand { v: 5.0, omega: -9.0 },
             0.1,
         );
-        assert!(
-            (t.v - 0.05).abs() < 1e-15,
-            "acceleration limit: 0.5 m/s^2 x 0.1 s"
-        );
+        assert!((t.v - 0.05).abs() < 1e-15, "acceleration limit: 0.5 m/s^2 x 0.1 s");
         assert_eq!(t.omega, -2.0);
         let t = limited_twist(
             &limits(),

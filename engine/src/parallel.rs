@@ -21,10 +21,7 @@ pub fn sequentially<R>(f: impl FnOnce() -> R) -> R {
 
 /// Runs `f` on every item, in parallel when the current pool has several threads.
 pub fn for_each_item<T: Send>(items: &mut [T], f: impl Fn(&mut T) + Sync + Send) {
-    if items.len() < MIN_PARALLEL
-        || SEQUENTIAL.with(|s| s.get())
-        || rayon::current_num_threads() == 1
-    {
+    if items.len() < MIN_PARALLEL || SEQUENTIAL.with(|s| s.get()) || rayon::current_num_threads() == 1 {
         items.iter_mut().for_each(f);
     } else {
         items.par_iter_mut().with_min_len(256).for_each(f);

@@ -60,16 +60,15 @@ pub struct BehaviourRegistry {
 impl BehaviourRegistry {
     pub fn register<B: Behaviour>(&mut self) {
         let parse: Arc<ParseFn> = Arc::new(|table: &toml::Table| {
-            let params: B =
-                toml::Value::Table(table.clone())
-                    .try_into()
-                    .map_err(|e: toml::de::Error| {
-                        let message = e.message().to_owned();
-                        ParamError {
-                            field: field_named_in(&message),
-                            message,
-                        }
-                    })?;
+            let params: B = toml::Value::Table(table.clone())
+                .try_into()
+                .map_err(|e: toml::de::Error| {
+                    let message = e.message().to_owned();
+                    ParamError {
+                        field: field_named_in(&message),
+                        message,
+                    }
+                })?;
             params.validate()?;
             Ok(Box::new(move |robot: &mut EntityWorldMut<'_>| params.spawn(robot)) as SpawnFn)
         });
@@ -77,9 +76,7 @@ impl BehaviourRegistry {
     }
 
     pub fn names(&self) -> impl Iterator<Item = (&'static str, &'static str)> + '_ {
-        self.entries
-            .iter()
-            .map(|(name, (_, summary))| (*name, *summary))
+        self.entries.iter().map(|(name, (_, summary))| (*name, *summary))
     }
 
     pub fn contains(&self, name: &str) -> bool {
@@ -92,10 +89,7 @@ impl BehaviourRegistry {
             let known: Vec<&str> = self.entries.keys().copied().collect();
             return Err(ParamError {
                 field: None,
-                message: format!(
-                    "unknown behaviour `{name}`; known behaviours: {}",
-                    known.join(", ")
-                ),
+                message: format!("unknown behaviour `{name}`; known behaviours: {}", known.join(", ")),
             });
         };
         parse(params)
@@ -127,20 +121,13 @@ impl SimBuilder<'_> {
     }
 
     /// Adds systems to a phase of the step schedule.
-    pub fn add_systems<M>(
-        &mut self,
-        phase: Phase,
-        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
-    ) -> &mut Self {
+    pub fn add_systems<M>(&mut self, phase: Phase, systems: impl IntoScheduleConfigs<ScheduleSystem, M>) -> &mut Self {
         self.schedule.add_systems(systems.in_set(phase));
         self
     }
 
     /// Configures system sets inside the step schedule (for a plugin's own sub-ordering).
-    pub fn configure_sets<M>(
-        &mut self,
-        sets: impl IntoScheduleConfigs<InternedSystemSet, M>,
-    ) -> &mut Self {
+    pub fn configure_sets<M>(&mut self, sets: impl IntoScheduleConfigs<InternedSystemSet, M>) -> &mut Self {
         self.schedule.configure_sets(sets);
         self
     }

@@ -5,9 +5,7 @@ use std::sync::Arc;
 use bevy_ecs::prelude::*;
 use rand::seq::SliceRandom;
 
-use crate::collision::{
-    CollisionPolicy, Contacts, Proximity, detect_contacts, respond_to_collisions,
-};
+use crate::collision::{CollisionPolicy, Contacts, Proximity, detect_contacts, respond_to_collisions};
 use crate::components::*;
 use crate::error::{EngineError, Result, ScenarioIssues};
 use crate::events::{StepEvents, sort_step_events};
@@ -37,20 +35,13 @@ impl SimPlugin for CorePlugin {
         sim.add_systems(Phase::Integrate, integrate_unicycles)
             .add_systems(
                 Phase::Measure,
-                (
-                    index_robots,
-                    detect_contacts,
-                    respond_to_collisions,
-                    update_measures,
-                )
+                (index_robots, detect_contacts, respond_to_collisions, update_measures)
                     .chain()
                     .in_set(CoreSystems::Measure),
             )
             .add_systems(
                 Phase::Record,
-                (sort_step_events, hash_state)
-                    .chain()
-                    .in_set(CoreSystems::Fingerprint),
+                (sort_step_events, hash_state).chain().in_set(CoreSystems::Fingerprint),
             );
     }
 }
@@ -78,10 +69,7 @@ impl Engine {
                 registry: &mut registry,
             });
         }
-        Self {
-            plugins: all,
-            registry,
-        }
+        Self { plugins: all, registry }
     }
 
     pub fn registry(&self) -> &BehaviourRegistry {
@@ -166,10 +154,7 @@ impl Simulation {
             bounds: scenario.arena,
             walls: scenario.arena_walls,
         });
-        world.insert_resource(ObstacleIndex::new(
-            &scenario.arena,
-            scenario.obstacles.clone(),
-        ));
+        world.insert_resource(ObstacleIndex::new(&scenario.arena, scenario.obstacles.clone()));
         world.insert_resource(RobotIndex::new(
             &scenario.arena,
             scenario.robots.len(),
@@ -268,9 +253,7 @@ impl Simulation {
             return false;
         }
         let mut any_goal = false;
-        let mut query = self
-            .world
-            .query::<(&RobotMeasures, Option<&GoalRef>, Has<Halted>)>();
+        let mut query = self.world.query::<(&RobotMeasures, Option<&GoalRef>, Has<Halted>)>();
         for (m, goal, halted) in query.iter(&self.world) {
             if goal.is_some() {
                 any_goal = true;
@@ -314,9 +297,7 @@ pub struct RobotSummary {
 }
 
 fn spawn_robot(world: &mut World, registry: &BehaviourRegistry, robot: &RobotSetup) -> Result<()> {
-    let goal = robot
-        .goal
-        .map(|goal| world.spawn((GoalId(robot.id), goal)).id());
+    let goal = robot.goal.map(|goal| world.spawn((GoalId(robot.id), goal)).id());
     let mut entity = world.spawn((
         (
             RobotId(robot.id),
@@ -330,11 +311,7 @@ fn spawn_robot(world: &mut World, registry: &BehaviourRegistry, robot: &RobotSet
             Twist::default(),
             VelocityCommand::default(),
         ),
-        (
-            Body(robot.footprint),
-            robot.limits,
-            Priority(robot.priority),
-        ),
+        (Body(robot.footprint), robot.limits, Priority(robot.priority)),
         (
             Contacts::default(),
             Proximity::default(),
@@ -345,14 +322,12 @@ fn spawn_robot(world: &mut World, registry: &BehaviourRegistry, robot: &RobotSet
         entity.insert(GoalRef(goal));
     }
     // Validated when the scenario was parsed, so this only fails on a registry mismatch.
-    let spawn = registry
-        .parse(&robot.behaviour, &robot.behaviour_params)
-        .map_err(|e| {
-            EngineError::Recording(format!(
-                "robot {}: behaviour `{}`: {}",
-                robot.id, robot.behaviour, e.message
-            ))
-        })?;
+    let spawn = registry.parse(&robot.behaviour, &robot.behaviour_params).map_err(|e| {
+        EngineError::Recording(format!(
+            "robot {}: behaviour `{}`: {}",
+            robot.id, robot.behaviour, e.message
+        ))
+    })?;
     spawn(&mut entity);
     let robot_entity = entity.id();
     for (index, mount) in robot.sonar.iter().enumerate() {

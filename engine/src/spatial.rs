@@ -141,12 +141,7 @@ impl UniformGrid {
     /// The item nearest to `p` by `distance`, among those within `max_distance`,
     /// searching outwards ring by ring. `distance` must never be less than the
     /// distance from `p` to the item's box.
-    pub fn nearest(
-        &self,
-        p: DVec2,
-        max_distance: f64,
-        mut distance: impl FnMut(u32) -> f64,
-    ) -> Option<(u32, f64)> {
+    pub fn nearest(&self, p: DVec2, max_distance: f64, mut distance: impl FnMut(u32) -> f64) -> Option<(u32, f64)> {
         let (pcx, pcy) = self.cell_of(p);
         let mut best: Option<(u32, f64)> = None;
         let max_ring = self.nx.max(self.ny) as i64;
@@ -245,16 +240,12 @@ mod tests {
         for _ in 0..200 {
             let q = DVec2::new(rng.random_range(-2.0..22.0), rng.random_range(-2.0..22.0));
             let got = grid.nearest(q, f64::INFINITY, |i| (points[i as usize] - q).length());
-            let want = points
-                .iter()
-                .map(|p| (*p - q).length())
-                .fold(f64::INFINITY, f64::min);
+            let want = points.iter().map(|p| (*p - q).length()).fold(f64::INFINITY, f64::min);
             assert_eq!(got.map(|g| g.1), Some(want));
         }
         assert!(
-            grid.nearest(DVec2::splat(10.0), 1e-6, |i| (points[i as usize]
-                - DVec2::splat(10.0))
-            .length())
+            grid.nearest(DVec2::splat(10.0), 1e-6, |i| (points[i as usize] - DVec2::splat(10.0))
+                .length())
                 .is_none()
         );
     }

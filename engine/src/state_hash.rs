@@ -13,13 +13,7 @@ use crate::schedule::SimClock;
 pub struct StateHash(pub u64);
 
 /// One robot's contribution: its id and the exact bits of its state.
-pub fn robot_state_hash(
-    id: RobotId,
-    pose: &Pose,
-    twist: &Twist,
-    command: &VelocityCommand,
-    m: &RobotMeasures,
-) -> u64 {
+pub fn robot_state_hash(id: RobotId, pose: &Pose, twist: &Twist, command: &VelocityCommand, m: &RobotMeasures) -> u64 {
     let mut h = StableHasher::new(u64::from(id.0));
     h.write_f64(pose.position.x)
         .write_f64(pose.position.y)

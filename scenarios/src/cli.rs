@@ -70,10 +70,7 @@ impl Default for RunArgs {
 }
 
 pub fn dispatch(cli: Cli) -> Result<()> {
-    match cli
-        .command
-        .unwrap_or_else(|| Command::Run(RunArgs::default()))
-    {
+    match cli.command.unwrap_or_else(|| Command::Run(RunArgs::default())) {
         Command::Run(args) => run::run(&args).map(|_| ()),
         Command::Validate { scenarios } => validate(&scenarios),
         Command::List => {
@@ -106,10 +103,7 @@ fn validate(scenarios: &[String]) -> Result<()> {
 
 fn list() {
     let engine = engine();
-    println!(
-        "Shipped scenarios ({}):",
-        catalogue::shipped_dir().display()
-    );
+    println!("Shipped scenarios ({}):", catalogue::shipped_dir().display());
     for path in catalogue::shipped() {
         let name = path
             .file_stem()

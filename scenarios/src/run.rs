@@ -33,11 +33,9 @@ pub fn run(args: &RunArgs) -> Result<RunReport> {
 
     let bar = ProgressBar::with_draw_target(Some(scenario.max_steps), ProgressDrawTarget::hidden());
     bar.set_style(
-        ProgressStyle::with_template(
-            "{spinner} {msg} [{bar:30}] step {pos}/{len} ({per_sec}, eta {eta})",
-        )
-        .expect("static template")
-        .progress_chars("=> "),
+        ProgressStyle::with_template("{spinner} {msg} [{bar:30}] step {pos}/{len} ({per_sec}, eta {eta})")
+            .expect("static template")
+            .progress_chars("=> "),
     );
     bar.set_message(scenario.name.clone());
     let show_progress = !args.quiet && std::io::stderr().is_terminal();

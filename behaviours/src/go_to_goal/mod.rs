@@ -22,10 +22,7 @@ pub struct GoToGoal {
 
 impl Default for GoToGoal {
     fn default() -> Self {
-        Self {
-            k_v: 1.0,
-            k_omega: 3.0,
-        }
+        Self { k_v: 1.0, k_omega: 3.0 }
     }
 }
 

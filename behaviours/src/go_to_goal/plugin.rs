@@ -6,18 +6,12 @@ pub struct GoToGoalPlugin;
 
 impl SimPlugin for GoToGoalPlugin {
     fn build(&self, sim: &mut SimBuilder<'_>) {
-        sim.behaviour::<GoToGoal>()
-            .add_systems(Phase::Act, steer_to_goal);
+        sim.behaviour::<GoToGoal>().add_systems(Phase::Act, steer_to_goal);
     }
 }
 
 /// The command that drives a robot at `pose` towards `goal`.
-pub fn command_towards(
-    params: &GoToGoal,
-    limits: &KinematicLimits,
-    pose: &Pose,
-    goal: &Goal,
-) -> VelocityCommand {
+pub fn command_towards(params: &GoToGoal, limits: &KinematicLimits, pose: &Pose, goal: &Goal) -> VelocityCommand {
     let to_goal = goal.position - pose.position;
     let distance = to_goal.length();
     if distance <= goal.tolerance {

@@ -99,11 +99,7 @@ mod tests {
         let p = FieldPath::root().key("robots").index(1).key("start");
         assert_eq!(p.to_string(), "robots[1].start");
         assert_eq!(line_col(DOC, locate(DOC, &p)), (8, 1));
-        let k = FieldPath::root()
-            .key("robots")
-            .index(1)
-            .key("behaviour")
-            .key("k");
+        let k = FieldPath::root().key("robots").index(1).key("behaviour").key("k");
         assert_eq!(line_col(DOC, locate(DOC, &k)), (9, 27));
         // A missing field falls back to its nearest existing parent.
         let missing = FieldPath::root().key("robots").index(0).key("goal");

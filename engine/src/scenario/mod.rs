@@ -84,9 +84,7 @@ impl Scenario {
 
     /// Straight-line start-to-goal distance of a robot (0 without a goal).
     pub fn straight_line(robot: &RobotSetup) -> f64 {
-        robot
-            .goal
-            .map_or(0.0, |g| (g.position - robot.start.position).length())
+        robot.goal.map_or(0.0, |g| (g.position - robot.start.position).length())
     }
 }
 

@@ -7,9 +7,7 @@ use rand::Rng;
 
 use super::locate::{FieldPath, line_col, locate};
 use super::presets::{DEFAULT_DISC_RADIUS, preset};
-use super::schema::{
-    GoalPattern, Layout, ObstacleGroupSpec, ObstacleSpec, RobotFields, RobotGroupSpec, ScenarioFile,
-};
+use super::schema::{GoalPattern, Layout, ObstacleGroupSpec, ObstacleSpec, RobotFields, RobotGroupSpec, ScenarioFile};
 use super::{Overrides, RobotSetup, Scenario, ScenarioSource, vec2};
 use crate::components::{Footprint, Goal, KinematicLimits, Pose, RobotModel};
 use crate::error::{Issue, ScenarioIssues};
@@ -61,9 +59,7 @@ pub fn parse_scenario(
 
 /// The key written on the line at `offset` (for syntax errors, which carry no path).
 fn key_at(text: &str, offset: usize) -> String {
-    let start = text[..offset.min(text.len())]
-        .rfind('\n')
-        .map_or(0, |i| i + 1);
+    let start = text[..offset.min(text.len())].rfind('\n').map_or(0, |i| i + 1);
     let line = text[start..].lines().next().unwrap_or("").trim();
     let key = line.split('=').next().unwrap_or("").trim();
     if key.is_empty() {
@@ -106,10 +102,7 @@ impl Checker<'_> {
         if value.is_finite() && value > 0.0 {
             true
         } else {
-            self.fail(
-                path,
-                format!("{what} must be a finite number above 0, got {value}"),
-            );
+            self.fail(path, format!("{what} must be a finite number above 0, got {value}"));
             false
         }
     }
@@ -150,13 +143,7 @@ impl Checker<'_> {
             }
         }
         for (g, spec) in file_spec.obstacle_groups.iter().enumerate() {
-            self.obstacle_group(
-                &root().key("obstacle_groups").index(g),
-                spec,
-                seed,
-                g,
-                &mut obstacles,
-            );
+            self.obstacle_group(&root().key("obstacle_groups").index(g), spec, seed, g, &mut obstacles);
         }
 
         let ctx = RobotContext {
@@ -209,16 +196,7 @@ impl Checker<'_> {
         }
         for (g, group) in file_spec.robot_groups.iter().enumerate() {
             let path = root().key("robot_groups").index(g);
-            self.group(
-                &ctx,
-                group,
-                &path,
-                defaults,
-                &defaults_path,
-                seed,
-                g,
-                &mut robots,
-            );
+            self.group(&ctx, group, &path, defaults, &defaults_path, seed, g, &mut robots);
         }
         self.check_overlaps(&robots);
         self.check_names(&robots);
@@ -253,12 +231,10 @@ impl Checker<'_> {
                 .then(|| ObstacleShape::Point(vec2(*at)))?,
             ObstacleSpec::Disc { centre, radius } => {
                 let ok = self.finite(&path.key("centre"), centre);
-                (self.positive(&path.key("radius"), *radius, "a disc's radius") && ok).then(
-                    || ObstacleShape::Disc {
-                        centre: vec2(*centre),
-                        radius: *radius,
-                    },
-                )?
+                (self.positive(&path.key("radius"), *radius, "a disc's radius") && ok).then(|| ObstacleShape::Disc {
+                    centre: vec2(*centre),
+                    radius: *radius,
+                })?
             }
             ObstacleSpec::Polygon { points } => {
                 let ring: Vec<DVec2> = points.iter().map(|p| vec2(*p)).collect();
@@ -344,11 +320,7 @@ impl Checker<'_> {
             if placed.len() == *count as usize {
                 break;
             }
-            let r = if hi > lo {
-                rng.random_range(lo..hi)
-            } else {
-                lo
-            };
+            let r = if hi > lo { rng.random_range(lo..hi) } else { lo };
             let c = DVec2::new(
                 rng.random_range(area.min.x..area.max.x),
                 rng.random_range(area.min.y..area.max.y),
@@ -365,10 +337,7 @@ impl Checker<'_> {
         if placed.len() < *count as usize {
             self.fail(
                 &path.key("count"),
-                format!(
-                    "only {} of {count} discs fit without overlapping",
-                    placed.len()
-                ),
+                format!("only {} of {count} discs fit without overlapping", placed.len()),
             );
         }
         obstacles.extend(
@@ -438,26 +407,17 @@ impl Checker<'_> {
         };
         let limits = KinematicLimits {
             v_max: number("v_max", own.v_max, defaults.v_max).unwrap_or(base.v_max),
-            omega_max: number("omega_max", own.omega_max, defaults.omega_max)
-                .unwrap_or(base.omega_max),
-            accel_max: number("accel_max", own.accel_max, defaults.accel_max)
-                .unwrap_or(f64::INFINITY),
-            alpha_max: number("alpha_max", own.alpha_max, defaults.alpha_max)
-                .unwrap_or(f64::INFINITY),
+            omega_max: number("omega_max", own.omega_max, defaults.omega_max).unwrap_or(base.omega_max),
+            accel_max: number("accel_max", own.accel_max, defaults.accel_max).unwrap_or(f64::INFINITY),
+            alpha_max: number("alpha_max", own.alpha_max, defaults.alpha_max).unwrap_or(f64::INFINITY),
             reverse: own.reverse.or(defaults.reverse).unwrap_or(false),
         };
         let priority = number("priority", own.priority, defaults.priority).unwrap_or(1.0);
-        let tolerance = number(
-            "goal_tolerance",
-            own.goal_tolerance,
-            defaults.goal_tolerance,
-        )
-        .unwrap_or(DEFAULT_GOAL_TOLERANCE);
+        let tolerance =
+            number("goal_tolerance", own.goal_tolerance, defaults.goal_tolerance).unwrap_or(DEFAULT_GOAL_TOLERANCE);
         let heading = heading.unwrap_or(0.0);
         let start_path = src.own_path.key("start");
-        if !self.finite(&start_path, &[start.x, start.y])
-            || !self.finite(&src.own_path.key("heading"), &[heading])
-        {
+        if !self.finite(&start_path, &[start.x, start.y]) || !self.finite(&src.own_path.key("heading"), &[heading]) {
             return None;
         }
         let start_pose = Pose {
@@ -471,10 +431,7 @@ impl Checker<'_> {
                 if self.finite(&goal_path, &[g.x, g.y]) {
                     self.check_goal(ctx, &goal_path, &footprint, g);
                 }
-                Some(Goal {
-                    position: g,
-                    tolerance,
-                })
+                Some(Goal { position: g, tolerance })
             }
             None => None,
         };
@@ -499,18 +456,9 @@ impl Checker<'_> {
         })
     }
 
-    fn behaviour(
-        &mut self,
-        ctx: &RobotContext<'_>,
-        src: &Sources<'_>,
-    ) -> Option<(String, toml::Table)> {
+    fn behaviour(&mut self, ctx: &RobotContext<'_>, src: &Sources<'_>) -> Option<(String, toml::Table)> {
         let path = src.path(src.own.behaviour.is_some(), "behaviour");
-        let Some(table) = src
-            .own
-            .behaviour
-            .as_ref()
-            .or(src.defaults.behaviour.as_ref())
-        else {
+        let Some(table) = src.own.behaviour.as_ref().or(src.defaults.behaviour.as_ref()) else {
             self.fail(
                 &src.own_path.key("behaviour"),
                 "no behaviour: give `behaviour = { type = \"...\" }` here or in [defaults]",
@@ -518,10 +466,7 @@ impl Checker<'_> {
             return None;
         };
         let Some(kind) = table.get("type").and_then(toml::Value::as_str) else {
-            self.fail(
-                &path,
-                "the behaviour table needs `type = \"<behaviour name>\"`",
-            );
+            self.fail(&path, "the behaviour table needs `type = \"<behaviour name>\"`");
             return None;
         };
         let mut params = table.clone();
@@ -540,53 +485,29 @@ impl Checker<'_> {
         }
     }
 
-    fn check_start(
-        &mut self,
-        ctx: &RobotContext<'_>,
-        path: &FieldPath,
-        body: &Footprint,
-        pose: &Pose,
-    ) {
+    fn check_start(&mut self, ctx: &RobotContext<'_>, path: &FieldPath, body: &Footprint, pose: &Pose) {
         let p = pose.position;
         if !ctx.arena.contains(p) {
-            self.fail(
-                path,
-                format!("start ({}, {}) is outside the arena", p.x, p.y),
-            );
+            self.fail(path, format!("start ({}, {}) is outside the arena", p.x, p.y));
             return;
         }
         if ctx.walls && !body_inside(&ctx.arena, body, pose) {
-            self.fail(
-                path,
-                format!("a robot at ({}, {}) overlaps the arena wall", p.x, p.y),
-            );
+            self.fail(path, format!("a robot at ({}, {}) overlaps the arena wall", p.x, p.y));
         }
         for (k, shape) in ctx.obstacles.iter().enumerate() {
             if shape.distance_to_body(body, p, pose.heading) <= 0.0 {
                 self.fail(
                     path,
-                    format!(
-                        "start ({}, {}) is inside or touching obstacle {k}",
-                        p.x, p.y
-                    ),
+                    format!("start ({}, {}) is inside or touching obstacle {k}", p.x, p.y),
                 );
                 return;
             }
         }
     }
 
-    fn check_goal(
-        &mut self,
-        ctx: &RobotContext<'_>,
-        path: &FieldPath,
-        body: &Footprint,
-        goal: DVec2,
-    ) {
+    fn check_goal(&mut self, ctx: &RobotContext<'_>, path: &FieldPath, body: &Footprint, goal: DVec2) {
         if !ctx.arena.contains(goal) {
-            self.fail(
-                path,
-                format!("goal ({}, {}) is outside the arena", goal.x, goal.y),
-            );
+            self.fail(path, format!("goal ({}, {}) is outside the arena", goal.x, goal.y));
             return;
         }
         // A robot parked at the goal must fit in every heading it might arrive with.
@@ -644,17 +565,8 @@ impl Checker<'_> {
         let n = group.count as usize;
         let layout_path = path.key("layout");
         let mut rng = derive_stream(seed, g as u64, "robot_group");
-        let body_radius = match group
-            .robot
-            .preset
-            .or(defaults.preset)
-            .unwrap_or(RobotModel::Disc)
-        {
-            RobotModel::Disc => group
-                .robot
-                .radius
-                .or(defaults.radius)
-                .unwrap_or(DEFAULT_DISC_RADIUS),
+        let body_radius = match group.robot.preset.or(defaults.preset).unwrap_or(RobotModel::Disc) {
+            RobotModel::Disc => group.robot.radius.or(defaults.radius).unwrap_or(DEFAULT_DISC_RADIUS),
             model => preset(model).footprint.circumradius(),
         };
         let (starts, centre): (Vec<(DVec2, f64)>, Option<DVec2>) = match &group.layout {
@@ -680,13 +592,10 @@ impl Checker<'_> {
                 spacing,
                 heading,
             } => {
-                let ok = self.finite(&layout_path.key("origin"), origin)
-                    & self.finite(&layout_path.key("spacing"), spacing);
+                let ok =
+                    self.finite(&layout_path.key("origin"), origin) & self.finite(&layout_path.key("spacing"), spacing);
                 if *columns == 0 {
-                    self.fail(
-                        &layout_path.key("columns"),
-                        "a grid needs at least 1 column",
-                    );
+                    self.fail(&layout_path.key("columns"), "a grid needs at least 1 column");
                     return;
                 }
                 if !ok {
@@ -695,10 +604,7 @@ impl Checker<'_> {
                 let h = heading.unwrap_or(0.0);
                 let starts = (0..n)
                     .map(|k| {
-                        let (row, col) = (
-                            (k / *columns as usize) as f64,
-                            (k % *columns as usize) as f64,
-                        );
+                        let (row, col) = ((k / *columns as usize) as f64, (k % *columns as usize) as f64);
                         (
                             DVec2::new(origin[0] + col * spacing[0], origin[1] + row * spacing[1]),
                             h,
@@ -711,9 +617,7 @@ impl Checker<'_> {
                 let Some(area) = self.region(&layout_path, *min, *max) else {
                     return;
                 };
-                let Some(starts) =
-                    random_layout(&mut rng, area, n, body_radius, robots, ctx.obstacles)
-                else {
+                let Some(starts) = random_layout(&mut rng, area, n, body_radius, robots, ctx.obstacles) else {
                     self.fail(
                         &path.key("count"),
                         format!("{n} robots do not fit in the layout box without overlapping"),
@@ -743,14 +647,28 @@ impl Checker<'_> {
                 let Some(area) = self.region(&goals_path, *min, *max) else {
                     return;
                 };
-                (0..n)
-                    .map(|_| {
-                        Some(DVec2::new(
+                let index = crate::index::ObstacleIndex::new(&area, ctx.obstacles.to_vec());
+                let mut goals = Vec::with_capacity(n);
+                for _ in 0..n {
+                    // Goals land clear of obstacles, with room for the body.
+                    let goal = (0..1000).find_map(|_| {
+                        let g = DVec2::new(
                             rng.random_range(area.min.x..area.max.x),
                             rng.random_range(area.min.y..area.max.y),
-                        ))
-                    })
-                    .collect()
+                        );
+                        let mut clear = true;
+                        index.for_each_near(Aabb::around(g, 1.1 * body_radius), |_, shape| {
+                            clear &= shape.distance_to_point(g) > 1.1 * body_radius;
+                        });
+                        clear.then_some(g)
+                    });
+                    let Some(goal) = goal else {
+                        self.fail(&goals_path, "no room for a goal clear of obstacles in this box");
+                        return;
+                    };
+                    goals.push(Some(goal));
+                }
+                goals
             }
         };
         let prefix = group.name.clone().unwrap_or_else(|| format!("group{g}"));
@@ -769,15 +687,7 @@ impl Checker<'_> {
                 text: self.text,
                 issues: Vec::new(),
             };
-            let robot = sub.robot(
-                ctx,
-                &sources,
-                id,
-                format!("{prefix}_{k}"),
-                start,
-                heading,
-                goal,
-            );
+            let robot = sub.robot(ctx, &sources, id, format!("{prefix}_{k}"), start, heading, goal);
             if let Some(first) = sub.issues.into_iter().next() {
                 if self.issues.len() == issues_before {
                     let at = if first.field.ends_with(".start") || first.field.ends_with(".goal") {
@@ -809,18 +719,9 @@ impl Checker<'_> {
             .iter()
             .map(|(r, _)| r.footprint.circumradius())
             .fold(0.0, f64::max);
-        let bounds = Aabb::of_points(
-            &robots
-                .iter()
-                .map(|(r, _)| r.start.position)
-                .collect::<Vec<_>>(),
-        );
+        let bounds = Aabb::of_points(&robots.iter().map(|(r, _)| r.start.position).collect::<Vec<_>>());
         let mut grid = UniformGrid::new(bounds.expanded(1.0), (2.0 * max_r).max(1e-3));
-        grid.rebuild(
-            robots
-                .iter()
-                .map(|(r, _)| Aabb::around(r.start.position, 0.0)),
-        );
+        grid.rebuild(robots.iter().map(|(r, _)| Aabb::around(r.start.position, 0.0)));
         let mut reported = 0;
         for (i, (a, path)) in robots.iter().enumerate() {
             let mut clash = None;
@@ -840,10 +741,11 @@ impl Checker<'_> {
                 }
             });
             if let Some(other) = clash {
-                let field = if path.0.len() == 2 {
-                    path.key("start")
-                } else {
+                let in_group = path.0.first() == Some(&super::Seg::Key("robot_groups".into()));
+                let field = if in_group {
                     path.key("layout")
+                } else {
+                    path.key("start")
                 };
                 self.fail(
                     &field,
@@ -991,10 +893,7 @@ impl Bins {
     }
 
     fn key(&self, p: DVec2) -> (i64, i64) {
-        (
-            (p.x / self.cell).floor() as i64,
-            (p.y / self.cell).floor() as i64,
-        )
+        ((p.x / self.cell).floor() as i64, (p.y / self.cell).floor() as i64)
     }
 
     fn insert(&mut self, p: DVec2, item: usize) {

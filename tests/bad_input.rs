@@ -1,0 +1,392 @@
+//! Every validation rule gives a located message, and the CLI exits 2 without
+//! a panic or any output file.
+
+mod common;
+
+use swarmsim_engine::EngineError;
+use swarmsim_engine::scenario::Overrides;
+
+const BASE: &str = r#"dt = 0.05
+max_steps = 100
+
+[arena]
+min = [0.0, 0.0]
+max = [10.0, 10.0]
+
+[defaults]
+behaviour = { type = "go_to_goal" }
+
+[[robots]]
+name = "a"
+preset = "disc"
+start = [1.0, 1.0]
+goal = [9.0, 9.0]
+
+[[obstacles]]
+type = "disc"
+centre = [5.0, 5.0]
+radius = 0.5
+"#;
+
+/// Parses `text` expecting failure; returns (field, line, message) of the first issue.
+fn first_issue(text: &str) -> (String, usize, String) {
+    match common::engine().parse(text, "bad.toml", Overrides::default()) {
+        Ok(_) => panic!("scenario should be rejected:\n{text}"),
+        Err(EngineError::Scenario(s)) => {
+            let i = &s.issues[0];
+            assert!(
+                s.to_string()
+                    .starts_with(&format!("bad.toml:{}:{}: ", i.line, i.column))
+            );
+            (i.field.clone(), i.line, i.message.clone())
+        }
+        Err(other) => panic!("unexpected error kind: {other}"),
+    }
+}
+
+fn expect(text: &str, field: &str, line: usize, needle: &str) {
+    let (f, l, m) = first_issue(text);
+    assert_eq!(f, field, "field for: {m}");
+    assert_eq!(l, line, "line for {f}: {m}");
+    assert!(m.contains(needle), "message `{m}` should mention `{needle}`");
+}
+
+#[test]
+fn the_base_scenario_is_valid() {
+    common::parse(BASE);
+}
+
+#[test]
+fn syntax_error_names_line() {
+    expect(
+        &BASE.replace("max_steps = 100", "max_steps = = 100"),
+        "max_steps",
+        2,
+        "",
+    );
+}
+
+#[test]
+fn unknown_field_is_rejected() {
+    expect(
+        &BASE.replace("name = \"a\"", "name = \"a\"\nspeed = 3"),
+        "speed",
+        13,
+        "unknown field `speed`",
+    );
+}
+
+#[test]
+fn wrong_type_is_rejected() {
+    expect(
+        &BASE.replace("max_steps = 100", "max_steps = \"many\""),
+        "max_steps",
+        2,
+        "invalid type",
+    );
+}
+
+#[test]
+fn non_positive_or_nan_dt() {
+    expect(&BASE.replace("dt = 0.05", "dt = 0.0"), "dt", 1, "above 0");
+    expect(&BASE.replace("dt = 0.05", "dt = -0.1"), "dt", 1, "above 0");
+    expect(&BASE.replace("dt = 0.05", "dt = nan"), "dt", 1, "above 0");
+}
+
+#[test]
+fn zero_max_steps() {
+    expect(
+        &BASE.replace("max_steps = 100", "max_steps = 0"),
+        "max_steps",
+        2,
+        "at least 1",
+    );
+}
+
+#[test]
+fn inverted_arena() {
+    expect(
+        &BASE.replace("max = [10.0, 10.0]", "max = [-1.0, 10.0]"),
+        "arena.max",
+        6,
+        "above and right",
+    );
+}
+
+#[test]
+fn negative_or_nan_sizes() {
+    expect(
+        &BASE.replace("radius = 0.5", "radius = -0.5"),
+        "obstacles[0].radius",
+        20,
+        "above 0",
+    );
+    expect(
+        &BASE.replace("preset = \"disc\"", "preset = \"disc\"\nradius = nan"),
+        "robots[0].radius",
+        14,
+        "above 0",
+    );
+    expect(
+        &BASE.replace("preset = \"disc\"", "preset = \"disc\"\nv_max = 0"),
+        "robots[0].v_max",
+        14,
+        "above 0",
+    );
+    expect(
+        &BASE.replace("preset = \"disc\"", "preset = \"disc\"\npriority = -1"),
+        "robots[0].priority",
+        14,
+        "above 0",
+    );
+    expect(
+        &BASE.replace("preset = \"disc\"", "preset = \"disc\"\ngoal_tolerance = 0"),
+        "robots[0].goal_tolerance",
+        14,
+        "above 0",
+    );
+}
+
+#[test]
+fn nan_coordinates() {
+    expect(
+        &BASE.replace("start = [1.0, 1.0]", "start = [nan, 1.0]"),
+        "robots[0].start",
+        14,
+        "finite",
+    );
+    expect(
+        &BASE.replace("centre = [5.0, 5.0]", "centre = [inf, 5.0]"),
+        "obstacles[0].centre",
+        19,
+        "finite",
+    );
+}
+
+#[test]
+fn unknown_preset() {
+    expect(
+        &BASE.replace("preset = \"disc\"", "preset = \"roomba\""),
+        "preset",
+        13,
+        "unknown variant `roomba`",
+    );
+}
+
+#[test]
+fn radius_on_a_fixed_body_preset() {
+    expect(
+        &BASE.replace("preset = \"disc\"", "preset = \"p3dx\"\nradius = 0.3"),
+        "robots[0].radius",
+        14,
+        "disc preset only",
+    );
+}
+
+#[test]
+fn unknown_behaviour_and_bad_parameters() {
+    expect(
+        &BASE.replace("type = \"go_to_goal\"", "type = \"teleport\""),
+        "defaults.behaviour.type",
+        9,
+        "unknown behaviour `teleport`",
+    );
+    expect(
+        &BASE.replace("type = \"go_to_goal\"", "type = \"go_to_goal\", k_vv = 1"),
+        "defaults.behaviour.k_vv",
+        9,
+        "unknown field",
+    );
+    expect(
+        &BASE.replace("type = \"go_to_goal\"", "type = \"go_to_goal\", k_v = -1"),
+        "defaults.behaviour.k_v",
+        9,
+        "above 0",
+    );
+    expect(
+        &BASE.replace("behaviour = { type = \"go_to_goal\" }", "behaviour = { k_v = 1 }"),
+        "defaults.behaviour",
+        9,
+        "needs `type",
+    );
+    expect(
+        &BASE.replace("behaviour = { type = \"go_to_goal\" }", ""),
+        "robots[0].behaviour",
+        11,
+        "no behaviour",
+    );
+}
+
+#[test]
+fn start_or_goal_inside_an_obstacle() {
+    expect(
+        &BASE.replace("start = [1.0, 1.0]", "start = [5.2, 5.0]"),
+        "robots[0].start",
+        14,
+        "inside or touching obstacle 0",
+    );
+    expect(
+        &BASE.replace("goal = [9.0, 9.0]", "goal = [5.0, 5.3]"),
+        "robots[0].goal",
+        15,
+        "inside obstacle 0",
+    );
+}
+
+#[test]
+fn start_or_goal_outside_the_arena() {
+    expect(
+        &BASE.replace("start = [1.0, 1.0]", "start = [11.0, 1.0]"),
+        "robots[0].start",
+        14,
+        "outside the arena",
+    );
+    expect(
+        &BASE.replace("start = [1.0, 1.0]", "start = [0.1, 1.0]"),
+        "robots[0].start",
+        14,
+        "arena wall",
+    );
+    expect(
+        &BASE.replace("goal = [9.0, 9.0]", "goal = [9.0, 19.0]"),
+        "robots[0].goal",
+        15,
+        "outside the arena",
+    );
+}
+
+#[test]
+fn missing_start() {
+    expect(
+        &BASE.replace("start = [1.0, 1.0]\n", ""),
+        "robots[0]",
+        11,
+        "needs a `start",
+    );
+}
+
+#[test]
+fn overlapping_robots_at_start() {
+    let two = format!("{BASE}\n[[robots]]\nname = \"b\"\nstart = [1.3, 1.0]\n");
+    expect(&two, "robots[1].start", 24, "overlaps robot `a`");
+}
+
+#[test]
+fn duplicate_names() {
+    let two = format!("{BASE}\n[[robots]]\nname = \"a\"\nstart = [3.0, 1.0]\n");
+    expect(&two, "robots[1].name", 23, "already used");
+}
+
+#[test]
+fn bad_obstacle_shapes() {
+    let poly = BASE.replace(
+        "type = \"disc\"\ncentre = [5.0, 5.0]\nradius = 0.5",
+        "type = \"polygon\"\npoints = [[1, 1], [2, 2]]",
+    );
+    expect(&poly, "obstacles[0].points", 19, "at least 3 corners");
+    let wall = BASE.replace(
+        "type = \"disc\"\ncentre = [5.0, 5.0]\nradius = 0.5",
+        "type = \"wall\"\nfrom = [1, 1]\nto = [1, 1]",
+    );
+    expect(&wall, "obstacles[0].to", 20, "two different end points");
+    let unknown = BASE.replace("type = \"disc\"", "type = \"blob\"");
+    let (_, line, message) = first_issue(&unknown);
+    assert!(message.contains("unknown variant `blob`"), "{message}");
+    assert!((17..=20).contains(&line));
+}
+
+#[test]
+fn bad_groups() {
+    let group = |layout: &str, count: u32| {
+        format!("{BASE}\n[[robot_groups]]\ncount = {count}\nlayout = {layout}\ngoals = {{ type = \"antipodal\" }}\n")
+    };
+    expect(
+        &group("{ type = \"circle\", centre = [5, 5], radius = 3 }", 0),
+        "robot_groups[0].count",
+        23,
+        "at least 1",
+    );
+    expect(
+        &group("{ type = \"grid\", origin = [1, 3], columns = 2, spacing = [1, 1] }", 2),
+        "robot_groups[0].goals",
+        25,
+        "circle layout",
+    );
+    expect(
+        &group("{ type = \"circle\", centre = [5, 5], radius = -3 }", 3),
+        "robot_groups[0].layout.radius",
+        24,
+        "above 0",
+    );
+    expect(
+        &group("{ type = \"circle\", centre = [5, 5], radius = 3 }", 400),
+        "robot_groups[0].layout",
+        24,
+        "overlaps",
+    );
+    let crowded = format!(
+        "{BASE}\n[[robot_groups]]\ncount = 5000\nlayout = {{ type = \"random\", min = [1, 1], max = [3, 3] }}\n"
+    );
+    expect(&crowded, "robot_groups[0].count", 23, "do not fit");
+}
+
+#[test]
+fn every_issue_is_reported_not_just_the_first() {
+    let text = BASE
+        .replace("dt = 0.05", "dt = -1")
+        .replace("radius = 0.5", "radius = 0");
+    let Err(EngineError::Scenario(s)) = common::engine().parse(&text, "bad.toml", Overrides::default()) else {
+        panic!("should fail")
+    };
+    let fields: Vec<&str> = s.issues.iter().map(|i| i.field.as_str()).collect();
+    assert_eq!(fields, ["dt", "obstacles[0].radius"]);
+}
+
+mod cli {
+    use std::process::Command;
+
+    fn swarmsim(args: &[&str], dir: &std::path::Path) -> std::process::Output {
+        Command::new(env!("CARGO_BIN_EXE_swarmsim"))
+            .args(args)
+            .current_dir(dir)
+            .output()
+            .expect("binary runs")
+    }
+
+    fn temp_dir(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("swarmsim-bad-input-{name}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    #[test]
+    fn bad_files_and_flags_exit_2_with_a_message_and_write_nothing() {
+        let dir = temp_dir("cli");
+        std::fs::write(dir.join("broken.toml"), super::BASE.replace("dt = 0.05", "dt = 0")).unwrap();
+        std::fs::write(dir.join("binary.toml"), [0xff, 0xfe, 0x00, 0x81]).unwrap();
+        let cases: &[(&[&str], &str)] = &[
+            (&["run", "broken.toml", "--out", "out"], "broken.toml:1:1: dt:"),
+            (&["validate", "broken.toml"], "broken.toml:1:1: dt:"),
+            (&["run", "missing.toml", "--out", "out"], "missing.toml: cannot read"),
+            (&["run", "binary.toml", "--out", "out"], "not UTF-8"),
+            (&["run", "--steps", "0", "--out", "out"], "--steps"),
+            (&["run", "--threads", "many", "--out", "out"], "--threads"),
+            (&["run", "--frobnicate"], "--frobnicate"),
+        ];
+        for (args, needle) in cases {
+            let out = swarmsim(args, &dir);
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+            assert!(
+                stderr.contains(needle),
+                "{args:?}: `{stderr}` should contain `{needle}`"
+            );
+            assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
+        }
+        assert!(
+            !dir.join("out").exists(),
+            "a failed run must not create its output folder"
+        );
+    }
+}
