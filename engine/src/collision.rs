@@ -37,6 +37,10 @@ impl Default for Proximity {
     }
 }
 
+/// Robots touching something after the last move, ascending by id.
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct InContact(pub Vec<Entity>);
+
 /// The scenario's choice of what a collision does.
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CollisionPolicy(pub CollisionResponse);
@@ -53,54 +57,78 @@ fn outside_arena(arena: &Arena, body: &crate::components::Footprint, pose: &Pose
     }
 }
 
-/// Finds every robot's contacts and distances to its surroundings.
+/// How far proximity is measured: clearances and separations beyond this
+/// read as infinite ("nothing within the horizon"). A sensing range, not a
+/// tolerance: within it every distance is exact.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct ProximityHorizon(pub f64);
+
+/// Finds every robot's contacts and its distances to its surroundings within the horizon.
 pub fn detect_contacts(
     arena: Res<Arena>,
+    horizon: Res<ProximityHorizon>,
     obstacles: Res<ObstacleIndex>,
     robots_index: Res<RobotIndex>,
-    mut robots: Query<(&RobotId, &Pose, &Body, &mut Contacts, &mut Proximity)>,
+    mut in_contact: ResMut<InContact>,
+    mut robots: Query<(Entity, &RobotId, &Pose, &Body, &mut Contacts, &mut Proximity)>,
 ) {
     let max_radius = robots_index.max_radius();
+    let horizon = horizon.0;
     let mut items: Vec<_> = robots.iter_mut().collect();
-    for_each_item(&mut items, |(id, pose, body, contacts, proximity)| {
+    for_each_item(&mut items, |(_, id, pose, body, contacts, proximity)| {
         let body = &body.0;
         let radius = body.circumradius();
         let contacts = &mut **contacts;
         std::mem::swap(&mut contacts.previous, &mut contacts.current);
         contacts.current.clear();
-        obstacles.for_each_near(Aabb::around(pose.position, radius), |obstacle, shape| {
-            if shape.distance_to_body(body, pose.position, pose.heading) <= 0.0 {
+        let mut clearance = f64::INFINITY;
+        obstacles.for_each_near(Aabb::around(pose.position, radius + horizon), |obstacle, shape| {
+            let d = shape.distance_to_body(body, pose.position, pose.heading);
+            if d <= 0.0 {
                 contacts.current.push(ContactWith::Obstacle(obstacle));
             }
+            clearance = clearance.min(d);
         });
-        robots_index.for_each_near(pose.position, radius + max_radius, |other| {
-            if other.id != **id
-                && (other.pose.position - pose.position).length() <= radius + other.radius
-                && body.distance_to_body(
-                    pose.position,
-                    pose.heading,
-                    &other.body,
-                    other.pose.position,
-                    other.pose.heading,
-                ) <= 0.0
-            {
+        let mut separation = f64::INFINITY;
+        robots_index.for_each_near(pose.position, radius + max_radius + horizon, |other| {
+            if other.id == **id {
+                return;
+            }
+            // Centre distance less both radii never exceeds the body distance: skip the exact test when it cannot matter.
+            let bound = (other.pose.position - pose.position).length() - radius - other.radius;
+            if bound > horizon || bound >= separation {
+                return;
+            }
+            let d = body.distance_to_body(
+                pose.position,
+                pose.heading,
+                &other.body,
+                other.pose.position,
+                other.pose.heading,
+            );
+            if d <= 0.0 {
                 contacts.current.push(ContactWith::Robot(other.id));
             }
+            separation = separation.min(d);
         });
         if arena.walls && outside_arena(&arena, body, pose) {
             contacts.current.push(ContactWith::Arena);
         }
         contacts.current.sort_unstable();
-
-        let clearance = obstacles
-            .nearest_to_body(body, pose.position, pose.heading, f64::INFINITY)
-            .map_or(f64::INFINITY, |(_, d)| d);
-        let me = robots_index.get(**id).copied();
-        let separation = me
-            .and_then(|me| robots_index.nearest_other(&me, f64::INFINITY))
-            .map_or(f64::INFINITY, |(_, d)| d);
-        **proximity = Proximity { clearance, separation };
+        let within = |d: f64| if d <= horizon { d } else { f64::INFINITY };
+        **proximity = Proximity {
+            clearance: within(clearance),
+            separation: within(separation),
+        };
     });
+    let mut touching: Vec<(RobotId, Entity)> = items
+        .iter()
+        .filter(|item| !item.4.current.is_empty())
+        .map(|item| (*item.1, item.0))
+        .collect();
+    touching.sort_unstable();
+    in_contact.0.clear();
+    in_contact.0.extend(touching.into_iter().map(|(_, e)| e));
 }
 
 /// Counts new contacts as collisions, reports them, and applies the response.

@@ -27,8 +27,8 @@ impl ObstacleIndex {
     /// `shapes[i]` is obstacle id `i`.
     pub fn new(arena: &Aabb, shapes: Vec<ObstacleShape>) -> Self {
         let area = arena.size().x * arena.size().y;
-        // About four obstacles per cell on average, and no cell under 0.5 m.
-        let cell = (4.0 * area / shapes.len().max(1) as f64).sqrt().max(0.5);
+        // About four obstacles per cell, in cells of 0.5 to 2 m: queries reach about a metre.
+        let cell = (4.0 * area / shapes.len().max(1) as f64).sqrt().clamp(0.5, 2.0);
         let mut bounds = arena.expanded(1.0);
         for s in &shapes {
             let b = s.aabb();
@@ -44,23 +44,6 @@ impl ObstacleIndex {
     pub fn for_each_near(&self, query: Aabb, mut f: impl FnMut(ObstacleId, &ObstacleShape)) {
         self.grid
             .for_each_in(query, |i| f(ObstacleId(i), &self.shapes[i as usize]));
-    }
-
-    /// The obstacle nearest to a body, if any lies within `max_distance`; ties go to the lower id.
-    pub fn nearest_to_body(
-        &self,
-        body: &Footprint,
-        position: DVec2,
-        heading: f64,
-        max_distance: f64,
-    ) -> Option<(ObstacleId, f64)> {
-        let reach = body.circumradius();
-        self.grid
-            .nearest(position, max_distance + reach, |i| {
-                // The grid's ring bound is on the centre; the body reaches `reach` further.
-                self.shapes[i as usize].distance_to_body(body, position, heading) + reach
-            })
-            .map(|(i, d)| (ObstacleId(i), d - reach))
     }
 }
 
@@ -82,6 +65,8 @@ pub struct RobotIndex {
     slots: Vec<Option<RobotEntry>>,
     /// Ids present, ascending; grid item `k` is `members[k]`.
     members: Vec<u32>,
+    /// `dense[k]` is the entry of `members[k]`, for cache-friendly neighbour visits.
+    dense: Vec<RobotEntry>,
     grid: UniformGrid,
     max_radius: f64,
 }
@@ -102,7 +87,7 @@ impl RobotIndex {
 
     /// Robots in ascending id order.
     pub fn iter(&self) -> impl Iterator<Item = &RobotEntry> + '_ {
-        self.members.iter().filter_map(|&id| self.slots[id as usize].as_ref())
+        self.dense.iter()
     }
 
     pub fn len(&self) -> usize {
@@ -121,34 +106,8 @@ impl RobotIndex {
     /// Calls `f` for each robot whose centre lies within `reach` of `p` in
     /// both axes (a box query; callers check their own distance).
     pub fn for_each_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry)) {
-        self.grid.for_each_in(Aabb::around(p, reach), |k| {
-            if let Some(entry) = &self.slots[self.members[k as usize] as usize] {
-                f(entry);
-            }
-        });
-    }
-
-    /// The nearest other robot's body distance from robot `id`, within `max_distance`.
-    pub fn nearest_other(&self, me: &RobotEntry, max_distance: f64) -> Option<(RobotId, f64)> {
-        let reach = me.radius + self.max_radius;
         self.grid
-            .nearest(me.pose.position, max_distance + reach, |k| {
-                let other = self.slots[self.members[k as usize] as usize]
-                    .as_ref()
-                    .expect("member present");
-                if other.id == me.id {
-                    return f64::INFINITY;
-                }
-                me.body.distance_to_body(
-                    me.pose.position,
-                    me.pose.heading,
-                    &other.body,
-                    other.pose.position,
-                    other.pose.heading,
-                ) + reach
-            })
-            .filter(|(_, d)| d.is_finite())
-            .map(|(k, d)| (RobotId(self.members[k as usize]), d - reach))
+            .for_each_in(Aabb::around(p, reach), |k| f(&self.dense[k as usize]));
     }
 
     fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
@@ -172,11 +131,10 @@ impl RobotIndex {
                 .filter(|(_, s)| s.is_some())
                 .map(|(i, _)| i as u32),
         );
-        let slots = &self.slots;
-        self.grid.rebuild(self.members.iter().map(|&id| {
-            let e = slots[id as usize].as_ref().expect("member present");
-            Aabb::around(e.pose.position, 0.0)
-        }));
+        self.dense.clear();
+        self.dense.extend(self.slots.iter().flatten().copied());
+        self.grid
+            .rebuild(self.dense.iter().map(|e| Aabb::around(e.pose.position, 0.0)));
     }
 }
 

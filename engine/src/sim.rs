@@ -5,7 +5,9 @@ use std::sync::Arc;
 use bevy_ecs::prelude::*;
 use rand::seq::SliceRandom;
 
-use crate::collision::{CollisionPolicy, Contacts, Proximity, detect_contacts, respond_to_collisions};
+use crate::collision::{
+    CollisionPolicy, Contacts, InContact, Proximity, ProximityHorizon, detect_contacts, respond_to_collisions,
+};
 use crate::components::*;
 use crate::error::{EngineError, Result, ScenarioIssues};
 use crate::events::{StepEvents, sort_step_events};
@@ -161,6 +163,8 @@ impl Simulation {
             scenario.max_robot_radius(),
         ));
         world.insert_resource(CollisionPolicy(scenario.collision_response));
+        world.insert_resource(ProximityHorizon(scenario.proximity_horizon));
+        world.insert_resource(InContact::default());
         world.insert_resource(StepEvents::default());
         world.insert_resource(StateHash::default());
         for plugin in &engine.plugins {

@@ -26,6 +26,8 @@ pub struct UniformGrid {
     entries: Vec<u32>,
     /// Cell range (x0, y0, x1, y1) of each item.
     ranges: Vec<[u32; 4]>,
+    /// Whether every item sits in a single cell (points), so queries need no de-duplication.
+    single_cell_items: bool,
 }
 
 impl UniformGrid {
@@ -52,6 +54,7 @@ impl UniformGrid {
             starts: vec![0; nx * ny + 1],
             entries: Vec::new(),
             ranges: Vec::new(),
+            single_cell_items: true,
         }
     }
 
@@ -68,12 +71,11 @@ impl UniformGrid {
     }
 
     fn cell_of(&self, p: DVec2) -> (u32, u32) {
-        let fx = ((p.x - self.origin.x) * self.inv_cell).floor();
-        let fy = ((p.y - self.origin.y) * self.inv_cell).floor();
-        // Clamping also maps NaN to 0, so a broken position cannot index out of range.
-        let cx = fx.clamp(0.0, (self.nx - 1) as f64) as u32;
-        let cy = fy.clamp(0.0, (self.ny - 1) as f64) as u32;
-        (cx, cy)
+        // Clamping at 0 first makes truncation act as floor (and maps NaN to 0);
+        // the cast saturates, so no position can index out of range.
+        let fx = ((p.x - self.origin.x) * self.inv_cell).max(0.0) as u32;
+        let fy = ((p.y - self.origin.y) * self.inv_cell).max(0.0) as u32;
+        (fx.min(self.nx as u32 - 1), fy.min(self.ny as u32 - 1))
     }
 
     fn range_of(&self, b: &Aabb) -> [u32; 4] {
@@ -89,6 +91,7 @@ impl UniformGrid {
             let r = self.range_of(&b);
             self.ranges.push(r);
         }
+        self.single_cell_items = self.ranges.iter().all(|r| r[0] == r[2] && r[1] == r[3]);
         self.starts.iter_mut().for_each(|s| *s = 0);
         for r in &self.ranges {
             for cy in r[1]..=r[3] {
@@ -125,6 +128,14 @@ impl UniformGrid {
     pub fn for_each_in(&self, query: Aabb, mut f: impl FnMut(u32)) {
         let q = self.range_of(&query);
         for cy in q[1]..=q[3] {
+            let row = cy as usize * self.nx;
+            if self.single_cell_items {
+                // Cells of one row are contiguous in `entries`.
+                let from = self.starts[row + q[0] as usize] as usize;
+                let to = self.starts[row + q[2] as usize + 1] as usize;
+                self.entries[from..to].iter().for_each(|&item| f(item));
+                continue;
+            }
             for cx in q[0]..=q[2] {
                 for &item in self.cell_items(cx, cy) {
                     // An item spanning several cells is reported only from the

@@ -6,6 +6,7 @@ use clap::{Args, Parser, Subcommand};
 use swarmsim_engine::Result;
 use swarmsim_engine::scenario::Overrides;
 
+use crate::bench::{BenchScene, default_steps, measure};
 use crate::{catalogue, engine, run};
 
 #[derive(Parser, Debug)]
@@ -27,6 +28,30 @@ pub enum Command {
     },
     /// List the shipped scenarios and the behaviours they can use.
     List,
+    /// Measure step throughput (robot-steps per second) on generated scenes.
+    Bench(BenchArgs),
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Robot counts to measure, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [100u32, 1_000, 10_000, 100_000])]
+    pub robots: Vec<u32>,
+    /// Disc obstacles in every scene.
+    #[arg(long, default_value_t = 1000)]
+    pub obstacles: u32,
+    /// The behaviour table every robot runs.
+    #[arg(long, default_value = "{ type = \"go_to_goal\" }")]
+    pub behaviour: String,
+    /// Timed steps per scene (default: about two million robot-steps).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Untimed steps first.
+    #[arg(long, default_value_t = 20)]
+    pub warmup: u64,
+    /// Worker threads.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub threads: u64,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -77,6 +102,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             list();
             Ok(())
         }
+        Command::Bench(args) => bench(&args),
     }
 }
 
@@ -123,4 +149,29 @@ fn list() {
     for (name, summary) in engine.registry().names() {
         println!("  {name:<28} {summary}");
     }
+}
+
+fn bench(args: &BenchArgs) -> Result<()> {
+    println!(
+        "{:>8}  {:>9}  {:>6}  {:>9}  {:>16}  (threads {}, {})",
+        "robots", "obstacles", "steps", "seconds", "robot-steps/s", args.threads, args.behaviour
+    );
+    for &robots in &args.robots {
+        let scene = BenchScene {
+            robots,
+            obstacles: args.obstacles,
+            behaviour: args.behaviour.clone(),
+        };
+        let steps = args.steps.unwrap_or_else(|| default_steps(robots));
+        let r = measure(&scene, args.warmup, steps, args.threads as usize)?;
+        println!(
+            "{:>8}  {:>9}  {:>6}  {:>9.3}  {:>16.0}",
+            robots,
+            args.obstacles,
+            r.steps,
+            r.seconds,
+            r.robot_steps_per_second()
+        );
+    }
+    Ok(())
 }

@@ -1,5 +1,6 @@
 //! The `swarmsim` command line, as a library so tests can drive it.
 
+pub mod bench;
 pub mod catalogue;
 pub mod cli;
 pub mod run;

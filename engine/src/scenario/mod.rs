@@ -48,6 +48,7 @@ pub struct Scenario {
     pub max_steps: u64,
     pub end_when: EndCondition,
     pub collision_response: CollisionResponse,
+    pub proximity_horizon: f64,
     pub arena: Aabb,
     pub arena_walls: bool,
     /// `robots[i].id == i`.

@@ -12,6 +12,7 @@ use super::{Overrides, RobotSetup, Scenario, ScenarioSource, vec2};
 use crate::components::{Footprint, Goal, KinematicLimits, Pose, RobotModel};
 use crate::error::{Issue, ScenarioIssues};
 use crate::geometry::{Aabb, ObstacleShape, wrap_angle};
+use crate::index::ObstacleIndex;
 use crate::plugin::BehaviourRegistry;
 use crate::rng::derive_stream;
 use crate::spatial::UniformGrid;
@@ -146,10 +147,11 @@ impl Checker<'_> {
             self.obstacle_group(&root().key("obstacle_groups").index(g), spec, seed, g, &mut obstacles);
         }
 
+        let obstacle_index = ObstacleIndex::new(&arena, obstacles.clone());
         let ctx = RobotContext {
             arena,
             walls: file_spec.arena.walls,
-            obstacles: &obstacles,
+            obstacle_index: &obstacle_index,
             registry,
         };
         let mut robots: Vec<(RobotSetup, FieldPath)> = Vec::new();
@@ -217,6 +219,7 @@ impl Checker<'_> {
             max_steps,
             end_when: file_spec.end_when,
             collision_response: file_spec.collision_response,
+            proximity_horizon: file_spec.proximity_horizon,
             arena,
             arena_walls: file_spec.arena.walls,
             robots: robots.into_iter().map(|(r, _)| r).collect(),
@@ -494,14 +497,18 @@ impl Checker<'_> {
         if ctx.walls && !body_inside(&ctx.arena, body, pose) {
             self.fail(path, format!("a robot at ({}, {}) overlaps the arena wall", p.x, p.y));
         }
-        for (k, shape) in ctx.obstacles.iter().enumerate() {
-            if shape.distance_to_body(body, p, pose.heading) <= 0.0 {
-                self.fail(
-                    path,
-                    format!("start ({}, {}) is inside or touching obstacle {k}", p.x, p.y),
-                );
-                return;
-            }
+        let mut inside = None;
+        ctx.obstacle_index
+            .for_each_near(Aabb::around(p, body.circumradius()), |k, shape| {
+                if inside.is_none() && shape.distance_to_body(body, p, pose.heading) <= 0.0 {
+                    inside = Some(k.0);
+                }
+            });
+        if let Some(k) = inside {
+            self.fail(
+                path,
+                format!("start ({}, {}) is inside or touching obstacle {k}", p.x, p.y),
+            );
         }
     }
 
@@ -519,17 +526,21 @@ impl Checker<'_> {
                 half_width,
             } => front.min(back).min(half_width),
         };
-        for (k, shape) in ctx.obstacles.iter().enumerate() {
-            if shape.distance_to_point(goal) < half_width {
-                self.fail(
-                    path,
-                    format!(
-                        "goal ({}, {}) is inside obstacle {k} or too close for the robot's body",
-                        goal.x, goal.y
-                    ),
-                );
-                return;
-            }
+        let mut inside = None;
+        ctx.obstacle_index
+            .for_each_near(Aabb::around(goal, half_width), |k, shape| {
+                if inside.is_none() && shape.distance_to_point(goal) < half_width {
+                    inside = Some(k.0);
+                }
+            });
+        if let Some(k) = inside {
+            self.fail(
+                path,
+                format!(
+                    "goal ({}, {}) is inside obstacle {k} or too close for the robot's body",
+                    goal.x, goal.y
+                ),
+            );
         }
     }
 
@@ -617,7 +628,7 @@ impl Checker<'_> {
                 let Some(area) = self.region(&layout_path, *min, *max) else {
                     return;
                 };
-                let Some(starts) = random_layout(&mut rng, area, n, body_radius, robots, ctx.obstacles) else {
+                let Some(starts) = random_layout(&mut rng, area, n, body_radius, robots, ctx.obstacle_index) else {
                     self.fail(
                         &path.key("count"),
                         format!("{n} robots do not fit in the layout box without overlapping"),
@@ -647,7 +658,6 @@ impl Checker<'_> {
                 let Some(area) = self.region(&goals_path, *min, *max) else {
                     return;
                 };
-                let index = crate::index::ObstacleIndex::new(&area, ctx.obstacles.to_vec());
                 let mut goals = Vec::with_capacity(n);
                 for _ in 0..n {
                     // Goals land clear of obstacles, with room for the body.
@@ -657,9 +667,10 @@ impl Checker<'_> {
                             rng.random_range(area.min.y..area.max.y),
                         );
                         let mut clear = true;
-                        index.for_each_near(Aabb::around(g, 1.1 * body_radius), |_, shape| {
-                            clear &= shape.distance_to_point(g) > 1.1 * body_radius;
-                        });
+                        ctx.obstacle_index
+                            .for_each_near(Aabb::around(g, 1.1 * body_radius), |_, shape| {
+                                clear &= shape.distance_to_point(g) > 1.1 * body_radius;
+                            });
                         clear.then_some(g)
                     });
                     let Some(goal) = goal else {
@@ -776,7 +787,7 @@ impl Checker<'_> {
 struct RobotContext<'a> {
     arena: Aabb,
     walls: bool,
-    obstacles: &'a [ObstacleShape],
+    obstacle_index: &'a ObstacleIndex,
     registry: &'a BehaviourRegistry,
 }
 
@@ -828,7 +839,7 @@ fn random_layout(
     n: usize,
     radius: f64,
     existing: &[(RobotSetup, FieldPath)],
-    obstacles: &[ObstacleShape],
+    obstacle_index: &ObstacleIndex,
 ) -> Option<Vec<(DVec2, f64)>> {
     let body = Footprint::Disc { radius };
     let mut points: Vec<DVec2> = existing.iter().map(|(r, _)| r.start.position).collect();
@@ -841,7 +852,6 @@ fn random_layout(
     for (k, p) in points.iter().enumerate() {
         bins.insert(*p, k);
     }
-    let obstacle_index = crate::index::ObstacleIndex::new(&area, obstacles.to_vec());
     let mut out = Vec::with_capacity(n);
     let mut attempts = 0usize;
     // A small margin keeps robots from starting in contact.

@@ -22,6 +22,10 @@ pub struct ScenarioFile {
     pub end_when: EndCondition,
     #[serde(default)]
     pub collision_response: CollisionResponse,
+    /// Clearances and separations are measured exactly up to this distance, m;
+    /// beyond it they read as "clear".
+    #[serde(default = "default_horizon")]
+    pub proximity_horizon: f64,
     pub arena: ArenaSpec,
     /// Values every robot starts from; a robot's own fields override them.
     #[serde(default)]
@@ -68,6 +72,10 @@ pub struct ArenaSpec {
     /// Whether the arena's edges are walls that robots collide with.
     #[serde(default = "yes")]
     pub walls: bool,
+}
+
+fn default_horizon() -> f64 {
+    1.0
 }
 
 fn yes() -> bool {

@@ -1,0 +1,112 @@
+//! `swarmsim bench`: throughput of whole simulation steps on generated scenes,
+//! in robot-steps per second. Timing lives here, not in tests.
+
+use std::time::Instant;
+
+use swarmsim_engine::Result;
+use swarmsim_engine::scenario::Overrides;
+use swarmsim_engine::sim::{SimOptions, Simulation};
+
+use crate::engine;
+
+/// One benchmark scene.
+#[derive(Clone, Debug)]
+pub struct BenchScene {
+    pub robots: u32,
+    pub obstacles: u32,
+    /// Behaviour table, e.g. `{ type = "go_to_goal" }`.
+    pub behaviour: String,
+}
+
+impl BenchScene {
+    /// Scenario text: robots at a constant density of one per 4 m^2 among
+    /// random disc obstacles, each driving to a random goal, collisions on.
+    pub fn scenario_text(&self, steps: u64) -> String {
+        let side = (4.0 * f64::from(self.robots.max(self.obstacles)))
+            .sqrt()
+            .max(10.0)
+            .ceil();
+        let obstacles = if self.obstacles > 0 {
+            format!(
+                "[[obstacle_groups]]\ntype = \"random_discs\"\ncount = {}\nradius = [0.2, 0.5]\nmin = [0.0, 0.0]\nmax = [{side}, {side}]\n",
+                self.obstacles
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            r#"name = "bench_{robots}x{obs}"
+seed = 1
+dt = 0.05
+max_steps = {steps}
+end_when = "max_steps"
+collision_response = "block"
+
+[arena]
+min = [0.0, 0.0]
+max = [{side}, {side}]
+
+[defaults]
+preset = "disc"
+radius = 0.2
+behaviour = {behaviour}
+
+[[robot_groups]]
+count = {robots}
+layout = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
+goals = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
+
+{obstacles}"#,
+            robots = self.robots,
+            obs = self.obstacles,
+            behaviour = self.behaviour,
+            inner = side - 0.5,
+        )
+    }
+}
+
+/// Measured throughput of one scene.
+#[derive(Clone, Debug)]
+pub struct BenchResult {
+    pub robots: u32,
+    pub steps: u64,
+    pub seconds: f64,
+}
+
+impl BenchResult {
+    pub fn robot_steps_per_second(&self) -> f64 {
+        f64::from(self.robots) * self.steps as f64 / self.seconds
+    }
+}
+
+/// Runs `warmup` untimed steps, then times `steps` steps.
+pub fn measure(scene: &BenchScene, warmup: u64, steps: u64, threads: usize) -> Result<BenchResult> {
+    let engine = engine();
+    let text = scene.scenario_text(warmup + steps);
+    let scenario = engine.parse(&text, "bench", Overrides::default())?;
+    let mut sim = Simulation::new(
+        &engine,
+        &scenario,
+        SimOptions {
+            threads,
+            ..Default::default()
+        },
+    )?;
+    for _ in 0..warmup {
+        sim.step();
+    }
+    let started = Instant::now();
+    for _ in 0..steps {
+        sim.step();
+    }
+    Ok(BenchResult {
+        robots: scene.robots,
+        steps,
+        seconds: started.elapsed().as_secs_f64(),
+    })
+}
+
+/// Steps to time for `robots`: about two million robot-steps, at least 20 steps.
+pub fn default_steps(robots: u32) -> u64 {
+    (2_000_000 / u64::from(robots.max(1))).clamp(20, 2000)
+}
