@@ -13,14 +13,14 @@ use crate::scenario::CollisionResponse;
 use crate::schedule::SimClock;
 
 /// What each robot is touching now, sorted; a collision is a contact that was not there last step.
-#[derive(Component, Clone, Debug, Default, PartialEq)]
+#[derive(Component, Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Contacts {
     pub current: Vec<ContactWith>,
     pub previous: Vec<ContactWith>,
 }
 
 /// Distances from a robot's body to its surroundings after the last move.
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[derive(Component, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Proximity {
     /// Smallest distance to any obstacle (infinite when there are none).
     pub clearance: f64,

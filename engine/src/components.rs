@@ -11,7 +11,7 @@ pub use crate::geometry::{Footprint, ObstacleShape};
 
 /// Stable robot id: the robot's index in the scenario (explicit robots first,
 /// then groups in file order).
-#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
 pub struct RobotId(pub u32);
 
 /// Human-readable robot name from the scenario (defaults to `robot_<id>`).
@@ -19,7 +19,7 @@ pub struct RobotId(pub u32);
 pub struct RobotName(pub String);
 
 /// Planar pose in the world frame.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Pose {
     pub position: DVec2,
     /// Heading in radians, counter-clockwise from +x, kept in (-pi, pi].
@@ -27,11 +27,11 @@ pub struct Pose {
 }
 
 /// The pose at the start of the current step (for path length and for undoing a blocked move).
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PreviousPose(pub Pose);
 
 /// The robot's actual velocity after limits, in its own frame.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Twist {
     /// Forward speed, m/s.
     pub v: f64,
@@ -40,7 +40,7 @@ pub struct Twist {
 }
 
 /// What the behaviour asks for this step; the engine applies limits when integrating.
-#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct VelocityCommand {
     pub v: f64,
     pub omega: f64,
@@ -105,7 +105,7 @@ pub struct Goal {
 }
 
 /// Stable obstacle id: the obstacle's index in the scenario.
-#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
 pub struct ObstacleId(pub u32);
 
 /// A static obstacle.

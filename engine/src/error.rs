@@ -50,12 +50,17 @@ pub enum EngineError {
     Threads { threads: usize, reason: String },
     #[error("{0}")]
     Recording(String),
+    #[error("{file}: {reason}")]
+    BadRecording { file: String, reason: String },
 }
 
 impl EngineError {
     /// Whether the error is the user's input (exit code 2) rather than the machine's.
     pub fn is_bad_input(&self) -> bool {
-        matches!(self, EngineError::Scenario(_) | EngineError::Read { .. })
+        matches!(
+            self,
+            EngineError::Scenario(_) | EngineError::Read { .. } | EngineError::BadRecording { .. }
+        )
     }
 }
 

@@ -7,7 +7,7 @@ use bevy_ecs::prelude::*;
 use crate::components::{ObstacleId, RobotId};
 
 /// What a robot touched.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
 pub enum ContactWith {
     Obstacle(ObstacleId),
     Robot(RobotId),

@@ -7,7 +7,7 @@ use crate::components::{Goal, GoalRef, Pose, PreviousPose, RobotId};
 use crate::events::{EventKind, SimEvent, StepEvents};
 use crate::schedule::SimClock;
 
-#[derive(Component, Clone, Copy, Debug, PartialEq)]
+#[derive(Component, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RobotMeasures {
     /// True distance travelled, m (sum of step displacements).
     pub path_length: f64,

@@ -126,6 +126,17 @@ impl SimBuilder<'_> {
         self
     }
 
+    /// Saves a behaviour's per-robot component in keyframes, so `resume` restores it.
+    pub fn persist<C>(&mut self, name: &str) -> &mut Self
+    where
+        C: Component<Mutability = bevy_ecs::component::Mutable> + serde::Serialize + DeserializeOwned,
+    {
+        self.world
+            .get_resource_or_insert_with(crate::recording::PersistRegistry::default)
+            .register::<C>(name);
+        self
+    }
+
     /// Configures system sets inside the step schedule (for a plugin's own sub-ordering).
     pub fn configure_sets<M>(&mut self, sets: impl IntoScheduleConfigs<InternedSystemSet, M>) -> &mut Self {
         self.schedule.configure_sets(sets);

@@ -13,6 +13,7 @@ use crate::error::{EngineError, Result, ScenarioIssues};
 use crate::events::{StepEvents, sort_step_events};
 use crate::index::{Arena, ObstacleIndex, RobotIndex, index_robots};
 use crate::kinematics::integrate_unicycles;
+use crate::layers::{LayersWanted, VisualLayers};
 use crate::measures::{RobotMeasures, update_measures};
 use crate::plugin::{BehaviourRegistry, SimBuilder, SimPlugin};
 use crate::rng::{SimSeed, derive_stream};
@@ -167,6 +168,8 @@ impl Simulation {
         world.insert_resource(InContact::default());
         world.insert_resource(StepEvents::default());
         world.insert_resource(StateHash::default());
+        world.insert_resource(VisualLayers::default());
+        world.insert_resource(LayersWanted(false));
         for plugin in &engine.plugins {
             plugin.build(&mut SimBuilder {
                 world: &mut world,
@@ -214,11 +217,21 @@ impl Simulation {
     /// Advances the world by one step.
     pub fn step(&mut self) {
         self.world.resource_mut::<StepEvents>().0.clear();
+        self.world.resource_mut::<VisualLayers>().clear();
         self.world.resource_mut::<SimClock>().step += 1;
         match &self.pool {
             Some(pool) => pool.install(|| self.schedule.run(&mut self.world)),
             None => crate::parallel::sequentially(|| self.schedule.run(&mut self.world)),
         }
+    }
+
+    /// Puts the world into a keyframe's state (same scenario), ready to step on from it.
+    pub fn restore(&mut self, keyframe: &crate::recording::Keyframe) -> Result<()> {
+        crate::recording::restore_keyframe(&mut self.world, keyframe).map_err(EngineError::Recording)?;
+        self.world
+            .run_system_cached(index_robots)
+            .map_err(|e| EngineError::Recording(e.to_string()))?;
+        Ok(())
     }
 
     /// Completed steps.

@@ -7,7 +7,7 @@ use swarmsim_engine::Result;
 use swarmsim_engine::scenario::Overrides;
 
 use crate::bench::{BenchScene, default_steps, measure};
-use crate::{catalogue, engine, run};
+use crate::{catalogue, engine, recordings, run};
 
 #[derive(Parser, Debug)]
 #[command(name = "swarmsim", version, about = "Deterministic multi-robot simulation", long_about = None)]
@@ -28,6 +28,37 @@ pub enum Command {
     },
     /// List the shipped scenarios and the behaviours they can use.
     List,
+    /// Re-run the scenario recorded in an MCAP and check every step's state hash against it.
+    Replay {
+        file: PathBuf,
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+        threads: u64,
+    },
+    /// Restore the recorded state at a step and continue the run from there.
+    Resume {
+        file: PathBuf,
+        /// The step to continue from (0 is the start).
+        #[arg(long)]
+        from_step: u64,
+        /// Folder for the continuation's recordings.
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+        #[command(flatten)]
+        record: RecordArgs,
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+        threads: u64,
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Write a Rerun .rrd from an MCAP recording.
+    ExportRerun {
+        file: PathBuf,
+        /// The .rrd to write (default: beside the MCAP).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print what a recording holds: scenario, seed, steps, channels, size.
+    Info { file: PathBuf },
     /// Measure step throughput (robot-steps per second) on generated scenes.
     Bench(BenchArgs),
 }
@@ -74,9 +105,47 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+    #[command(flatten)]
+    pub record: RecordArgs,
+}
+
+/// Where the Rerun record goes.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RerunMode {
+    /// Write an .rrd beside the .mcap.
+    Save,
+    /// Start a Rerun viewer and stream to it.
+    Spawn,
+    /// Stream to a running viewer (see --connect-url).
+    Connect,
+    /// No Rerun record.
+    Off,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RecordArgs {
+    /// The Rerun record: save an .rrd, spawn a viewer, connect to one, or off.
+    #[arg(long, value_enum, default_value_t = RerunMode::Save)]
+    pub rerun: RerunMode,
+    /// Viewer address for --rerun connect.
+    #[arg(long, default_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub connect_url: String,
+    /// Do not write the MCAP.
+    #[arg(long)]
+    pub no_mcap: bool,
+    /// Steps between keyframes (restorable state, for `resume`).
+    #[arg(long, default_value_t = swarmsim_engine::recording::DEFAULT_KEYFRAME_EVERY, value_parser = clap::value_parser!(u64).range(1..))]
+    pub keyframe_every: u64,
 }
 
 impl RunArgs {
+    pub fn sim_options(&self) -> swarmsim_engine::sim::SimOptions {
+        swarmsim_engine::sim::SimOptions {
+            threads: self.threads as usize,
+            ..Default::default()
+        }
+    }
+
     pub fn overrides(&self) -> Overrides {
         Overrides {
             seed: self.seed,
@@ -103,6 +172,22 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Bench(args) => bench(&args),
+        Command::Replay { file, threads } => match recordings::replay(&file, threads as usize)? {
+            recordings::Verdict::Matches { .. } => Ok(()),
+            _ => Err(swarmsim_engine::EngineError::Recording(
+                "the replay does not match the recording".into(),
+            )),
+        },
+        Command::Resume {
+            file,
+            from_step,
+            out,
+            record,
+            threads,
+            quiet,
+        } => recordings::resume(&file, from_step, &out, &record, threads as usize, quiet).map(|_| ()),
+        Command::ExportRerun { file, out } => recordings::export_rerun(&file, out.as_deref()).map(|_| ()),
+        Command::Info { file } => recordings::info(&file),
     }
 }
 

@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod catalogue;
 pub mod cli;
+pub mod recordings;
 pub mod run;
 pub mod table;
 

@@ -1,13 +1,17 @@
-//! `swarmsim run`: load, simulate to the end, report.
+//! `swarmsim run`: load, simulate to the end while recording, report.
 
 use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use swarmsim_engine::Result;
-use swarmsim_engine::sim::{RobotSummary, SimOptions, Simulation};
+use swarmsim_engine::recording::{RecordConfig, RecordedFiles, Recorder, RerunTarget};
+use swarmsim_engine::sim::{RobotSummary, Simulation};
+use swarmsim_engine::{EngineError, Result};
 
-use crate::cli::RunArgs;
+use crate::cli::{RecordArgs, RerunMode, RunArgs};
 use crate::{catalogue, engine, table};
 
 /// What a finished run reports.
@@ -16,33 +20,91 @@ pub struct RunReport {
     pub steps: u64,
     pub final_hash: u64,
     pub summaries: Vec<RobotSummary>,
+    pub files: RecordedFiles,
+    pub interrupted: bool,
 }
 
 /// Runs after this long get a progress bar (when stderr is a terminal).
 const PROGRESS_AFTER: Duration = Duration::from_millis(300);
 
+/// Set by Ctrl-C; the run loop stops at the next step and finalises its recordings.
+fn interrupt_flag() -> Arc<AtomicBool> {
+    static FLAG: std::sync::OnceLock<Arc<AtomicBool>> = std::sync::OnceLock::new();
+    FLAG.get_or_init(|| {
+        let flag = Arc::new(AtomicBool::new(false));
+        let handler_flag = flag.clone();
+        // Without a handler (another one is installed) Ctrl-C simply ends the process.
+        let _ = ctrlc::set_handler(move || handler_flag.store(true, Ordering::SeqCst));
+        flag
+    })
+    .clone()
+}
+
+impl RecordArgs {
+    /// Where this run's files go; `stem` names them.
+    pub fn config(&self, out: &Path, stem: &str) -> RecordConfig {
+        let mcap = (!self.no_mcap).then(|| out.join(format!("{stem}.mcap")));
+        let rerun = match self.rerun {
+            RerunMode::Save => Some(RerunTarget::Save(out.join(format!("{stem}.rrd")))),
+            RerunMode::Spawn => Some(RerunTarget::Spawn),
+            RerunMode::Connect => Some(RerunTarget::Connect(self.connect_url.clone())),
+            RerunMode::Off => None,
+        };
+        RecordConfig {
+            mcap,
+            rerun,
+            keyframe_every: self.keyframe_every,
+            resumed_from: None,
+        }
+    }
+}
+
+/// Creates the output folder (only once the input has been checked).
+pub fn prepare_out(out: &Path, config: &RecordConfig) -> Result<()> {
+    if config.mcap.is_some() || matches!(config.rerun, Some(RerunTarget::Save(_))) {
+        std::fs::create_dir_all(out)
+            .map_err(|e| EngineError::Recording(format!("cannot create the output folder {}: {e}", out.display())))?;
+    }
+    Ok(())
+}
+
 pub fn run(args: &RunArgs) -> Result<RunReport> {
     let engine = engine();
     let path = catalogue::resolve(&args.scenario)?;
     let scenario = engine.load(&path, args.overrides())?;
-    let options = SimOptions {
-        threads: args.threads as usize,
-        ..SimOptions::default()
-    };
-    let mut sim = Simulation::new(&engine, &scenario, options)?;
+    let mut sim = Simulation::new(&engine, &scenario, args.sim_options())?;
+    let stem = format!("{}_seed{}", scenario.name, scenario.seed);
+    let config = args.record.config(&args.out, &stem);
+    prepare_out(&args.out, &config)?;
+    let report = drive(&mut sim, &config, args.quiet)?;
+    if !args.quiet {
+        print_report(&sim, &report);
+    }
+    Ok(report)
+}
 
-    let bar = ProgressBar::with_draw_target(Some(scenario.max_steps), ProgressDrawTarget::hidden());
+/// Steps `sim` to the end (or to Ctrl-C), recording every step.
+pub fn drive(sim: &mut Simulation, config: &RecordConfig, quiet: bool) -> Result<RunReport> {
+    let interrupted = interrupt_flag();
+    let mut recorder = Recorder::start(sim, config)?;
+    let bar = ProgressBar::with_draw_target(Some(sim.scenario().max_steps), ProgressDrawTarget::hidden());
     bar.set_style(
         ProgressStyle::with_template("{spinner} {msg} [{bar:30}] step {pos}/{len} ({per_sec}, eta {eta})")
             .expect("static template")
             .progress_chars("=> "),
     );
-    bar.set_message(scenario.name.clone());
-    let show_progress = !args.quiet && std::io::stderr().is_terminal();
+    bar.set_message(sim.scenario().name.clone());
+    bar.set_position(sim.step_count());
+    let show_progress = !quiet && std::io::stderr().is_terminal();
     let started = Instant::now();
     let mut bar_visible = false;
-    while !sim.is_finished() {
+    let mut stepped = Ok(());
+    while !sim.is_finished() && !interrupted.load(Ordering::SeqCst) {
         sim.step();
+        stepped = recorder.record(sim);
+        if stepped.is_err() {
+            break;
+        }
         if show_progress && !bar_visible && started.elapsed() > PROGRESS_AFTER {
             bar.set_draw_target(ProgressDrawTarget::stderr());
             bar_visible = true;
@@ -52,25 +114,43 @@ pub fn run(args: &RunArgs) -> Result<RunReport> {
         }
     }
     bar.finish_and_clear();
-    let elapsed = started.elapsed().as_secs_f64();
-    let summaries = sim.summaries();
-    if !args.quiet {
-        let robots = summaries.len() as f64;
-        println!(
-            "{}: {} steps ({:.2} s simulated) in {:.2} s wall, {:.0} robot-steps/s, seed {}, final state hash {:016x}",
-            scenario.name,
-            sim.step_count(),
-            sim.time(),
-            elapsed,
-            robots * sim.step_count() as f64 / elapsed.max(1e-9),
-            scenario.seed,
-            sim.state_hash()
+    let was_interrupted = interrupted.swap(false, Ordering::SeqCst);
+    // Finalise the files whatever happened, so what was written stays readable.
+    let files = recorder.finish(sim, stepped.is_ok() && !was_interrupted);
+    stepped?;
+    let files = files?;
+    if was_interrupted {
+        eprintln!(
+            "interrupted at step {}; the recordings are finalised and hold every step so far",
+            sim.step_count()
         );
-        print!("{}", table::render(&summaries));
     }
     Ok(RunReport {
         steps: sim.step_count(),
         final_hash: sim.state_hash(),
-        summaries,
+        summaries: sim.summaries(),
+        files,
+        interrupted: was_interrupted,
     })
+}
+
+pub fn print_report(sim: &Simulation, report: &RunReport) {
+    let scenario = sim.scenario();
+    println!(
+        "{}: {} steps ({:.2} s simulated), seed {}, final state hash {:016x}",
+        scenario.name,
+        report.steps,
+        sim.time(),
+        scenario.seed,
+        report.final_hash
+    );
+    print!("{}", table::render(&report.summaries));
+    let files: Vec<PathBuf> = [&report.files.mcap, &report.files.rrd]
+        .into_iter()
+        .flatten()
+        .cloned()
+        .collect();
+    for f in files {
+        println!("wrote {}", f.display());
+    }
 }

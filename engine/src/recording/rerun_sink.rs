@@ -1,0 +1,476 @@
+//! The Rerun recorder: the viewing record of a run.
+//!
+//! Timelines `step` (sequence) and `sim_time` (duration) only; the wall-clock
+//! `log_time` is switched off and the recording id comes from the scenario and
+//! seed, so two runs of one seed compare equal with `rerun rrd compare`.
+//! Everything is logged from one background thread (Rerun's time cursor is
+//! per thread), a whole swarm per archetype per step; per-robot scalar series
+//! are buffered and sent as columns.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::thread::JoinHandle;
+
+use glam::{DVec2, Vec2};
+use rerun::{RecordingStream, RecordingStreamBuilder, TimeColumn};
+
+use super::frame::StepFrame;
+use super::scene::{self, SceneInfo};
+use crate::error::{EngineError, Result};
+use crate::geometry::ObstacleShape;
+use crate::hashing::{StableHasher, hash_str};
+
+/// Where the Rerun record goes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RerunTarget {
+    /// Write an `.rrd` file.
+    Save(PathBuf),
+    /// Start a viewer (the `rerun` binary on PATH) and stream to it.
+    Spawn,
+    /// Stream to a running viewer at this URL (`rerun+http://127.0.0.1:9876/proxy` by default).
+    Connect(String),
+}
+
+/// Per-robot scalar series are logged for at most this many robots; swarm aggregates always.
+pub const MAX_ROBOT_SERIES: usize = 64;
+/// Trails are re-sent every this many steps.
+const TRAIL_EVERY: u64 = 10;
+/// Longest trail kept per robot (older points are thinned out, never dropped at the start).
+const TRAIL_POINTS: usize = 512;
+/// Scalar columns are flushed after this many steps.
+const SERIES_BLOCK: usize = 256;
+
+const METRICS: [&str; 4] = ["distance_travelled", "clearance", "danger_index", "speed"];
+
+enum Message {
+    Frame(Arc<StepFrame>),
+    Finish,
+}
+
+pub struct RerunSink {
+    sender: Option<SyncSender<Message>>,
+    worker: Option<JoinHandle<Result<()>>>,
+}
+
+/// A stable recording id: the same scenario text and seed give the same id.
+pub fn recording_id(scenario_text: &str, seed: u64) -> String {
+    let h = StableHasher::new(seed).write_u64(hash_str(scenario_text)).finish();
+    format!("swarmsim-{h:016x}")
+}
+
+fn rerun_error(e: impl std::fmt::Display) -> EngineError {
+    EngineError::Recording(format!("rerun: {e}"))
+}
+
+impl RerunSink {
+    pub fn create(target: &RerunTarget, scene: Arc<SceneInfo>, recording_id: String, horizon: f64) -> Result<Self> {
+        let builder = RecordingStreamBuilder::new("swarmsim")
+            .recording_id(recording_id)
+            .batcher_config(rerun::log::ChunkBatcherConfig {
+                flush_tick: std::time::Duration::MAX,
+                flush_num_rows: 4096,
+                ..rerun::log::ChunkBatcherConfig::DEFAULT
+            });
+        let rec = match target {
+            RerunTarget::Save(path) => builder.save(path),
+            RerunTarget::Spawn => builder.spawn(),
+            RerunTarget::Connect(url) => builder.connect_grpc_opts(url.clone()),
+        }
+        .map_err(rerun_error)?;
+        rec.set_log_time_enabled(false);
+        let (sender, receiver) = sync_channel(32);
+        let worker = std::thread::Builder::new()
+            .name("rerun-writer".into())
+            .spawn(move || {
+                let result = Logger::new(rec.clone(), scene, horizon).run(receiver);
+                // Dropping the last handle writes the file's footer.
+                rec.disconnect();
+                result
+            })
+            .map_err(|e| EngineError::Recording(format!("cannot start the Rerun writer: {e}")))?;
+        Ok(Self {
+            sender: Some(sender),
+            worker: Some(worker),
+        })
+    }
+
+    pub fn write_frame(&mut self, frame: Arc<StepFrame>) -> Result<()> {
+        let delivered = self
+            .sender
+            .as_ref()
+            .is_some_and(|s| s.send(Message::Frame(frame)).is_ok());
+        if delivered {
+            Ok(())
+        } else {
+            self.join()
+                .and(Err(EngineError::Recording("the Rerun writer stopped".into())))
+        }
+    }
+
+    fn join(&mut self) -> Result<()> {
+        if let Some(sender) = self.sender.take() {
+            let _ = sender.send(Message::Finish);
+        }
+        match self.worker.take() {
+            Some(w) => w
+                .join()
+                .map_err(|_| EngineError::Recording("the Rerun writer panicked".into()))?,
+            None => Ok(()),
+        }
+    }
+
+    pub fn finish(mut self) -> Result<()> {
+        self.join()
+    }
+}
+
+impl Drop for RerunSink {
+    fn drop(&mut self) {
+        let _ = self.join();
+    }
+}
+
+fn v2(p: DVec2) -> Vec2 {
+    p.as_vec2()
+}
+
+fn ring(points: &[DVec2]) -> Vec<Vec2> {
+    let mut out: Vec<Vec2> = points.iter().map(|p| v2(*p)).collect();
+    if let Some(first) = out.first().copied() {
+        out.push(first);
+    }
+    out
+}
+
+struct Logger {
+    rec: RecordingStream,
+    scene: Arc<SceneInfo>,
+    horizon: f64,
+    trails: Vec<Vec<Vec2>>,
+    trail_stride: Vec<u64>,
+    steps: Vec<i64>,
+    times: Vec<f64>,
+    /// series[metric][robot] values for the current block.
+    series: Vec<Vec<Vec<f64>>>,
+    aggregates: Vec<(String, Vec<f64>)>,
+}
+
+impl Logger {
+    fn new(rec: RecordingStream, scene: Arc<SceneInfo>, horizon: f64) -> Self {
+        let n = scene.robots.len();
+        let per_robot = n.min(MAX_ROBOT_SERIES);
+        Self {
+            rec,
+            horizon,
+            trails: vec![Vec::new(); n],
+            trail_stride: vec![1; n],
+            steps: Vec::new(),
+            times: Vec::new(),
+            series: vec![vec![Vec::new(); per_robot]; METRICS.len()],
+            aggregates: [
+                "swarm/mean_speed",
+                "swarm/reached",
+                "swarm/collisions",
+                "swarm/min_clearance",
+            ]
+            .iter()
+            .map(|n| (n.to_string(), Vec::new()))
+            .collect(),
+            scene,
+        }
+    }
+
+    fn run(mut self, receiver: Receiver<Message>) -> Result<()> {
+        self.log_static()?;
+        for message in receiver {
+            match message {
+                Message::Frame(frame) => self.log_frame(&frame)?,
+                Message::Finish => break,
+            }
+        }
+        self.flush_series()?;
+        self.rec.flush_blocking().map_err(rerun_error)
+    }
+
+    fn log_static(&self) -> Result<()> {
+        let rec = &self.rec;
+        // Rerun's 2D views draw +y downwards; flip the world so it reads like a map.
+        rec.log_static("world", &rerun::Transform3D::from_scale((1.0, -1.0, 1.0)))
+            .map_err(rerun_error)?;
+        rec.log_static(
+            "world/arena",
+            &rerun::LineStrips2D::new([ring(&self.scene.arena_ring())])
+                .with_colors([scene::ARENA_COLOR])
+                .with_radii([0.02]),
+        )
+        .map_err(rerun_error)?;
+        let mut points = Vec::new();
+        let mut discs = (Vec::new(), Vec::new());
+        let mut outlines = Vec::new();
+        for shape in &self.scene.obstacles {
+            match shape {
+                ObstacleShape::Point(p) => points.push(v2(*p)),
+                ObstacleShape::Disc { centre, radius } => {
+                    discs.0.push(v2(*centre));
+                    discs.1.push(Vec2::splat(*radius as f32));
+                }
+                ObstacleShape::Polygon(r) => outlines.push(ring(r)),
+                ObstacleShape::Segment(a, b) => outlines.push(vec![v2(*a), v2(*b)]),
+            }
+        }
+        let gray = [scene::OBSTACLE_COLOR];
+        if !points.is_empty() {
+            rec.log_static(
+                "world/obstacles/points",
+                &rerun::Points2D::new(points).with_radii([0.05]).with_colors(gray),
+            )
+            .map_err(rerun_error)?;
+        }
+        if !discs.0.is_empty() {
+            rec.log_static(
+                "world/obstacles/discs",
+                &rerun::Ellipses2D::from_centers_and_half_sizes(discs.0, discs.1)
+                    .with_colors(gray)
+                    .with_line_radii([0.03]),
+            )
+            .map_err(rerun_error)?;
+        }
+        if !outlines.is_empty() {
+            rec.log_static(
+                "world/obstacles/shapes",
+                &rerun::LineStrips2D::new(outlines).with_colors(gray).with_radii([0.03]),
+            )
+            .map_err(rerun_error)?;
+        }
+        let goals: Vec<(Vec2, String)> = self
+            .scene
+            .robots
+            .iter()
+            .filter_map(|r| r.goal.map(|g| (v2(g), r.name.clone())))
+            .collect();
+        if !goals.is_empty() {
+            let labelled = goals.len() <= 50;
+            let mut g = rerun::Points2D::new(goals.iter().map(|(p, _)| *p))
+                .with_radii([0.06])
+                .with_colors([scene::GOAL_COLOR]);
+            if labelled {
+                g = g.with_labels(goals.iter().map(|(_, n)| format!("goal {n}")));
+            }
+            rec.log_static("world/goals", &g).map_err(rerun_error)?;
+        }
+        for (i, name) in METRICS.iter().enumerate() {
+            let _ = i;
+            rec.log_static(format!("metrics/{name}"), &rerun::SeriesLines::new())
+                .map_err(rerun_error)?;
+        }
+        Ok(())
+    }
+
+    fn log_frame(&mut self, frame: &StepFrame) -> Result<()> {
+        let rec = &self.rec;
+        rec.set_time_sequence("step", frame.step as i64);
+        rec.set_duration_secs("sim_time", frame.time);
+        let r = &frame.robots;
+        let n = r.len();
+        let mut outlines = Vec::with_capacity(n);
+        let mut colors = Vec::with_capacity(n);
+        let mut origins = Vec::with_capacity(n);
+        let mut vectors = Vec::with_capacity(n);
+        for k in 0..n {
+            let info = &self.scene.robots[r.id[k] as usize];
+            let p = DVec2::new(r.x[k], r.y[k]);
+            outlines.push(ring(&scene::outline(&info.footprint, p, r.heading[k])));
+            colors.push(SceneInfo::robot_color(frame, k));
+            origins.push(v2(p));
+            vectors.push(v2(DVec2::from_angle(r.heading[k])
+                * info.footprint.circumradius()
+                * 1.3));
+        }
+        rec.log(
+            "world/robots/bodies",
+            &rerun::LineStrips2D::new(outlines)
+                .with_colors(colors.clone())
+                .with_radii([0.02]),
+        )
+        .map_err(rerun_error)?;
+        rec.log(
+            "world/robots/headings",
+            &rerun::Arrows2D::from_vectors(vectors)
+                .with_origins(origins.clone())
+                .with_colors(colors),
+        )
+        .map_err(rerun_error)?;
+        if n <= 50 {
+            let labels = r.id.iter().map(|&id| self.scene.robots[id as usize].name.clone());
+            rec.log(
+                "world/robots/names",
+                &rerun::Points2D::new(origins.clone())
+                    .with_radii([0.01])
+                    .with_labels(labels),
+            )
+            .map_err(rerun_error)?;
+        }
+        self.log_trails(frame, &origins)?;
+        self.log_layers(frame)?;
+        for event in &frame.events {
+            let level = if event.kind == "collision" {
+                rerun::TextLogLevel::WARN
+            } else {
+                rerun::TextLogLevel::INFO
+            };
+            self.rec
+                .log("events", &rerun::TextLog::new(event.text.clone()).with_level(level))
+                .map_err(rerun_error)?;
+        }
+        self.buffer_series(frame)?;
+        Ok(())
+    }
+
+    fn log_trails(&mut self, frame: &StepFrame, positions: &[Vec2]) -> Result<()> {
+        for (k, &id) in frame.robots.id.iter().enumerate() {
+            let i = id as usize;
+            if frame.step % self.trail_stride[i] == 0 {
+                self.trails[i].push(positions[k]);
+                if self.trails[i].len() >= TRAIL_POINTS {
+                    // Thin to every other point and halve the sampling rate from now on.
+                    let thinned: Vec<Vec2> = self.trails[i].iter().step_by(2).copied().collect();
+                    self.trails[i] = thinned;
+                    self.trail_stride[i] *= 2;
+                }
+            }
+        }
+        if frame.step % TRAIL_EVERY == 0 || !frame.events.is_empty() {
+            let strips = frame.robots.id.iter().enumerate().map(|(k, &id)| {
+                let mut t = self.trails[id as usize].clone();
+                t.push(positions[k]);
+                t
+            });
+            self.rec
+                .log(
+                    "world/trails",
+                    &rerun::LineStrips2D::new(strips)
+                        .with_colors([[60u8, 140, 230, 110]])
+                        .with_radii([0.01]),
+                )
+                .map_err(rerun_error)?;
+        }
+        Ok(())
+    }
+
+    fn log_layers(&self, frame: &StepFrame) -> Result<()> {
+        for (name, layer) in &frame.layers.0 {
+            let base = format!("world/layers/{name}");
+            let (o, v, c): (Vec<Vec2>, Vec<Vec2>, Vec<[u8; 4]>) = layer
+                .arrows
+                .iter()
+                .map(|(o, v, c)| (v2(*o), v2(*v), *c))
+                .fold((vec![], vec![], vec![]), |mut acc, x| {
+                    acc.0.push(x.0);
+                    acc.1.push(x.1);
+                    acc.2.push(x.2);
+                    acc
+                });
+            self.rec
+                .log(
+                    format!("{base}/arrows"),
+                    &rerun::Arrows2D::from_vectors(v).with_origins(o).with_colors(c),
+                )
+                .map_err(rerun_error)?;
+            let strips = layer.strips.iter().map(|(p, closed, _)| {
+                if *closed {
+                    ring(p)
+                } else {
+                    p.iter().map(|x| v2(*x)).collect()
+                }
+            });
+            let colors = layer.strips.iter().map(|(_, _, c)| *c);
+            self.rec
+                .log(
+                    format!("{base}/lines"),
+                    &rerun::LineStrips2D::new(strips).with_colors(colors).with_radii([0.01]),
+                )
+                .map_err(rerun_error)?;
+            let points = rerun::Points2D::new(layer.points.iter().map(|(p, _, _)| v2(*p)))
+                .with_radii(layer.points.iter().map(|(_, r, _)| *r as f32))
+                .with_colors(layer.points.iter().map(|(_, _, c)| *c));
+            self.rec.log(format!("{base}/points"), &points).map_err(rerun_error)?;
+        }
+        Ok(())
+    }
+
+    fn buffer_series(&mut self, frame: &StepFrame) -> Result<()> {
+        let r = &frame.robots;
+        self.steps.push(frame.step as i64);
+        self.times.push(frame.time);
+        let clamp = |c: f64| if c.is_finite() { c } else { self.horizon };
+        for k in 0..r.len().min(MAX_ROBOT_SERIES) {
+            let values = [
+                r.path_length[k],
+                clamp(r.clearance[k]),
+                if r.min_clearance[k].is_finite() {
+                    1.0 / r.min_clearance[k].max(1e-6)
+                } else {
+                    0.0
+                },
+                r.v[k].abs(),
+            ];
+            for (m, value) in values.into_iter().enumerate() {
+                self.series[m][k].push(value);
+            }
+        }
+        let n = r.len().max(1) as f64;
+        let aggregates = [
+            r.v.iter().map(|v| v.abs()).sum::<f64>() / n,
+            r.reached.iter().filter(|x| **x).count() as f64,
+            r.collisions.iter().map(|c| f64::from(*c)).sum(),
+            r.clearance.iter().map(|c| clamp(*c)).fold(self.horizon, f64::min),
+        ];
+        for (slot, value) in self.aggregates.iter_mut().zip(aggregates) {
+            slot.1.push(value);
+        }
+        if self.steps.len() >= SERIES_BLOCK {
+            self.flush_series()?;
+        }
+        Ok(())
+    }
+
+    fn flush_series(&mut self) -> Result<()> {
+        if self.steps.is_empty() {
+            return Ok(());
+        }
+        let time_columns = || {
+            [
+                TimeColumn::new_sequence("step", self.steps.iter().copied()),
+                TimeColumn::new_duration_secs("sim_time", self.times.iter().copied()),
+            ]
+        };
+        for (m, metric) in METRICS.iter().enumerate() {
+            for (k, values) in self.series[m].iter_mut().enumerate() {
+                let path = format!("metrics/{metric}/{}", self.scene.robots[k].name);
+                let columns = rerun::Scalars::new(values.drain(..))
+                    .columns_of_unit_batches()
+                    .map_err(rerun_error)?;
+                self.rec
+                    .send_columns(path, time_columns(), columns)
+                    .map_err(rerun_error)?;
+            }
+        }
+        for (name, values) in &mut self.aggregates {
+            let columns = rerun::Scalars::new(values.drain(..))
+                .columns_of_unit_batches()
+                .map_err(rerun_error)?;
+            self.rec
+                .send_columns(format!("metrics/{name}"), time_columns(), columns)
+                .map_err(rerun_error)?;
+        }
+        self.steps.clear();
+        self.times.clear();
+        Ok(())
+    }
+}
+
+/// Default `.rrd` path beside an `.mcap`.
+pub fn rrd_beside(mcap: &Path) -> PathBuf {
+    mcap.with_extension("rrd")
+}

@@ -1,0 +1,274 @@
+//! What the recorders draw that does not change during a run (arena, obstacles,
+//! goals, bodies), and the shapes both recorders use.
+
+use glam::DVec2;
+
+use super::foxglove as fg;
+use super::frame::StepFrame;
+use crate::components::Footprint;
+use crate::geometry::{Aabb, ObstacleShape, rotate};
+use crate::scenario::Scenario;
+
+/// One robot's fixed facts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotInfo {
+    pub id: u32,
+    pub name: String,
+    pub footprint: Footprint,
+    pub goal: Option<DVec2>,
+}
+
+/// The static part of a scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneInfo {
+    pub name: String,
+    pub dt: f64,
+    pub arena: Aabb,
+    pub obstacles: Vec<ObstacleShape>,
+    /// `robots[id]`.
+    pub robots: Vec<RobotInfo>,
+}
+
+/// Colours, RGBA.
+pub const ROBOT_COLOR: [u8; 4] = [60, 140, 230, 255];
+pub const HALTED_COLOR: [u8; 4] = [220, 60, 50, 255];
+pub const REACHED_COLOR: [u8; 4] = [60, 180, 90, 255];
+pub const OBSTACLE_COLOR: [u8; 4] = [120, 120, 120, 255];
+pub const GOAL_COLOR: [u8; 4] = [250, 190, 40, 255];
+pub const ARENA_COLOR: [u8; 4] = [200, 200, 200, 255];
+
+impl SceneInfo {
+    pub fn from_scenario(s: &Scenario) -> Self {
+        Self {
+            name: s.name.clone(),
+            dt: s.dt,
+            arena: s.arena,
+            obstacles: s.obstacles.clone(),
+            robots: s
+                .robots
+                .iter()
+                .map(|r| RobotInfo {
+                    id: r.id,
+                    name: r.name.clone(),
+                    footprint: r.footprint,
+                    goal: r.goal.map(|g| g.position),
+                })
+                .collect(),
+        }
+    }
+
+    /// Visual channels at about 20 Hz of simulation time (the state channel keeps every step).
+    pub fn visual_every(&self) -> u64 {
+        ((0.05 / self.dt).round() as u64).max(1)
+    }
+
+    /// Colour of a robot in a frame: halted red, arrived green, else blue.
+    pub fn robot_color(frame: &StepFrame, k: usize) -> [u8; 4] {
+        if frame.robots.halted[k] {
+            HALTED_COLOR
+        } else if frame.robots.reached[k] {
+            REACHED_COLOR
+        } else {
+            ROBOT_COLOR
+        }
+    }
+
+    /// The arena edge as a closed ring.
+    pub fn arena_ring(&self) -> Vec<DVec2> {
+        let (a, b) = (self.arena.min, self.arena.max);
+        vec![a, DVec2::new(b.x, a.y), b, DVec2::new(a.x, b.y)]
+    }
+
+    fn static_entity(&self, time: fg::Time) -> fg::SceneEntity {
+        let mut e = fg::SceneEntity::new("static", time);
+        let z0 = fg::Pose::planar(0.0, 0.0, 0.0, 0.0);
+        let line = |points: &[DVec2], closed: bool, color: [u8; 4], thickness: f64| fg::Line {
+            kind: if closed { 1 } else { 0 },
+            pose: z0,
+            thickness,
+            scale_invariant: false,
+            points: points.iter().map(|p| fg::Vector3 { x: p.x, y: p.y, z: 0.0 }).collect(),
+            color: fg::Color::rgba(color),
+            colors: Vec::new(),
+            indices: Vec::new(),
+        };
+        e.lines.push(line(&self.arena_ring(), true, ARENA_COLOR, 0.03));
+        for shape in &self.obstacles {
+            match shape {
+                ObstacleShape::Point(p) => e.spheres.push(fg::Cube {
+                    pose: fg::Pose::planar(p.x, p.y, 0.0, 0.0),
+                    size: fg::Vector3 {
+                        x: 0.08,
+                        y: 0.08,
+                        z: 0.08,
+                    },
+                    color: fg::Color::rgba(OBSTACLE_COLOR),
+                }),
+                ObstacleShape::Disc { centre, radius } => e.cylinders.push(fg::Cylinder {
+                    pose: fg::Pose::planar(centre.x, centre.y, 0.15, 0.0),
+                    size: fg::Vector3 {
+                        x: 2.0 * radius,
+                        y: 2.0 * radius,
+                        z: 0.3,
+                    },
+                    bottom_scale: 1.0,
+                    top_scale: 1.0,
+                    color: fg::Color::rgba(OBSTACLE_COLOR),
+                }),
+                ObstacleShape::Polygon(ring) => e.lines.push(line(ring, true, OBSTACLE_COLOR, 0.05)),
+                ObstacleShape::Segment(a, b) => e.lines.push(line(&[*a, *b], false, OBSTACLE_COLOR, 0.05)),
+            }
+        }
+        for robot in &self.robots {
+            if let Some(g) = robot.goal {
+                e.spheres.push(fg::Cube {
+                    pose: fg::Pose::planar(g.x, g.y, 0.0, 0.0),
+                    size: fg::Vector3 {
+                        x: 0.12,
+                        y: 0.12,
+                        z: 0.02,
+                    },
+                    color: fg::Color::rgba(GOAL_COLOR),
+                });
+            }
+        }
+        e
+    }
+
+    /// The arena, obstacles and goals, sent once.
+    pub fn static_update(&self, time: fg::Time) -> fg::SceneUpdate {
+        fg::SceneUpdate {
+            deletions: Vec::new(),
+            entities: vec![self.static_entity(time)],
+        }
+    }
+
+    /// Robot bodies, headings and behaviour layers at one step.
+    pub fn dynamic_update(&self, frame: &StepFrame, time: fg::Time) -> fg::SceneUpdate {
+        let mut robots = fg::SceneEntity::new("robots", time);
+        let r = &frame.robots;
+        for k in 0..r.len() {
+            let info = &self.robots[r.id[k] as usize];
+            let color = fg::Color::rgba(Self::robot_color(frame, k));
+            let (x, y, h) = (r.x[k], r.y[k], r.heading[k]);
+            let reach = match info.footprint {
+                Footprint::Disc { radius } => {
+                    robots.cylinders.push(fg::Cylinder {
+                        pose: fg::Pose::planar(x, y, 0.1, h),
+                        size: fg::Vector3 {
+                            x: 2.0 * radius,
+                            y: 2.0 * radius,
+                            z: 0.2,
+                        },
+                        bottom_scale: 1.0,
+                        top_scale: 1.0,
+                        color,
+                    });
+                    radius
+                }
+                Footprint::Rect {
+                    front,
+                    back,
+                    half_width,
+                } => {
+                    let centre = DVec2::new(x, y) + rotate(DVec2::new(0.5 * (front - back), 0.0), h);
+                    robots.cubes.push(fg::Cube {
+                        pose: fg::Pose::planar(centre.x, centre.y, 0.1, h),
+                        size: fg::Vector3 {
+                            x: front + back,
+                            y: 2.0 * half_width,
+                            z: 0.2,
+                        },
+                        color,
+                    });
+                    front
+                }
+            };
+            robots.arrows.push(fg::Arrow {
+                pose: fg::Pose::planar(x, y, 0.22, h),
+                shaft_length: 0.7 * reach,
+                shaft_diameter: 0.04,
+                head_length: 0.3 * reach,
+                head_diameter: 0.1,
+                color: fg::Color::rgba([255, 255, 255, 255]),
+            });
+        }
+        let mut entities = vec![robots];
+        for (name, layer) in &frame.layers.0 {
+            let mut e = fg::SceneEntity::new(&format!("layers/{name}"), time);
+            for (origin, vector, color) in &layer.arrows {
+                let length = vector.length();
+                if length > 0.0 && length.is_finite() {
+                    e.arrows.push(fg::Arrow {
+                        pose: fg::Pose::planar(origin.x, origin.y, 0.25, vector.y.atan2(vector.x)),
+                        shaft_length: 0.8 * length,
+                        shaft_diameter: 0.02,
+                        head_length: 0.2 * length,
+                        head_diameter: 0.06,
+                        color: fg::Color::rgba(*color),
+                    });
+                }
+            }
+            for (points, closed, color) in &layer.strips {
+                e.lines.push(fg::Line {
+                    kind: if *closed { 1 } else { 0 },
+                    pose: fg::Pose::planar(0.0, 0.0, 0.02, 0.0),
+                    thickness: 0.02,
+                    scale_invariant: false,
+                    points: points.iter().map(|p| fg::Vector3 { x: p.x, y: p.y, z: 0.0 }).collect(),
+                    color: fg::Color::rgba(*color),
+                    colors: Vec::new(),
+                    indices: Vec::new(),
+                });
+            }
+            for (p, radius, color) in &layer.points {
+                e.spheres.push(fg::Cube {
+                    pose: fg::Pose::planar(p.x, p.y, 0.0, 0.0),
+                    size: fg::Vector3 {
+                        x: 2.0 * radius,
+                        y: 2.0 * radius,
+                        z: 2.0 * radius,
+                    },
+                    color: fg::Color::rgba(*color),
+                });
+            }
+            entities.push(e);
+        }
+        fg::SceneUpdate {
+            deletions: Vec::new(),
+            entities,
+        }
+    }
+
+    /// `world` -> `robot_<id>` for every robot.
+    pub fn transforms(&self, frame: &StepFrame, time: fg::Time) -> fg::FrameTransforms {
+        let r = &frame.robots;
+        fg::FrameTransforms {
+            transforms: (0..r.len())
+                .map(|k| {
+                    let pose = fg::Pose::planar(r.x[k], r.y[k], 0.0, r.heading[k]);
+                    fg::FrameTransform {
+                        timestamp: time,
+                        parent_frame_id: "world".into(),
+                        child_frame_id: format!("robot_{}", r.id[k]),
+                        translation: pose.position,
+                        rotation: pose.orientation,
+                    }
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A robot's outline in the world (a ring of points), for viewers without oriented shapes.
+pub fn outline(footprint: &Footprint, position: DVec2, heading: f64) -> Vec<DVec2> {
+    match footprint.corners(position, heading) {
+        Some(c) => c.to_vec(),
+        None => {
+            let r = footprint.circumradius();
+            (0..16)
+                .map(|i| position + r * DVec2::from_angle(std::f64::consts::TAU * i as f64 / 16.0))
+                .collect()
+        }
+    }
+}
