@@ -49,7 +49,7 @@ pub enum Verdict {
 }
 
 /// Steps `sim` alongside the recording's frames after `from_step`, comparing hashes.
-fn compare(sim: &mut Simulation, file: &RecordingFile, from_step: u64) -> Result<Verdict> {
+pub fn compare(sim: &mut Simulation, file: &RecordingFile, from_step: u64) -> Result<Verdict> {
     let mut checked = 0;
     let mut last = from_step;
     for frame in file.frames() {
@@ -130,17 +130,24 @@ pub fn resume(
             ..Default::default()
         },
     )?;
-    let keyframe = file
-        .keyframe_at_or_before(from_step)?
-        .ok_or_else(|| EngineError::BadRecording {
-            file: file.file().to_owned(),
-            reason: format!("no keyframe at or before step {from_step}"),
-        })?;
-    sim.restore(&keyframe)?;
+    // Step 0 is the scenario's own start; later steps start from the nearest keyframe.
+    let keyframe_step = match file.keyframe_at_or_before(from_step)? {
+        Some(keyframe) => {
+            sim.restore(&keyframe)?;
+            keyframe.step
+        }
+        None if from_step == 0 => 0,
+        None => {
+            return Err(EngineError::BadRecording {
+                file: file.file().to_owned(),
+                reason: format!("no keyframe at or before step {from_step}"),
+            });
+        }
+    };
     // From the keyframe to the requested step, the recording's hashes must be met exactly.
     for frame in file.frames() {
         let frame = frame?;
-        if frame.step <= keyframe.step || frame.step > from_step {
+        if frame.step <= keyframe_step || frame.step > from_step {
             continue;
         }
         sim.step();
@@ -164,9 +171,8 @@ pub fn resume(
     let report = run::drive(&mut sim, &config, quiet)?;
     if !quiet {
         println!(
-            "resumed {} from step {from_step} (keyframe at step {})",
-            file.file(),
-            keyframe.step
+            "resumed {} from step {from_step} (keyframe at step {keyframe_step})",
+            file.file()
         );
         run::print_report(&sim, &report);
         if let Some(continuation) = &report.files.mcap {

@@ -85,7 +85,11 @@ pub fn run(args: &RunArgs) -> Result<RunReport> {
 
 /// Steps `sim` to the end (or to Ctrl-C), recording every step.
 pub fn drive(sim: &mut Simulation, config: &RecordConfig, quiet: bool) -> Result<RunReport> {
-    let interrupted = interrupt_flag();
+    drive_until(sim, config, quiet, &interrupt_flag())
+}
+
+/// As [`drive`], stopping early (with finalised recordings) once `interrupted` is set.
+pub fn drive_until(sim: &mut Simulation, config: &RecordConfig, quiet: bool, interrupted: &AtomicBool) -> Result<RunReport> {
     let mut recorder = Recorder::start(sim, config)?;
     let bar = ProgressBar::with_draw_target(Some(sim.scenario().max_steps), ProgressDrawTarget::hidden());
     bar.set_style(

@@ -1,0 +1,228 @@
+#!/usr/bin/env python3
+"""Check the recordings swarmsim writes, independently of the Rust code.
+
+Runs `swarmsim run <scenario> --out WORKDIR -q` twice (into WORKDIR and
+WORKDIR/second), then:
+  * reads the MCAP with the `mcap` package and checks channels, metadata, the
+    scenario attachment and the content of /world/state, /world/keyframe, /scene;
+  * checks the .rrd with `rerun rrd verify`, and that the two runs' .rrd files
+    are equal under `rerun rrd compare`.
+Prints PASS/FAIL per check, then `N passed, M failed`; exits 1 on any failure.
+
+Usage: check_recordings.py --swarmsim target/release/swarmsim [WORKDIR]
+Needs: Python >= 3.11, mcap, cbor2, and rerun-sdk (for the `rerun` CLI).
+"""
+import argparse
+import contextlib
+import json
+import shutil
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import cbor2
+from mcap.reader import make_reader
+
+RESULTS = []  # one bool per check
+
+
+class CheckFailed(Exception):
+    pass
+
+
+def expect(cond, msg):
+    """Like assert, but survives `python -O`."""
+    if not cond:
+        raise CheckFailed(msg)
+
+
+@contextlib.contextmanager
+def check(name):
+    """Run the body as one named check; any exception makes it FAIL."""
+    try:
+        yield
+    except Exception as e:  # noqa: BLE001 - any error is a failed check
+        detail = str(e) if isinstance(e, CheckFailed) else f"{type(e).__name__}: {e}"
+        RESULTS.append(False)
+        print(f"FAIL  {name}: {detail}")
+    else:
+        RESULTS.append(True)
+        print(f"PASS  {name}")
+
+
+def run_swarmsim(swarmsim, scenario, out):
+    """Run one scenario into `out` and return the (mcap, rrd) paths it wrote."""
+    out.mkdir(parents=True, exist_ok=True)
+    stem = Path(scenario).stem
+    for stale in [*out.glob(f"{stem}_seed*.mcap"), *out.glob(f"{stem}_seed*.rrd")]:
+        stale.unlink()  # so the glob below only sees this run's files
+    proc = subprocess.run([swarmsim, "run", scenario, "--out", str(out), "-q"],
+                          capture_output=True, text=True)
+    expect(proc.returncode == 0, f"exit {proc.returncode}: {proc.stderr.strip()}")
+    mcaps = sorted(out.glob(f"{stem}_seed*.mcap"))
+    expect(len(mcaps) == 1, f"expected one {stem}_seed<seed>.mcap in {out}, got {mcaps}")
+    rrd = mcaps[0].with_suffix(".rrd")
+    expect(rrd.is_file(), f"missing {rrd}")
+    return mcaps[0], rrd
+
+
+def load_mcap(path):
+    """Read everything we check from an MCAP into plain Python data."""
+    with open(path, "rb") as f:
+        reader = make_reader(f)
+        summary = reader.get_summary()
+        channels = {}
+        for ch in summary.channels.values():
+            schema = summary.schemas.get(ch.schema_id)
+            channels[ch.topic] = (ch.message_encoding, schema and schema.name,
+                                  schema and schema.encoding)
+        metadata = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+        attachments = {a.name: a.data for a in reader.iter_attachments()}
+        messages = {}  # topic -> [(log_time, data)] in log-time order
+        for _, ch, msg in reader.iter_messages(log_time_order=True):
+            messages.setdefault(ch.topic, []).append((msg.log_time, msg.data))
+    return channels, metadata, attachments, messages
+
+
+def check_mcap(mcap_path):
+    with check("MCAP opens and its summary reads"):
+        channels, meta, attachments, messages = load_mcap(mcap_path)
+    if not RESULTS[-1]:
+        return
+
+    expected_channels = {
+        "/world/state": ("cbor", None, None),
+        "/world/keyframe": ("cbor", None, None),
+        "/scene": ("json", "foxglove.SceneUpdate", "jsonschema"),
+        "/tf": ("json", "foxglove.FrameTransforms", "jsonschema"),
+        "/events": ("json", "foxglove.Log", "jsonschema"),
+    }
+    for topic, want in expected_channels.items():
+        with check(f"channel {topic} is {want}"):
+            expect(topic in channels, f"missing; channels are {sorted(channels)}")
+            expect(channels[topic] == want, f"got {channels[topic]}")
+
+    run, result = meta.get("swarmsim.run", {}), meta.get("swarmsim.result", {})
+    with check("metadata swarmsim.run has seed, max_steps, dt, scenario_name, engine_version"):
+        missing = {"seed", "max_steps", "dt", "scenario_name", "engine_version"} - run.keys()
+        expect(not missing, f"missing keys {sorted(missing)} in {run}")
+        expect(mcap_path.name == f"{run['scenario_name']}_seed{run['seed']}.mcap",
+               f"file name {mcap_path.name} does not match {run}")
+    with check("metadata swarmsim.result is complete with steps and final_hash"):
+        expect(result.get("complete") == "true", f"complete={result.get('complete')!r}")
+        expect(result.get("steps", "").isdigit(), f"steps={result.get('steps')!r}")
+        expect(len(result.get("final_hash", "")) == 16, f"final_hash={result.get('final_hash')!r}")
+
+    with check("attachment scenario.toml parses and holds the scenario"):
+        expect("scenario.toml" in attachments, f"attachments are {sorted(attachments)}")
+        scenario = tomllib.loads(attachments["scenario.toml"].decode("utf-8"))
+        expect(scenario.get("name") == run.get("scenario_name"),
+               f"name {scenario.get('name')!r} != {run.get('scenario_name')!r}")
+        expect(float(scenario.get("dt", "nan")) == float(run["dt"]), "dt differs from metadata")
+        expect(scenario.get("robot_groups") or scenario.get("robots"), "no robots in scenario")
+
+    # --- /world/state -------------------------------------------------------
+    states = []
+    with check("every /world/state decodes to {step, time, hash, robots, events, layers}"):
+        for log_time, data in messages.get("/world/state", []):
+            s = cbor2.loads(data)
+            expect(isinstance(s, dict), f"not a map: {type(s)}")
+            missing = {"step", "time", "hash", "robots", "events", "layers"} - s.keys()
+            expect(not missing, f"step {s.get('step')}: missing {sorted(missing)}")
+            expect(isinstance(s["events"], list) and isinstance(s["layers"], dict),
+                   f"step {s['step']}: events/layers have the wrong type")
+            states.append((log_time, s))
+        expect(states, "no /world/state messages")
+    with check("robots is a dict of equal-length lists with id, x, y, heading, v, omega"):
+        for _, s in states:
+            robots = s["robots"]
+            missing = {"id", "x", "y", "heading", "v", "omega"} - robots.keys()
+            expect(not missing, f"step {s['step']}: missing {sorted(missing)}")
+            lengths = {k: len(v) for k, v in robots.items() if isinstance(v, list)}
+            expect(len(lengths) == len(robots), f"step {s['step']}: non-list columns")
+            expect(len(set(lengths.values())) == 1, f"step {s['step']}: lengths {lengths}")
+    with check("steps run 1..N consecutively with N == swarmsim.result steps"):
+        steps = [s["step"] for _, s in states]
+        gaps = [(i + 1, got) for i, got in enumerate(steps) if got != i + 1]
+        expect(not gaps, f"first (expected, got) step: {gaps[0] if gaps else None}")
+        expect(len(steps) == int(result["steps"]), f"N={len(steps)}, result steps={result['steps']}")
+    with check("log_time == round(step * dt * 1e9) for every state"):
+        dt = float(run["dt"])
+        bad = [(s["step"], t) for t, s in states if t != round(s["step"] * dt * 1e9)]
+        expect(not bad, f"{len(bad)} mismatches, first (step, log_time) {bad[:3]}")
+    with check("last state's hash (16 hex digits) == swarmsim.result final_hash"):
+        last_hash = f"{states[-1][1]['hash']:016x}"
+        expect(last_hash == result["final_hash"], f"{last_hash} != {result['final_hash']}")
+    with check("robots move between the first and last state"):
+        first, last = states[0][1]["robots"], states[-1][1]["robots"]
+        expect(first["x"] != last["x"] or first["y"] != last["y"], "x and y never changed")
+
+    with check("every /world/keyframe hash matches /world/state at its step"):
+        by_step = {s["step"]: s["hash"] for _, s in states}
+        keyframes = [cbor2.loads(d) for _, d in messages.get("/world/keyframe", [])]
+        expect(keyframes, "no keyframes")
+        for k in keyframes:
+            expect(by_step.get(k["step"]) == k["hash"],
+                   f"step {k['step']}: keyframe {k['hash']:016x}, state {by_step.get(k['step'])}")
+
+    # --- /scene ---------------------------------------------------------------
+    with check("every /scene message is JSON with entities{frame_id, id, timestamp{sec,nsec}}"):
+        scenes = messages.get("/scene", [])
+        expect(scenes, "no /scene messages")
+        for i, (_, data) in enumerate(scenes):
+            update = json.loads(data)
+            expect(isinstance(update.get("entities"), list), f"message {i}: no entities list")
+            for e in update["entities"]:
+                missing = {"frame_id", "id", "timestamp"} - e.keys()
+                expect(not missing, f"message {i}: entity missing {sorted(missing)}")
+                ts = e["timestamp"]
+                expect(isinstance(ts, dict) and {"sec", "nsec"} <= ts.keys(),
+                       f"message {i}: bad timestamp {ts}")
+
+
+def rerun_command(explicit):
+    """The `rerun` CLI: --rerun if given, else `rerun` on PATH, else `python -m rerun`."""
+    if explicit:
+        return [explicit]
+    found = shutil.which("rerun")
+    return [found] if found else [sys.executable, "-m", "rerun"]
+
+
+def check_rrd(rerun, rrd_a, rrd_b):
+    for rrd in (rrd_a, rrd_b):
+        with check(f"rerun rrd verify {rrd}"):
+            p = subprocess.run([*rerun, "rrd", "verify", str(rrd)], capture_output=True, text=True)
+            expect(p.returncode == 0, f"exit {p.returncode}: {(p.stdout + p.stderr).strip()}")
+    with check("rerun rrd compare: two identical runs give equal .rrd files"):
+        p = subprocess.run([*rerun, "rrd", "compare", str(rrd_a), str(rrd_b)],
+                           capture_output=True, text=True)
+        expect(p.returncode == 0, f"exit {p.returncode}; differences:\n{(p.stdout + p.stderr).strip()}")
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("workdir", nargs="?", default="recordings", type=Path,
+                    help="folder for the runs' recordings (default: recordings)")
+    ap.add_argument("--swarmsim", required=True, help="path of the swarmsim binary")
+    ap.add_argument("--scenario", default="showcase", help="scenario to run (default: showcase)")
+    ap.add_argument("--rerun", help="path of the rerun CLI (default: found automatically)")
+    args = ap.parse_args()
+
+    outputs = []
+    for out in (args.workdir, args.workdir / "second"):
+        with check(f"swarmsim run {args.scenario} --out {out} -q"):
+            outputs.append(run_swarmsim(args.swarmsim, args.scenario, out))
+    if outputs:
+        check_mcap(outputs[0][0])
+    if len(outputs) == 2:
+        check_rrd(rerun_command(args.rerun), outputs[0][1], outputs[1][1])
+
+    passed = sum(RESULTS)
+    failed = len(RESULTS) - passed
+    print(f"{passed} passed, {failed} failed")
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,192 @@
+//! Recordings: byte-identical MCAP on any thread count, read back with the
+//! mcap crate, replay and resume, interruption, and corrupt files.
+
+mod common;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::atomic::AtomicBool;
+
+use swarmsim::recordings::{Verdict, compare};
+use swarmsim::run::drive_until;
+use swarmsim_engine::recording::reader::RecordingFile;
+use swarmsim_engine::recording::{RecordConfig, RerunTarget};
+use swarmsim_engine::sim::{SimOptions, Simulation};
+
+fn temp_dir(name: &str) -> PathBuf {
+    let dir = std::env::temp_dir().join(format!("swarmsim-recording-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn mcap_only(path: &Path) -> RecordConfig {
+    RecordConfig { mcap: Some(path.to_owned()), rerun: None, keyframe_every: 25, resumed_from: None }
+}
+
+/// Runs `text` to the end with recording; returns the per-step hashes seen live.
+fn record(text: &str, config: &RecordConfig, threads: usize) -> Vec<u64> {
+    let scenario = common::parse(text);
+    let engine = common::engine();
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions { threads, ..Default::default() }).unwrap();
+    let mut recorder = swarmsim_engine::recording::Recorder::start(&mut sim, config).unwrap();
+    let mut hashes = Vec::new();
+    while !sim.is_finished() {
+        sim.step();
+        recorder.record(&mut sim).unwrap();
+        hashes.push(sim.state_hash());
+    }
+    recorder.finish(&mut sim, true).unwrap();
+    hashes
+}
+
+#[test]
+fn mcap_bytes_are_identical_on_one_and_four_threads() {
+    let dir = temp_dir("bytes");
+    let text = common::crowd(2500, 30);
+    let (a, b, c) = (dir.join("a.mcap"), dir.join("b.mcap"), dir.join("c.mcap"));
+    record(&text, &mcap_only(&a), 1);
+    record(&text, &mcap_only(&b), 4);
+    record(&text, &mcap_only(&c), 1);
+    let (a, b, c) = (std::fs::read(a).unwrap(), std::fs::read(b).unwrap(), std::fs::read(c).unwrap());
+    assert!(a.len() > 10_000);
+    assert!(a == c, "two single-thread runs wrote different bytes");
+    assert!(a == b, "1 and 4 threads wrote different bytes");
+}
+
+#[test]
+fn the_mcap_crate_reads_every_step_back() {
+    let dir = temp_dir("read");
+    let path = dir.join("run.mcap");
+    let text = common::crowd(60, 80);
+    let live = record(&text, &mcap_only(&path), 1);
+    let bytes = std::fs::read(&path).unwrap();
+    // Independent of our reader: the mcap crate's own summary and stream.
+    let summary = mcap::Summary::read(&bytes).unwrap().expect("summary");
+    let topics: std::collections::BTreeSet<String> = summary.channels.values().map(|c| c.topic.clone()).collect();
+    for topic in ["/world/state", "/world/keyframe", "/scene", "/tf", "/events"] {
+        assert!(topics.contains(topic), "missing channel {topic}");
+    }
+    let scene_schema = summary.channels.values().find(|c| c.topic == "/scene").unwrap().schema.clone().unwrap();
+    assert_eq!(scene_schema.name, "foxglove.SceneUpdate");
+    let mut steps = Vec::new();
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        let message = message.unwrap();
+        if message.channel.topic == "/world/state" {
+            let frame: swarmsim_engine::recording::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+            assert_eq!(message.log_time, (frame.step as f64 * 0.05 * 1e9).round() as u64);
+            assert_eq!(frame.robots.len(), 60);
+            assert_eq!(frame.hash, live[frame.step as usize - 1], "step {}", frame.step);
+            steps.push(frame.step);
+        }
+    }
+    assert_eq!(steps, (1..=80).collect::<Vec<u64>>());
+    let file = RecordingFile::open(&path).unwrap();
+    assert_eq!(file.scenario_text().unwrap(), text);
+    assert_eq!(file.run_number("seed").unwrap(), 11);
+    assert_eq!(file.result_metadata().unwrap().unwrap()["complete"], "true");
+}
+
+#[test]
+fn replay_matches_and_names_the_first_differing_step() {
+    let dir = temp_dir("replay");
+    let path = dir.join("run.mcap");
+    let text = common::crowd(40, 60);
+    record(&text, &mcap_only(&path), 1);
+    let file = RecordingFile::open(&path).unwrap();
+    let engine = common::engine();
+    let same = common::parse(&text);
+    let mut sim = Simulation::new(&engine, &same, SimOptions::default()).unwrap();
+    assert_eq!(compare(&mut sim, &file, 0).unwrap(), Verdict::Matches { steps: 60 });
+    // A scenario that drives differently diverges at its first step.
+    let other = common::parse(&text.replace("type = \"go_to_goal\"", "type = \"go_to_goal\", k_omega = 2.0"));
+    let mut sim = Simulation::new(&engine, &other, SimOptions::default()).unwrap();
+    assert!(matches!(compare(&mut sim, &file, 0).unwrap(), Verdict::Differs { step: 1, .. }));
+    assert_eq!(swarmsim::recordings::replay(&path, 2).unwrap(), Verdict::Matches { steps: 60 });
+}
+
+#[test]
+fn resume_continues_exactly_as_the_original() {
+    let dir = temp_dir("resume");
+    let path = dir.join("run.mcap");
+    let text = common::crowd(80, 120).replace("collision_response = \"block\"", "collision_response = \"stop\"");
+    let original = record(&text, &mcap_only(&path), 1);
+    let args = swarmsim::cli::RecordArgs {
+        rerun: swarmsim::cli::RerunMode::Off,
+        connect_url: String::new(),
+        no_mcap: false,
+        keyframe_every: 25,
+    };
+    for from in [0, 37, 50, 119] {
+        let out = dir.join(format!("from{from}"));
+        let report = swarmsim::recordings::resume(&path, from, &out, &args, 1, true).unwrap();
+        assert_eq!(report.final_hash, *original.last().unwrap(), "resume from {from}");
+        let continuation = RecordingFile::open(report.files.mcap.as_ref().unwrap()).unwrap();
+        let hashes: Vec<u64> = continuation.frames().map(|f| f.unwrap().hash).collect();
+        assert_eq!(hashes, original[from as usize..], "resume from {from}");
+    }
+}
+
+#[test]
+fn an_interrupted_run_leaves_a_finalised_readable_recording() {
+    let dir = temp_dir("interrupt");
+    let config = RecordConfig {
+        mcap: Some(dir.join("cut.mcap")),
+        rerun: Some(RerunTarget::Save(dir.join("cut.rrd"))),
+        keyframe_every: 100,
+        resumed_from: None,
+    };
+    let scenario = common::parse(&common::crowd(500, 1_000_000));
+    let engine = common::engine();
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let setter = stop.clone();
+    let timer = std::thread::spawn(move || {
+        std::thread::sleep(std::time::Duration::from_millis(300));
+        setter.store(true, std::sync::atomic::Ordering::SeqCst);
+    });
+    let report = drive_until(&mut sim, &config, true, &stop).unwrap();
+    timer.join().unwrap();
+    assert!(report.interrupted && report.steps > 0 && report.steps < 1_000_000);
+    let file = RecordingFile::open(&dir.join("cut.mcap")).unwrap();
+    let result = file.result_metadata().unwrap().unwrap();
+    assert_eq!(result["complete"], "false");
+    assert_eq!(result["steps"], report.steps.to_string());
+    assert_eq!(file.frames().count() as u64, report.steps);
+    assert!(std::fs::metadata(dir.join("cut.rrd")).unwrap().len() > 1000);
+}
+
+#[test]
+fn corrupt_and_truncated_recordings_give_errors_not_panics() {
+    let dir = temp_dir("corrupt");
+    let path = dir.join("good.mcap");
+    record(&common::crowd(30, 40), &mcap_only(&path), 1);
+    let good = std::fs::read(&path).unwrap();
+    let bad = dir.join("bad.mcap");
+    let try_all = |bytes: &[u8]| {
+        std::fs::write(&bad, bytes).unwrap();
+        let outcome = std::panic::catch_unwind(|| match RecordingFile::open(&bad) {
+            Err(e) => Err(e.to_string()),
+            Ok(file) => {
+                let frames: Result<Vec<_>, _> = file.frames().collect();
+                let text = file.scenario_text();
+                frames.map(|_| ()).and(text.map(|_| ())).map_err(|e| e.to_string())
+            }
+        });
+        outcome.expect("reading a damaged recording must not panic")
+    };
+    let mut rejected = 0;
+    for cut in (0..good.len()).step_by(997) {
+        if try_all(&good[..cut]).is_err() {
+            rejected += 1;
+        }
+    }
+    assert!(rejected > 0);
+    for (i, position) in (64..good.len()).step_by(good.len() / 25).enumerate() {
+        let mut flipped = good.clone();
+        flipped[position] ^= 0x5a ^ (i as u8);
+        let _ = try_all(&flipped);
+    }
+    let err = try_all(b"definitely not an mcap").unwrap_err();
+    assert!(err.contains("not an MCAP"), "{err}");
+}
