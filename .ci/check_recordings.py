@@ -22,6 +22,7 @@ import tomllib
 from pathlib import Path
 
 import cbor2
+from array import array
 from mcap.reader import make_reader
 
 RESULTS = []  # one bool per check
@@ -134,13 +135,16 @@ def check_mcap(mcap_path):
                    f"step {s['step']}: events/layers have the wrong type")
             states.append((log_time, s))
         expect(states, "no /world/state messages")
-    with check("robots is a dict of equal-length lists with id, x, y, heading, v, omega"):
+    # Columns are little-endian byte strings: f64 ('d'), u32 ('I') or one byte per bool ('B').
+    kinds = {"id": "I", "collisions": "I", "reached": "B", "halted": "B"}
+    with check("robots is a dict of equal-length little-endian columns with id, x, y, heading, v, omega"):
         for _, s in states:
             robots = s["robots"]
             missing = {"id", "x", "y", "heading", "v", "omega"} - robots.keys()
             expect(not missing, f"step {s['step']}: missing {sorted(missing)}")
-            lengths = {k: len(v) for k, v in robots.items() if isinstance(v, list)}
-            expect(len(lengths) == len(robots), f"step {s['step']}: non-list columns")
+            expect(all(isinstance(v, bytes) for v in robots.values()), f"step {s['step']}: non-bytes columns")
+            s["robots"] = {k: array(kinds.get(k, "d"), v) for k, v in robots.items()}
+            lengths = {k: len(v) for k, v in s["robots"].items()}
             expect(len(set(lengths.values())) == 1, f"step {s['step']}: lengths {lengths}")
     with check("steps run 1..N consecutively with N == swarmsim.result steps"):
         steps = [s["step"] for _, s in states]

@@ -21,14 +21,27 @@ fn temp_dir(name: &str) -> PathBuf {
 }
 
 fn mcap_only(path: &Path) -> RecordConfig {
-    RecordConfig { mcap: Some(path.to_owned()), rerun: None, keyframe_every: 25, resumed_from: None }
+    RecordConfig {
+        mcap: Some(path.to_owned()),
+        rerun: None,
+        keyframe_every: 25,
+        resumed_from: None,
+    }
 }
 
 /// Runs `text` to the end with recording; returns the per-step hashes seen live.
 fn record(text: &str, config: &RecordConfig, threads: usize) -> Vec<u64> {
     let scenario = common::parse(text);
     let engine = common::engine();
-    let mut sim = Simulation::new(&engine, &scenario, SimOptions { threads, ..Default::default() }).unwrap();
+    let mut sim = Simulation::new(
+        &engine,
+        &scenario,
+        SimOptions {
+            threads,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     let mut recorder = swarmsim_engine::recording::Recorder::start(&mut sim, config).unwrap();
     let mut hashes = Vec::new();
     while !sim.is_finished() {
@@ -48,7 +61,11 @@ fn mcap_bytes_are_identical_on_one_and_four_threads() {
     record(&text, &mcap_only(&a), 1);
     record(&text, &mcap_only(&b), 4);
     record(&text, &mcap_only(&c), 1);
-    let (a, b, c) = (std::fs::read(a).unwrap(), std::fs::read(b).unwrap(), std::fs::read(c).unwrap());
+    let (a, b, c) = (
+        std::fs::read(a).unwrap(),
+        std::fs::read(b).unwrap(),
+        std::fs::read(c).unwrap(),
+    );
     assert!(a.len() > 10_000);
     assert!(a == c, "two single-thread runs wrote different bytes");
     assert!(a == b, "1 and 4 threads wrote different bytes");
@@ -67,7 +84,14 @@ fn the_mcap_crate_reads_every_step_back() {
     for topic in ["/world/state", "/world/keyframe", "/scene", "/tf", "/events"] {
         assert!(topics.contains(topic), "missing channel {topic}");
     }
-    let scene_schema = summary.channels.values().find(|c| c.topic == "/scene").unwrap().schema.clone().unwrap();
+    let scene_schema = summary
+        .channels
+        .values()
+        .find(|c| c.topic == "/scene")
+        .unwrap()
+        .schema
+        .clone()
+        .unwrap();
     assert_eq!(scene_schema.name, "foxglove.SceneUpdate");
     let mut steps = Vec::new();
     for message in mcap::MessageStream::new(&bytes).unwrap() {
@@ -101,8 +125,14 @@ fn replay_matches_and_names_the_first_differing_step() {
     // A scenario that drives differently diverges at its first step.
     let other = common::parse(&text.replace("type = \"go_to_goal\"", "type = \"go_to_goal\", k_omega = 2.0"));
     let mut sim = Simulation::new(&engine, &other, SimOptions::default()).unwrap();
-    assert!(matches!(compare(&mut sim, &file, 0).unwrap(), Verdict::Differs { step: 1, .. }));
-    assert_eq!(swarmsim::recordings::replay(&path, 2).unwrap(), Verdict::Matches { steps: 60 });
+    assert!(matches!(
+        compare(&mut sim, &file, 0).unwrap(),
+        Verdict::Differs { step: 1, .. }
+    ));
+    assert_eq!(
+        swarmsim::recordings::replay(&path, 2).unwrap(),
+        Verdict::Matches { steps: 60 }
+    );
 }
 
 #[test]

@@ -4,6 +4,7 @@
 use std::time::Instant;
 
 use swarmsim_engine::Result;
+use swarmsim_engine::recording::{DEFAULT_KEYFRAME_EVERY, RecordConfig, Recorder, RerunTarget};
 use swarmsim_engine::scenario::Overrides;
 use swarmsim_engine::sim::{SimOptions, Simulation};
 
@@ -71,6 +72,9 @@ pub struct BenchResult {
     pub robots: u32,
     pub steps: u64,
     pub seconds: f64,
+    /// Sizes of the recordings written (0 when not recording).
+    pub mcap_bytes: u64,
+    pub rrd_bytes: u64,
 }
 
 impl BenchResult {
@@ -79,8 +83,16 @@ impl BenchResult {
     }
 }
 
-/// Runs `warmup` untimed steps, then times `steps` steps.
-pub fn measure(scene: &BenchScene, warmup: u64, steps: u64, threads: usize) -> Result<BenchResult> {
+/// Runs `warmup` untimed steps, then times `steps` steps. With `record`, every
+/// step also goes to an MCAP and an .rrd in that folder (the time includes
+/// finalising both files), and their sizes are reported.
+pub fn measure(
+    scene: &BenchScene,
+    warmup: u64,
+    steps: u64,
+    threads: usize,
+    record: Option<&std::path::Path>,
+) -> Result<BenchResult> {
     let engine = engine();
     let text = scene.scenario_text(warmup + steps);
     let scenario = engine.parse(&text, "bench", Overrides::default())?;
@@ -95,14 +107,34 @@ pub fn measure(scene: &BenchScene, warmup: u64, steps: u64, threads: usize) -> R
     for _ in 0..warmup {
         sim.step();
     }
+    let config = record.map(|dir| RecordConfig {
+        mcap: Some(dir.join("bench.mcap")),
+        rerun: Some(RerunTarget::Save(dir.join("bench.rrd"))),
+        keyframe_every: DEFAULT_KEYFRAME_EVERY,
+        resumed_from: None,
+    });
     let started = Instant::now();
+    let mut recorder = config.as_ref().map(|c| Recorder::start(&mut sim, c)).transpose()?;
     for _ in 0..steps {
         sim.step();
+        if let Some(r) = &mut recorder {
+            r.record(&mut sim)?;
+        }
     }
+    let files = recorder.map(|r| r.finish(&mut sim, true)).transpose()?;
+    let seconds = started.elapsed().as_secs_f64();
+    let size = |p: &Option<std::path::PathBuf>| {
+        p.as_ref()
+            .and_then(|p| std::fs::metadata(p).ok())
+            .map_or(0, |m| m.len())
+    };
+    let (mcap_bytes, rrd_bytes) = files.map_or((0, 0), |f| (size(&f.mcap), size(&f.rrd)));
     Ok(BenchResult {
         robots: scene.robots,
         steps,
-        seconds: started.elapsed().as_secs_f64(),
+        seconds,
+        mcap_bytes,
+        rrd_bytes,
     })
 }
 

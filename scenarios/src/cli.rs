@@ -83,6 +83,9 @@ pub struct BenchArgs {
     /// Worker threads.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
     pub threads: u64,
+    /// Also time each scene with MCAP and Rerun recording on, and report the overhead and sizes.
+    #[arg(long)]
+    pub record: bool,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -238,9 +241,20 @@ fn list() {
 
 fn bench(args: &BenchArgs) -> Result<()> {
     println!(
-        "{:>8}  {:>9}  {:>6}  {:>9}  {:>16}  (threads {}, {})",
-        "robots", "obstacles", "steps", "seconds", "robot-steps/s", args.threads, args.behaviour
+        "threads {}, behaviour {}, {} obstacles",
+        args.threads, args.behaviour, args.obstacles
     );
+    let mut header = format!(
+        "{:>8}  {:>6}  {:>9}  {:>14}",
+        "robots", "steps", "seconds", "robot-steps/s"
+    );
+    if args.record {
+        header += &format!(
+            "  {:>11}  {:>9}  {:>12}  {:>12}",
+            "rec seconds", "overhead", "mcap B/r-step", "rrd B/r-step"
+        );
+    }
+    println!("{header}");
     for &robots in &args.robots {
         let scene = BenchScene {
             robots,
@@ -248,15 +262,30 @@ fn bench(args: &BenchArgs) -> Result<()> {
             behaviour: args.behaviour.clone(),
         };
         let steps = args.steps.unwrap_or_else(|| default_steps(robots));
-        let r = measure(&scene, args.warmup, steps, args.threads as usize)?;
-        println!(
-            "{:>8}  {:>9}  {:>6}  {:>9.3}  {:>16.0}",
+        let plain = measure(&scene, args.warmup, steps, args.threads as usize, None)?;
+        let mut line = format!(
+            "{:>8}  {:>6}  {:>9.3}  {:>14.0}",
             robots,
-            args.obstacles,
-            r.steps,
-            r.seconds,
-            r.robot_steps_per_second()
+            plain.steps,
+            plain.seconds,
+            plain.robot_steps_per_second()
         );
+        if args.record {
+            let dir = std::env::temp_dir().join(format!("swarmsim-bench-{}", std::process::id()));
+            std::fs::create_dir_all(&dir).map_err(|e| swarmsim_engine::EngineError::Recording(e.to_string()))?;
+            let recorded = measure(&scene, args.warmup, steps, args.threads as usize, Some(&dir));
+            let _ = std::fs::remove_dir_all(&dir);
+            let recorded = recorded?;
+            let robot_steps = f64::from(robots) * steps as f64;
+            line += &format!(
+                "  {:>11.3}  {:>8.2}x  {:>12.1}  {:>12.1}",
+                recorded.seconds,
+                recorded.seconds / plain.seconds,
+                recorded.mcap_bytes as f64 / robot_steps,
+                recorded.rrd_bytes as f64 / robot_steps
+            );
+        }
+        println!("{line}");
     }
     Ok(())
 }

@@ -89,7 +89,12 @@ pub fn drive(sim: &mut Simulation, config: &RecordConfig, quiet: bool) -> Result
 }
 
 /// As [`drive`], stopping early (with finalised recordings) once `interrupted` is set.
-pub fn drive_until(sim: &mut Simulation, config: &RecordConfig, quiet: bool, interrupted: &AtomicBool) -> Result<RunReport> {
+pub fn drive_until(
+    sim: &mut Simulation,
+    config: &RecordConfig,
+    quiet: bool,
+    interrupted: &AtomicBool,
+) -> Result<RunReport> {
     let mut recorder = Recorder::start(sim, config)?;
     let bar = ProgressBar::with_draw_target(Some(sim.scenario().max_steps), ProgressDrawTarget::hidden());
     bar.set_style(

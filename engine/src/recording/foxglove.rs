@@ -64,13 +64,25 @@ pub struct Pose {
 
 impl Pose {
     pub fn planar(x: f64, y: f64, z: f64, heading: f64) -> Self {
+        let (s, c) = (finite(heading) / 2.0).sin_cos();
         Self {
-            position: Vector3 {
-                x: finite(x),
-                y: finite(y),
-                z,
+            position: Vector3::planar(x, y, z),
+            orientation: Quaternion {
+                x: 0.0,
+                y: 0.0,
+                z: visual(s),
+                w: visual(c),
             },
-            orientation: Quaternion::yaw(finite(heading)),
+        }
+    }
+}
+
+impl Vector3 {
+    pub fn planar(x: f64, y: f64, z: f64) -> Self {
+        Self {
+            x: visual(x),
+            y: visual(y),
+            z: visual(z),
         }
     }
 }
@@ -78,6 +90,12 @@ impl Pose {
 /// JSON has no NaN or infinity; an unfinished value is drawn at 0.
 fn finite(x: f64) -> f64 {
     if x.is_finite() { x } else { 0.0 }
+}
+
+/// Pictures need no more than 0.1 mm: rounding keeps the JSON short and quick
+/// to write (the `/world/state` channel keeps every value exact).
+pub fn visual(x: f64) -> f64 {
+    (finite(x) * 1e4).round() / 1e4
 }
 
 #[derive(Serialize, Clone, Copy, Debug, PartialEq)]
@@ -90,7 +108,7 @@ pub struct Color {
 
 impl Color {
     pub fn rgba(c: [u8; 4]) -> Self {
-        let f = |v: u8| f64::from(v) / 255.0;
+        let f = |v: u8| (f64::from(v) / 255.0 * 1000.0).round() / 1000.0;
         Self {
             r: f(c[0]),
             g: f(c[1]),

@@ -13,24 +13,106 @@ use crate::schedule::SimClock;
 use crate::state_hash::StateHash;
 
 /// Per-robot columns, all of one length, in ascending robot id.
+///
+/// In CBOR every column is a byte string of little-endian values (`f64`,
+/// `u32`, or one byte per `bool`): bit-exact, written in one copy, and read in
+/// Python with `array("d", column)` or `numpy.frombuffer(column, "<f8")`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RobotColumns {
+    #[serde(with = "le::u32s")]
     pub id: Vec<u32>,
+    #[serde(with = "le::f64s")]
     pub x: Vec<f64>,
+    #[serde(with = "le::f64s")]
     pub y: Vec<f64>,
+    #[serde(with = "le::f64s")]
     pub heading: Vec<f64>,
+    #[serde(with = "le::f64s")]
     pub v: Vec<f64>,
+    #[serde(with = "le::f64s")]
     pub omega: Vec<f64>,
+    #[serde(with = "le::f64s")]
     pub command_v: Vec<f64>,
+    #[serde(with = "le::f64s")]
     pub command_omega: Vec<f64>,
+    #[serde(with = "le::f64s")]
     pub path_length: Vec<f64>,
+    #[serde(with = "le::f64s")]
     pub distance_to_goal: Vec<f64>,
     /// Current clearance to obstacles (infinite beyond the proximity horizon).
+    #[serde(with = "le::f64s")]
     pub clearance: Vec<f64>,
+    #[serde(with = "le::f64s")]
     pub min_clearance: Vec<f64>,
+    #[serde(with = "le::u32s")]
     pub collisions: Vec<u32>,
+    #[serde(with = "le::bools")]
     pub reached: Vec<bool>,
+    #[serde(with = "le::bools")]
     pub halted: Vec<bool>,
+}
+
+/// Columns as little-endian byte strings.
+mod le {
+    use serde::de::{Deserializer, Error, Visitor};
+    use serde::ser::Serializer;
+
+    struct Bytes;
+
+    impl<'de> Visitor<'de> for Bytes {
+        type Value = Vec<u8>;
+
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a byte string")
+        }
+
+        fn visit_bytes<E: Error>(self, v: &[u8]) -> Result<Vec<u8>, E> {
+            Ok(v.to_vec())
+        }
+
+        fn visit_byte_buf<E: Error>(self, v: Vec<u8>) -> Result<Vec<u8>, E> {
+            Ok(v)
+        }
+    }
+
+    fn bytes<'de, D: Deserializer<'de>>(d: D, width: usize) -> Result<Vec<u8>, D::Error> {
+        let b = d.deserialize_byte_buf(Bytes)?;
+        if b.len() % width != 0 {
+            return Err(D::Error::custom(format!(
+                "column of {} bytes is not a whole number of {width}-byte values",
+                b.len()
+            )));
+        }
+        Ok(b)
+    }
+
+    macro_rules! column {
+        ($module:ident, $t:ty, $width:expr, $to:expr, $from:expr) => {
+            pub mod $module {
+                use super::*;
+
+                pub fn serialize<S: Serializer>(values: &[$t], s: S) -> Result<S::Ok, S::Error> {
+                    let mut out = Vec::with_capacity(values.len() * $width);
+                    for v in values {
+                        out.extend_from_slice(&$to(*v));
+                    }
+                    s.serialize_bytes(&out)
+                }
+
+                pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<$t>, D::Error> {
+                    Ok(bytes(d, $width)?.chunks_exact($width).map(|c| $from(c)).collect())
+                }
+            }
+        };
+    }
+
+    column!(f64s, f64, 8, f64::to_le_bytes, |c: &[u8]| f64::from_le_bytes(
+        c.try_into().expect("8 bytes")
+    ));
+    column!(u32s, u32, 4, u32::to_le_bytes, |c: &[u8]| u32::from_le_bytes(
+        c.try_into().expect("4 bytes")
+    ));
+    column!(bools, bool, 1, |b: bool| [u8::from(b)], |c: &[u8]| c[0] != 0);
 }
 
 impl RobotColumns {

@@ -109,6 +109,8 @@ impl McapSink {
         let options = WriteOptions::new()
             .compression(Some(Compression::Zstd))
             .compression_threads(0)
+            // zstd level 1: twice the speed of the default for a few per cent more bytes.
+            .compression_level(1)
             .chunk_size(Some(1 << 20))
             .library(concat!("swarmsim/", env!("CARGO_PKG_VERSION")));
         let mut writer = options

@@ -35,9 +35,9 @@ pub enum RerunTarget {
 /// Per-robot scalar series are logged for at most this many robots; swarm aggregates always.
 pub const MAX_ROBOT_SERIES: usize = 64;
 /// Trails are re-sent every this many steps.
-const TRAIL_EVERY: u64 = 10;
+const TRAIL_EVERY: u64 = 20;
 /// Longest trail kept per robot (older points are thinned out, never dropped at the start).
-const TRAIL_POINTS: usize = 512;
+const TRAIL_POINTS: usize = 128;
 /// Scalar columns are flushed after this many steps.
 const SERIES_BLOCK: usize = 256;
 
@@ -67,6 +67,11 @@ impl RerunSink {
     pub fn create(target: &RerunTarget, scene: Arc<SceneInfo>, recording_id: String, horizon: f64) -> Result<Self> {
         let builder = RecordingStreamBuilder::new("swarmsim")
             .recording_id(recording_id)
+            // A fixed start time keeps the properties chunk the same on every run.
+            .recording_name(scene.name.clone())
+            .send_properties(true)
+            .recording_started(0_i64)
+            .with_blueprint(default_blueprint())
             .batcher_config(rerun::log::ChunkBatcherConfig {
                 flush_tick: std::time::Duration::MAX,
                 flush_num_rows: 4096,
@@ -129,6 +134,34 @@ impl Drop for RerunSink {
     fn drop(&mut self) {
         let _ = self.join();
     }
+}
+
+/// The layout a recording opens with: the world large on the left (rooted at
+/// `/` so the y-up flip on `world` applies), plots and the event log on the
+/// right, and the time cursor following the newest step.
+fn default_blueprint() -> rerun::blueprint::Blueprint {
+    use rerun::blueprint::{Blueprint, Horizontal, Spatial2DView, TextLogView, TimePanel, TimeSeriesView, Vertical};
+    let plots = Vertical::new([
+        TimeSeriesView::new("swarm").with_origin("/metrics/swarm").into(),
+        TimeSeriesView::new("clearance (m)")
+            .with_origin("/metrics/clearance")
+            .into(),
+        TimeSeriesView::new("speed (m/s)").with_origin("/metrics/speed").into(),
+        TextLogView::new("events").with_origin("/events").into(),
+    ]);
+    let root = Horizontal::new([
+        Spatial2DView::new("world")
+            .with_origin("/")
+            .with_contents(["/world/**"])
+            .into(),
+        plots.into(),
+    ])
+    .with_column_shares([2.5, 1.0]);
+    Blueprint::new(root).with_auto_views(false).with_time_panel(
+        TimePanel::new()
+            .with_timeline("step")
+            .with_play_state(rerun::blueprint::components::PlayState::Following),
+    )
 }
 
 fn v2(p: DVec2) -> Vec2 {
@@ -273,24 +306,44 @@ impl Logger {
         rec.set_duration_secs("sim_time", frame.time);
         let r = &frame.robots;
         let n = r.len();
-        let mut outlines = Vec::with_capacity(n);
-        let mut colors = Vec::with_capacity(n);
+        // Discs as ellipses (centre and size), rectangles as closed outlines.
+        let mut discs = (Vec::new(), Vec::new(), Vec::new());
+        let mut outlines = (Vec::new(), Vec::new());
         let mut origins = Vec::with_capacity(n);
         let mut vectors = Vec::with_capacity(n);
+        let mut colors = Vec::with_capacity(n);
         for k in 0..n {
             let info = &self.scene.robots[r.id[k] as usize];
             let p = DVec2::new(r.x[k], r.y[k]);
-            outlines.push(ring(&scene::outline(&info.footprint, p, r.heading[k])));
-            colors.push(SceneInfo::robot_color(frame, k));
+            let color = SceneInfo::robot_color(frame, k);
+            match info.footprint {
+                crate::components::Footprint::Disc { radius } => {
+                    discs.0.push(v2(p));
+                    discs.1.push(Vec2::splat(radius as f32));
+                    discs.2.push(color);
+                }
+                footprint => {
+                    outlines.0.push(ring(&scene::outline(&footprint, p, r.heading[k])));
+                    outlines.1.push(color);
+                }
+            }
             origins.push(v2(p));
             vectors.push(v2(DVec2::from_angle(r.heading[k])
                 * info.footprint.circumradius()
                 * 1.3));
+            colors.push(color);
         }
         rec.log(
+            "world/robots/discs",
+            &rerun::Ellipses2D::from_centers_and_half_sizes(discs.0, discs.1)
+                .with_colors(discs.2)
+                .with_line_radii([0.02]),
+        )
+        .map_err(rerun_error)?;
+        rec.log(
             "world/robots/bodies",
-            &rerun::LineStrips2D::new(outlines)
-                .with_colors(colors.clone())
+            &rerun::LineStrips2D::new(outlines.0)
+                .with_colors(outlines.1)
                 .with_radii([0.02]),
         )
         .map_err(rerun_error)?;
@@ -301,7 +354,7 @@ impl Logger {
                 .with_colors(colors),
         )
         .map_err(rerun_error)?;
-        if n <= 50 {
+        if n <= 20 {
             let labels = r.id.iter().map(|&id| self.scene.robots[id as usize].name.clone());
             rec.log(
                 "world/robots/names",

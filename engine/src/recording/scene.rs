@@ -57,9 +57,12 @@ impl SceneInfo {
         }
     }
 
-    /// Visual channels at about 20 Hz of simulation time (the state channel keeps every step).
+    /// Steps between pictures on the Foxglove channels: 10 Hz of simulation
+    /// time for up to 200 robots, then fewer, so a big swarm's JSON stays at
+    /// about 2,000 robot poses per simulated second. The state channel keeps every step.
     pub fn visual_every(&self) -> u64 {
-        ((0.05 / self.dt).round() as u64).max(1)
+        let hz = (2000.0 / self.robots.len().max(1) as f64).min(10.0);
+        ((1.0 / hz / self.dt).round() as u64).max(1)
     }
 
     /// Colour of a robot in a frame: halted red, arrived green, else blue.
@@ -87,7 +90,7 @@ impl SceneInfo {
             pose: z0,
             thickness,
             scale_invariant: false,
-            points: points.iter().map(|p| fg::Vector3 { x: p.x, y: p.y, z: 0.0 }).collect(),
+            points: points.iter().map(|p| fg::Vector3::planar(p.x, p.y, 0.0)).collect(),
             color: fg::Color::rgba(color),
             colors: Vec::new(),
             indices: Vec::new(),
@@ -146,6 +149,16 @@ impl SceneInfo {
     /// Robot bodies, headings and behaviour layers at one step.
     pub fn dynamic_update(&self, frame: &StepFrame, time: fg::Time) -> fg::SceneUpdate {
         let mut robots = fg::SceneEntity::new("robots", time);
+        let mut headings = fg::Line {
+            kind: 2,
+            pose: fg::Pose::planar(0.0, 0.0, 0.0, 0.0),
+            thickness: 0.03,
+            scale_invariant: false,
+            points: Vec::with_capacity(2 * frame.robots.len()),
+            color: fg::Color::rgba([255, 255, 255, 255]),
+            colors: Vec::new(),
+            indices: Vec::new(),
+        };
         let r = &frame.robots;
         for k in 0..r.len() {
             let info = &self.robots[r.id[k] as usize];
@@ -184,15 +197,12 @@ impl SceneInfo {
                     front
                 }
             };
-            robots.arrows.push(fg::Arrow {
-                pose: fg::Pose::planar(x, y, 0.22, h),
-                shaft_length: 0.7 * reach,
-                shaft_diameter: 0.04,
-                head_length: 0.3 * reach,
-                head_diameter: 0.1,
-                color: fg::Color::rgba([255, 255, 255, 255]),
-            });
+            // Headings as one line list for the whole swarm: a tick from the centre forwards.
+            let tip = DVec2::new(x, y) + DVec2::from_angle(h) * (1.3 * reach);
+            headings.points.push(fg::Vector3::planar(x, y, 0.22));
+            headings.points.push(fg::Vector3::planar(tip.x, tip.y, 0.22));
         }
+        robots.lines.push(headings);
         let mut entities = vec![robots];
         for (name, layer) in &frame.layers.0 {
             let mut e = fg::SceneEntity::new(&format!("layers/{name}"), time);
@@ -215,7 +225,7 @@ impl SceneInfo {
                     pose: fg::Pose::planar(0.0, 0.0, 0.02, 0.0),
                     thickness: 0.02,
                     scale_invariant: false,
-                    points: points.iter().map(|p| fg::Vector3 { x: p.x, y: p.y, z: 0.0 }).collect(),
+                    points: points.iter().map(|p| fg::Vector3::planar(p.x, p.y, 0.0)).collect(),
                     color: fg::Color::rgba(*color),
                     colors: Vec::new(),
                     indices: Vec::new(),
