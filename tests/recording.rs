@@ -171,7 +171,12 @@ fn an_interrupted_run_leaves_a_finalised_readable_recording() {
     let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).unwrap();
     let stop = Arc::new(AtomicBool::new(false));
     let setter = stop.clone();
+    let partial = dir.join("cut.mcap.partial");
     let timer = std::thread::spawn(move || {
+        // Stop once the run is well under way, however loaded the machine is.
+        while !partial.exists() {
+            std::thread::sleep(std::time::Duration::from_millis(10));
+        }
         std::thread::sleep(std::time::Duration::from_millis(300));
         setter.store(true, std::sync::atomic::Ordering::SeqCst);
     });
@@ -212,7 +217,7 @@ fn corrupt_and_truncated_recordings_give_errors_not_panics() {
         }
     }
     assert!(rejected > 0);
-    for (i, position) in (64..good.len()).step_by(good.len() / 25).enumerate() {
+    for (i, position) in (64..good.len()).step_by((good.len() / 400).max(1)).enumerate() {
         let mut flipped = good.clone();
         flipped[position] ^= 0x5a ^ (i as u8);
         let _ = try_all(&flipped);
