@@ -33,15 +33,7 @@ fn mcap_only(path: &Path) -> RecordConfig {
 fn record(text: &str, config: &RecordConfig, threads: usize) -> Vec<u64> {
     let scenario = common::parse(text);
     let engine = common::engine();
-    let mut sim = Simulation::new(
-        &engine,
-        &scenario,
-        SimOptions {
-            threads,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads)).unwrap();
     let mut recorder = swarmsim_engine::recording::Recorder::start(&mut sim, config).unwrap();
     let mut hashes = Vec::new();
     while !sim.is_finished() {

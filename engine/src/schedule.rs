@@ -26,17 +26,6 @@ pub enum Phase {
     Record,
 }
 
-impl Phase {
-    pub const ALL: [Phase; 6] = [
-        Phase::Sense,
-        Phase::Decide,
-        Phase::Act,
-        Phase::Integrate,
-        Phase::Measure,
-        Phase::Record,
-    ];
-}
-
 /// Simulation time. `step` counts completed steps; during a schedule run it is
 /// the number of the step being computed (1-based), so `time()` is the time at
 /// the end of that step. Time is always `step x dt`: there is no wall clock in a run.

@@ -126,6 +126,16 @@ pub struct SimOptions {
     pub spawn_order: SpawnOrder,
 }
 
+impl SimOptions {
+    /// Default options on `threads` worker threads.
+    pub fn with_threads(threads: usize) -> Self {
+        Self {
+            threads,
+            ..Self::default()
+        }
+    }
+}
+
 impl Default for SimOptions {
     fn default() -> Self {
         Self {

@@ -96,14 +96,7 @@ pub fn measure(
     let engine = engine();
     let text = scene.scenario_text(warmup + steps);
     let scenario = engine.parse(&text, "bench", Overrides::default())?;
-    let mut sim = Simulation::new(
-        &engine,
-        &scenario,
-        SimOptions {
-            threads,
-            ..Default::default()
-        },
-    )?;
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads))?;
     for _ in 0..warmup {
         sim.step();
     }

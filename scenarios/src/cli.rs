@@ -143,10 +143,7 @@ pub struct RecordArgs {
 
 impl RunArgs {
     pub fn sim_options(&self) -> swarmsim_engine::sim::SimOptions {
-        swarmsim_engine::sim::SimOptions {
-            threads: self.threads as usize,
-            ..Default::default()
-        }
+        swarmsim_engine::sim::SimOptions::with_threads(self.threads as usize)
     }
 
     pub fn overrides(&self) -> Overrides {

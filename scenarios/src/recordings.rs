@@ -81,14 +81,7 @@ pub fn compare(sim: &mut Simulation, file: &RecordingFile, from_step: u64) -> Re
 pub fn replay(path: &Path, threads: usize) -> Result<Verdict> {
     let file = RecordingFile::open(path)?;
     let scenario = recorded_scenario(&file)?;
-    let mut sim = Simulation::new(
-        &engine(),
-        &scenario,
-        SimOptions {
-            threads,
-            ..Default::default()
-        },
-    )?;
+    let mut sim = Simulation::new(&engine(), &scenario, SimOptions::with_threads(threads))?;
     let verdict = compare(&mut sim, &file, 0)?;
     match verdict {
         Verdict::Matches { steps } => println!("{}: replay matches the recording at all {steps} steps", file.file()),
@@ -122,14 +115,7 @@ pub fn resume(
     let file = RecordingFile::open(path)?;
     let scenario = recorded_scenario(&file)?;
     let engine = engine();
-    let mut sim = Simulation::new(
-        &engine,
-        &scenario,
-        SimOptions {
-            threads,
-            ..Default::default()
-        },
-    )?;
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads))?;
     // Step 0 is the scenario's own start; later steps start from the nearest keyframe.
     let keyframe_step = match file.keyframe_at_or_before(from_step)? {
         Some(keyframe) => {

@@ -233,6 +233,11 @@ impl Channels {
     }
 }
 
+/// Foxglove messages are plain structs of numbers and strings: serialising cannot fail.
+fn to_json(value: &impl serde::Serialize) -> Vec<u8> {
+    serde_json::to_vec(value).expect("Foxglove messages serialise to JSON")
+}
+
 fn write_loop(
     mut w: Writer<BufWriter<File>>,
     ch: Channels,
@@ -268,27 +273,15 @@ fn write_loop(
                 put(&mut w, ch.state, time, &buffer).map_err(err)?;
                 if !wrote_static {
                     let update = scene.static_update(fg::Time::from_nanos(time));
-                    put(
-                        &mut w,
-                        ch.scene,
-                        time,
-                        &serde_json::to_vec(&update).expect("scene is JSON"),
-                    )
-                    .map_err(err)?;
+                    put(&mut w, ch.scene, time, &to_json(&update)).map_err(err)?;
                     wrote_static = true;
                 }
                 let visual = frame.step % visual_every == 0 || !frame.events.is_empty();
                 if visual {
                     let update = scene.dynamic_update(&frame, fg::Time::from_nanos(time));
-                    put(
-                        &mut w,
-                        ch.scene,
-                        time,
-                        &serde_json::to_vec(&update).expect("scene is JSON"),
-                    )
-                    .map_err(err)?;
+                    put(&mut w, ch.scene, time, &to_json(&update)).map_err(err)?;
                     let tf = scene.transforms(&frame, fg::Time::from_nanos(time));
-                    put(&mut w, ch.tf, time, &serde_json::to_vec(&tf).expect("tf is JSON")).map_err(err)?;
+                    put(&mut w, ch.tf, time, &to_json(&tf)).map_err(err)?;
                 }
                 for event in &frame.events {
                     let level = if event.kind == "collision" { 3 } else { 2 };
@@ -300,7 +293,7 @@ fn write_loop(
                         file: String::new(),
                         line: 0,
                     };
-                    put(&mut w, ch.events, time, &serde_json::to_vec(&log).expect("log is JSON")).map_err(err)?;
+                    put(&mut w, ch.events, time, &to_json(&log)).map_err(err)?;
                 }
             }
             Message::Keyframe(keyframe) => {

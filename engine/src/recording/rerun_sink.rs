@@ -276,24 +276,15 @@ impl Logger {
             )
             .map_err(rerun_error)?;
         }
-        let goals: Vec<(Vec2, String)> = self
-            .scene
-            .robots
-            .iter()
-            .filter_map(|r| r.goal.map(|g| (v2(g), r.name.clone())))
-            .collect();
+        // Goals are unlabelled: a robot's name label sits on its goal once it arrives.
+        let goals: Vec<Vec2> = self.scene.robots.iter().filter_map(|r| r.goal.map(v2)).collect();
         if !goals.is_empty() {
-            let labelled = goals.len() <= 50;
-            let mut g = rerun::Points2D::new(goals.iter().map(|(p, _)| *p))
+            let g = rerun::Points2D::new(goals)
                 .with_radii([0.06])
                 .with_colors([scene::GOAL_COLOR]);
-            if labelled {
-                g = g.with_labels(goals.iter().map(|(_, n)| format!("goal {n}")));
-            }
             rec.log_static("world/goals", &g).map_err(rerun_error)?;
         }
-        for (i, name) in METRICS.iter().enumerate() {
-            let _ = i;
+        for name in METRICS {
             rec.log_static(format!("metrics/{name}"), &rerun::SeriesLines::new())
                 .map_err(rerun_error)?;
         }
