@@ -82,7 +82,7 @@ pub fn detect_contacts(
         std::mem::swap(&mut contacts.previous, &mut contacts.current);
         contacts.current.clear();
         let mut clearance = f64::INFINITY;
-        obstacles.for_each_near(Aabb::around(pose.position, radius + horizon), |obstacle, shape| {
+        obstacles.for_each_within(pose.position, radius + horizon, |obstacle, shape| {
             let d = shape.distance_to_body(body, pose.position, pose.heading);
             if d <= 0.0 {
                 contacts.current.push(ContactWith::Obstacle(obstacle));

@@ -2,8 +2,8 @@
 //!
 //! `std`'s hashers are not guaranteed stable across releases, and a recording
 //! must hash the same on every build, so the mixing function is written out:
-//! word-at-a-time with the SplitMix64 finaliser, fast enough to hash every
-//! robot every step.
+//! a multiply-rotate per word and the SplitMix64 finaliser at the end, fast
+//! enough to hash every robot every step.
 
 /// SplitMix64's finaliser: a bijective avalanche on 64 bits.
 pub const fn mix64(mut z: u64) -> u64 {
@@ -21,8 +21,9 @@ impl StableHasher {
         Self(mix64(seed ^ 0x9e37_79b9_7f4a_7c15))
     }
 
+    /// One multiply and rotate per word (the avalanche happens once, in `finish`).
     pub fn write_u64(&mut self, word: u64) -> &mut Self {
-        self.0 = mix64(self.0.rotate_left(23) ^ word.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+        self.0 = (self.0 ^ word).wrapping_mul(0x9e37_79b9_7f4a_7c15).rotate_left(29);
         self
     }
 
@@ -59,7 +60,7 @@ mod tests {
         // Pinned so an accidental change to the mixing (which would break every
         // stored recording's hashes) fails here first.
         // The value was computed independently (a Python transcription of the same mixing).
-        assert_eq!(StableHasher::new(1).write_u64(2).finish(), 0x1eea_1db1_87e9_d00d);
+        assert_eq!(StableHasher::new(1).write_u64(2).finish(), 0x5da0_c650_36ff_167a);
     }
 
     #[test]

@@ -21,6 +21,9 @@ pub struct Arena {
 pub struct ObstacleIndex {
     pub shapes: Vec<ObstacleShape>,
     grid: UniformGrid,
+    /// Every obstacle listed in each cell within `reach` of its box, so a
+    /// query within `reach` reads one cell and needs no de-duplication.
+    reach_grid: Option<(UniformGrid, f64)>,
 }
 
 impl ObstacleIndex {
@@ -37,7 +40,30 @@ impl ObstacleIndex {
         }
         let mut grid = UniformGrid::new(bounds, cell);
         grid.rebuild(shapes.iter().map(ObstacleShape::aabb));
-        Self { shapes, grid }
+        Self {
+            shapes,
+            grid,
+            reach_grid: None,
+        }
+    }
+
+    /// Prepares one-cell queries for everything within `reach` of a point.
+    pub fn with_reach(mut self, reach: f64) -> Self {
+        let bounds = self.grid.bounds().expanded(reach);
+        let mut grid = UniformGrid::new(bounds, (2.0 * reach).max(0.5));
+        grid.rebuild(self.shapes.iter().map(|s| s.aabb().expanded(reach)));
+        self.reach_grid = Some((grid, reach));
+        self
+    }
+
+    /// Calls `f(id, shape)` for each obstacle whose box may lie within `reach` of `p`.
+    pub fn for_each_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(ObstacleId, &ObstacleShape)) {
+        match &self.reach_grid {
+            Some((grid, prepared)) if reach <= *prepared => {
+                grid.for_each_at(p, |i| f(ObstacleId(i), &self.shapes[i as usize]));
+            }
+            _ => self.for_each_near(Aabb::around(p, reach), f),
+        }
     }
 
     /// Calls `f(id, shape)` for each obstacle whose box overlaps `query`.
@@ -148,4 +174,41 @@ pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &Robot
         radius: body.0.circumradius(),
         halted,
     }));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn one_cell_reach_queries_find_everything_within_reach() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let arena = Aabb {
+            min: DVec2::ZERO,
+            max: DVec2::splat(30.0),
+        };
+        let shapes: Vec<ObstacleShape> = (0..300)
+            .map(|_| ObstacleShape::Disc {
+                centre: DVec2::new(rng.random_range(0.0..30.0), rng.random_range(0.0..30.0)),
+                radius: rng.random_range(0.05..1.5),
+            })
+            .collect();
+        let index = ObstacleIndex::new(&arena, shapes.clone()).with_reach(1.2);
+        for _ in 0..500 {
+            let p = DVec2::new(rng.random_range(-1.0..31.0), rng.random_range(-1.0..31.0));
+            let reach = rng.random_range(0.0..1.2);
+            let mut found = Vec::new();
+            index.for_each_within(p, reach, |id, _| found.push(id.0));
+            for (i, s) in shapes.iter().enumerate() {
+                if s.distance_to_point(p) <= reach {
+                    assert!(found.contains(&(i as u32)), "missed obstacle {i} at {p}");
+                }
+            }
+            let mut unique = found.clone();
+            unique.sort();
+            unique.dedup();
+            assert_eq!(unique.len(), found.len());
+        }
+    }
 }

@@ -167,7 +167,10 @@ impl Simulation {
             bounds: scenario.arena,
             walls: scenario.arena_walls,
         });
-        world.insert_resource(ObstacleIndex::new(&scenario.arena, scenario.obstacles.clone()));
+        world.insert_resource(
+            ObstacleIndex::new(&scenario.arena, scenario.obstacles.clone())
+                .with_reach(scenario.max_robot_radius() + scenario.proximity_horizon),
+        );
         world.insert_resource(RobotIndex::new(
             &scenario.arena,
             scenario.robots.len(),

@@ -124,6 +124,20 @@ impl UniformGrid {
         &self.entries[self.starts[c] as usize..self.starts[c + 1] as usize]
     }
 
+    /// The area the grid covers (positions outside are clamped into its edge cells).
+    pub fn bounds(&self) -> Aabb {
+        Aabb {
+            min: self.origin,
+            max: self.origin + DVec2::new(self.nx as f64, self.ny as f64) * self.cell,
+        }
+    }
+
+    /// Calls `f` for every item listed in the cell containing `p`.
+    pub fn for_each_at(&self, p: DVec2, f: impl FnMut(u32)) {
+        let (cx, cy) = self.cell_of(p);
+        self.cell_items(cx, cy).iter().copied().for_each(f);
+    }
+
     /// Calls `f` once for every item whose box may overlap `query`.
     pub fn for_each_in(&self, query: Aabb, mut f: impl FnMut(u32)) {
         let q = self.range_of(&query);
