@@ -8,9 +8,10 @@ use std::sync::Arc;
 
 use swarmsim_engine::plugin::SimPlugin;
 
+pub mod f2;
 pub mod go_to_goal;
 
 /// Every behaviour this crate ships, for [`swarmsim_engine::sim::Engine::new`].
 pub fn all_plugins() -> Vec<Arc<dyn SimPlugin>> {
-    vec![Arc::new(go_to_goal::GoToGoalPlugin)]
+    vec![Arc::new(go_to_goal::GoToGoalPlugin), Arc::new(f2::F2Plugin)]
 }

@@ -1,0 +1,198 @@
+use swarmsim_engine::prelude::*;
+
+use super::field::Field;
+use super::{F2, F2Forces};
+
+pub struct F2Plugin;
+
+impl SimPlugin for F2Plugin {
+    fn build(&self, sim: &mut SimBuilder<'_>) {
+        sim.world.init_resource::<F2Fields>();
+        sim.behaviour::<F2>()
+            .add_systems(Phase::Sense, shape_f2_fields)
+            .add_systems(Phase::Act, (steer_by_f2, draw_f2_layers).chain());
+    }
+}
+
+/// Every F2 robot's field this step, by robot id, and the largest reach.
+#[derive(Resource, Default, Debug)]
+pub struct F2Fields {
+    pub by_id: Vec<Option<Field>>,
+    pub max_reach: f64,
+}
+
+/// Shapes each robot's field from its speed, size and priority.
+pub fn shape_f2_fields(
+    mut fields: ResMut<F2Fields>,
+    robots: Query<(&RobotId, &F2, &Pose, &Twist, &Body, &KinematicLimits, &Priority)>,
+) {
+    let fields = &mut *fields;
+    fields.by_id.iter_mut().for_each(|f| *f = None);
+    fields.max_reach = 0.0;
+    for (id, f2, pose, twist, body, limits, priority) in &robots {
+        let i = id.0 as usize;
+        if i >= fields.by_id.len() {
+            fields.by_id.resize(i + 1, None);
+        }
+        let field = Field {
+            position: pose.position,
+            heading: pose.heading,
+            scale: f2.k * priority.0 * body.0.circumradius(),
+            er: (twist.v.abs() / (f2.c * limits.v_max)).min(0.95),
+            rho0: f2.rho0,
+            rest_field: f2.rest_field,
+            p: f2.p,
+            fmax: f2.fmax,
+        };
+        fields.max_reach = fields.max_reach.max(field.reach());
+        fields.by_id[i] = Some(field);
+    }
+}
+
+/// Sums attraction and repulsions and turns the resultant into a command.
+#[allow(clippy::too_many_arguments)]
+pub fn steer_by_f2(
+    fields: Res<F2Fields>,
+    obstacles: Res<ObstacleIndex>,
+    others: Res<RobotIndex>,
+    layers: Res<LayersWanted>,
+    goals: Query<&Goal>,
+    mut robots: Query<(
+        &RobotId,
+        &F2,
+        &Pose,
+        &Twist,
+        &Body,
+        &KinematicLimits,
+        Option<&GoalRef>,
+        &mut VelocityCommand,
+        &mut F2Forces,
+    )>,
+) {
+    let keep_detail = layers.0;
+    let mut items: Vec<_> = robots.iter_mut().collect();
+    for_each_item(
+        &mut items,
+        |(id, f2, pose, twist, body, limits, goal, command, forces)| {
+            let Some(own) = fields.by_id.get(id.0 as usize).copied().flatten() else {
+                return;
+            };
+            let body = &body.0;
+            let radius = body.circumradius();
+            let forces = &mut **forces;
+            forces.repulsions.clear();
+            let goal = goal.and_then(|g| goals.get(g.0).ok());
+            let to_goal = goal.map_or(DVec2::ZERO, |g| g.position - pose.position);
+            let mut repulsion = DVec2::ZERO;
+            let mut push = |from: DVec2, magnitude: f64, swirl: f64, forces: &mut F2Forces| {
+                let away = (pose.position - from).normalize_or_zero();
+                if magnitude > 0.0 && away != DVec2::ZERO {
+                    // The sideways part turns towards the goal's side of the obstacle.
+                    let side = if away.perp_dot(to_goal) < 0.0 { -1.0 } else { 1.0 };
+                    let force = (away + away.perp() * (side * swirl)) * magnitude;
+                    repulsion += force;
+                    if keep_detail {
+                        forces.repulsions.push((from, force));
+                    }
+                }
+            };
+            // Obstacles inside the robot's own field.
+            let reach = own.reach();
+            obstacles.for_each_near(
+                swarmsim_engine::geometry::Aabb::around(pose.position, radius + reach),
+                |_, shape| {
+                    let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
+                    let d = body.distance_to_point(pose.position, pose.heading, point);
+                    push(point, own.push(d, own.bearing_of(point)), f2.swirl, forces);
+                },
+            );
+            // Other robots: the stronger of the robot's own field seeing them and their field pushing it.
+            others.for_each_near(
+                pose.position,
+                radius + others.max_radius() + fields.max_reach,
+                |other| {
+                    if other.id == **id {
+                        return;
+                    }
+                    let d = body.distance_to_body(
+                        pose.position,
+                        pose.heading,
+                        &other.body,
+                        other.pose.position,
+                        other.pose.heading,
+                    );
+                    let mine = own.push(d, own.bearing_of(other.pose.position));
+                    let theirs = fields
+                        .by_id
+                        .get(other.id.0 as usize)
+                        .copied()
+                        .flatten()
+                        .map_or(0.0, |f| f.push(d, f.bearing_of(pose.position)));
+                    // Robots move, so they get no swirl: priorities settle who gives way.
+                    push(other.pose.position, mine.max(theirs), 0.0, forces);
+                },
+            );
+            let Some(goal) = goal else {
+                **command = VelocityCommand::default();
+                return;
+            };
+            let distance = to_goal.length();
+            let attraction = to_goal.normalize_or_zero() * f2.q;
+            let resultant = attraction + repulsion;
+            forces.attraction = attraction;
+            forces.resultant = resultant;
+            if distance <= goal.tolerance {
+                **command = VelocityCommand::default();
+                return;
+            }
+            let mut error = wrap_angle(resultant.y.atan2(resultant.x) - pose.heading);
+            // With the target almost dead behind, keep turning the way the robot
+            // already turns: otherwise the error flips sign at +-pi every step and
+            // the robot spins in place.
+            if error.abs() > 0.9 * std::f64::consts::PI && twist.omega != 0.0 {
+                error = error.abs().copysign(twist.omega);
+            }
+            let crowding = f2.q / (f2.q + repulsion.length());
+            let approach = (distance / f2.slow_radius).min(1.0);
+            **command = VelocityCommand {
+                v: limits.v_max * error.cos().max(0.0) * crowding * approach,
+                omega: f2.k_omega * error,
+            };
+        },
+    );
+}
+
+/// Arrows for attraction (green), each repulsion (red) and the resultant (white),
+/// and the field's outline, when a recorder wants pictures.
+pub fn draw_f2_layers(
+    wanted: Res<LayersWanted>,
+    fields: Res<F2Fields>,
+    mut layers: ResMut<VisualLayers>,
+    robots: Query<(&RobotId, &Pose, &Body, &F2Forces)>,
+) {
+    if !wanted.0 {
+        return;
+    }
+    let mut rows: Vec<_> = robots.iter().collect();
+    rows.sort_by_key(|r| *r.0);
+    // Arrows are drawn at 0.2 m per unit of force, capped so contact forces stay on screen.
+    let scale = |f: DVec2| f.clamp_length_max(15.0) * 0.2;
+    for (id, pose, body, forces) in rows {
+        let p = pose.position;
+        layers.arrow("f2/attraction", p, scale(forces.attraction), [60, 200, 90, 255]);
+        for (_, force) in &forces.repulsions {
+            layers.arrow("f2/repulsion", p, scale(*force), [230, 70, 60, 255]);
+        }
+        layers.arrow("f2/resultant", p, scale(forces.resultant), [255, 255, 255, 255]);
+        if let Some(field) = fields.by_id.get(id.0 as usize).copied().flatten() {
+            let r = body.0.circumradius();
+            let outline: Vec<DVec2> = (0..36)
+                .map(|k| {
+                    let bearing = std::f64::consts::TAU * k as f64 / 36.0;
+                    p + DVec2::from_angle(pose.heading + bearing) * (r + field.dmax(bearing))
+                })
+                .collect();
+            layers.strip("f2/field", outline, true, [250, 190, 40, 160]);
+        }
+    }
+}

@@ -1,0 +1,87 @@
+//! The F2 acceptance cases from report 000 (../shared/SPEC.md, "Seed cases")
+//! and the multi-robot F2 scenes, run from the shipped scenario files.
+
+mod common;
+
+use swarmsim_engine::scenario::Overrides;
+use swarmsim_engine::sim::{RobotSummary, SimOptions, Simulation};
+
+fn run_shipped(name: &str) -> Vec<RobotSummary> {
+    let engine = common::engine();
+    let path = swarmsim::catalogue::resolve(name).expect("shipped scenario");
+    let scenario = engine
+        .load(&path, Overrides::default())
+        .unwrap_or_else(|e| panic!("{name}: {e}"));
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).unwrap();
+    while !sim.is_finished() {
+        sim.step();
+    }
+    sim.summaries()
+}
+
+fn assert_all_arrive_cleanly(name: &str, max_ratio: Option<f64>) {
+    let rows = run_shipped(name);
+    assert!(!rows.is_empty());
+    for r in &rows {
+        let m = &r.measures;
+        assert!(
+            m.reached,
+            "{name}: {} did not reach its goal ({:.2} m short)",
+            r.name, m.distance_to_goal
+        );
+        assert_eq!(m.collisions, 0, "{name}: {} collided", r.name);
+        if let Some(max) = max_ratio {
+            assert!(
+                m.path_ratio() <= max,
+                "{name}: {} path ratio {:.3} > {max}",
+                r.name,
+                m.path_ratio()
+            );
+        }
+    }
+}
+
+#[test]
+fn seed_cases_reach_their_goals_without_collision_and_nearly_straight() {
+    for case in [
+        "seed_case_1",
+        "seed_case_2",
+        "seed_case_2_figure",
+        "seed_case_3",
+        "seed_case_3_figure",
+    ] {
+        assert_all_arrive_cleanly(case, Some(1.15));
+    }
+}
+
+#[test]
+fn seed_case_4_both_robots_arrive() {
+    let rows = run_shipped("seed_case_4");
+    assert_eq!(rows.len(), 2);
+    assert_all_arrive_cleanly("seed_case_4", Some(1.15));
+}
+
+#[test]
+fn twenty_robot_circle_swap_arrives_without_collision() {
+    let rows = run_shipped("circle_swap_20");
+    assert_eq!(rows.len(), 20);
+    assert_all_arrive_cleanly("circle_swap_20", None);
+}
+
+#[test]
+fn head_on_swap_and_showcase_arrive() {
+    assert_all_arrive_cleanly("head_on_swap", None);
+    assert_all_arrive_cleanly("showcase", None);
+}
+
+#[test]
+fn every_shipped_scenario_validates() {
+    let engine = common::engine();
+    let files = swarmsim::catalogue::shipped();
+    assert!(files.len() >= 9);
+    for path in files {
+        engine
+            .load(&path, Overrides::default())
+            .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    }
+}
