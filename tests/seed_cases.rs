@@ -85,3 +85,31 @@ fn every_shipped_scenario_validates() {
             .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     }
 }
+
+fn run_text(text: &str) -> Vec<RobotSummary> {
+    let engine = common::engine();
+    let scenario = common::parse(text);
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).unwrap();
+    while !sim.is_finished() {
+        sim.step();
+    }
+    sim.summaries()
+}
+
+#[test]
+fn u_trap_stalls_the_plain_field_and_the_escape_gets_out() {
+    let path = swarmsim::catalogue::resolve("u_trap").unwrap();
+    let text = std::fs::read_to_string(path).unwrap();
+    let plain = run_text(&text.replace("escape = true", "escape = false"));
+    let m = &plain[0].measures;
+    assert!(!m.reached, "the plain potential field should stall in the U");
+    // Stalled at the U's back wall (x = 6, goal at x = 10): about 4.5 m short.
+    assert!(m.distance_to_goal > 4.0 && m.distance_to_goal < 5.0, "{m:?}");
+    let escaped = run_text(&text);
+    assert!(
+        escaped[0].measures.reached,
+        "the escape should get out: {:?}",
+        escaped[0].measures
+    );
+    assert_eq!(escaped[0].measures.collisions, 0);
+}

@@ -10,8 +10,13 @@ use swarmsim_engine::plugin::SimPlugin;
 
 pub mod f2;
 pub mod go_to_goal;
+pub mod potential_field;
 
 /// Every behaviour this crate ships, for [`swarmsim_engine::sim::Engine::new`].
 pub fn all_plugins() -> Vec<Arc<dyn SimPlugin>> {
-    vec![Arc::new(go_to_goal::GoToGoalPlugin), Arc::new(f2::F2Plugin)]
+    vec![
+        Arc::new(go_to_goal::GoToGoalPlugin),
+        Arc::new(f2::F2Plugin),
+        Arc::new(potential_field::PotentialFieldPlugin),
+    ]
 }

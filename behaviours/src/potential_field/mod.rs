@@ -1,0 +1,120 @@
+//! `potential_field`: the classic artificial potential field (report 001, section I).
+//!
+//! Attraction from V = k_a r (constant magnitude k_a towards the goal) and
+//! repulsion from V = k_r / r, F = k_r (p - o) / |p - o|^3, from every
+//! obstacle point and robot within the influence radius. Such fields have
+//! local minima (a U-shaped trap stalls a robot for good), so progress is
+//! watched: when the distance to the goal shrinks by less than `stall_progress`
+//! over `stall_window` steps, the robot backs out for `escape_steps` on a seeded
+//! random heading 100 to 160 degrees off the goal direction (to a random side),
+//! then descends the field again. Each switch is an event.
+
+mod plugin;
+#[cfg(test)]
+mod tests;
+
+use serde::{Deserialize, Serialize};
+use swarmsim_engine::prelude::*;
+use swarmsim_engine::rng::ChaCha8Rng;
+
+pub use plugin::{PotentialFieldPlugin, field_force};
+
+#[derive(Component, Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PotentialField {
+    /// Attraction magnitude.
+    pub k_a: f64,
+    /// Repulsion gain (force k_r / r^2 at distance r).
+    pub k_r: f64,
+    /// Obstacles farther than this from the robot's centre do not repel, m.
+    pub influence: f64,
+    pub k_omega: f64,
+    pub slow_radius: f64,
+    /// Whether to escape local minima with a random walk.
+    pub escape: bool,
+    pub stall_window: u32,
+    pub stall_progress: f64,
+    pub escape_steps: u32,
+}
+
+impl Default for PotentialField {
+    fn default() -> Self {
+        Self {
+            k_a: 1.0,
+            k_r: 0.3,
+            influence: 1.2,
+            k_omega: 4.0,
+            slow_radius: 0.5,
+            escape: true,
+            stall_window: 60,
+            stall_progress: 0.1,
+            escape_steps: 150,
+        }
+    }
+}
+
+impl Behaviour for PotentialField {
+    const NAME: &'static str = "potential_field";
+    const SUMMARY: &'static str =
+        "classic attractive/repulsive potential field, with seeded random escape from local minima";
+
+    fn validate(&self) -> Result<(), ParamError> {
+        let positive = [
+            ("k_a", self.k_a),
+            ("k_r", self.k_r),
+            ("influence", self.influence),
+            ("k_omega", self.k_omega),
+            ("slow_radius", self.slow_radius),
+            ("stall_progress", self.stall_progress),
+        ];
+        for (field, value) in positive {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ParamError::field(
+                    field,
+                    format!("must be a finite number above 0, got {value}"),
+                ));
+            }
+        }
+        if self.stall_window == 0 || self.escape_steps == 0 {
+            return Err(ParamError::field(
+                "stall_window",
+                "stall_window and escape_steps must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+
+    fn spawn(&self, robot: &mut EntityWorldMut<'_>) {
+        robot.insert((*self, EscapeState::default()));
+    }
+}
+
+/// Whether the robot descends the field or escapes a local minimum.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Mode {
+    #[default]
+    Descend,
+    Escape,
+}
+
+impl Mode {
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Descend => "descend",
+            Mode::Escape => "escape",
+        }
+    }
+}
+
+/// Per-robot escape bookkeeping (saved in keyframes, so `resume` continues exactly).
+#[derive(Component, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct EscapeState {
+    pub mode: Mode,
+    /// Steps counted in the current window or escape.
+    pub steps: u32,
+    /// Distance to the goal when the window started.
+    pub window_start_distance: f64,
+    pub escape_heading: f64,
+    /// Seeded from (seed, robot id, "potential_field_escape") on first use.
+    pub rng: Option<ChaCha8Rng>,
+}
