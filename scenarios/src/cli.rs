@@ -108,6 +108,9 @@ pub struct RunArgs {
     /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+    /// On a seed case, print our figures beside the report's Table 6.1.
+    #[arg(long)]
+    pub compare_seed_table: bool,
     #[command(flatten)]
     pub record: RecordArgs,
 }

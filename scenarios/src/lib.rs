@@ -5,6 +5,7 @@ pub mod catalogue;
 pub mod cli;
 pub mod recordings;
 pub mod run;
+pub mod seed_table;
 pub mod table;
 
 use std::process::ExitCode;

@@ -80,6 +80,17 @@ pub fn run(args: &RunArgs) -> Result<RunReport> {
     if !args.quiet {
         print_report(&sim, &report);
     }
+    if args.compare_seed_table {
+        let tolerance = scenario
+            .robots
+            .first()
+            .and_then(|r| r.goal)
+            .map_or(0.0, |g| g.tolerance);
+        match crate::seed_table::compare(&scenario.name, &report.summaries, tolerance) {
+            Some(table) => println!("\n{table}"),
+            None => eprintln!("note: Table 6.1 has rows for seed_case_1, seed_case_2 and seed_case_3 only"),
+        }
+    }
     Ok(report)
 }
 
