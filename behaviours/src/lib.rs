@@ -4,6 +4,9 @@
 //! parameters under a scenario name and adds systems to engine phases.
 //! [`all_plugins`] is the list the command line runs with.
 
+// Systems take bevy queries of many components; naming each tuple would not help a reader.
+#![allow(clippy::type_complexity)]
+
 use std::sync::Arc;
 
 use swarmsim_engine::plugin::SimPlugin;

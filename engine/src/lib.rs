@@ -6,6 +6,9 @@
 //! Randomness comes only from seeded ChaCha streams, and every step ends with a
 //! state hash, so a scenario and seed reproduce a run to the bit.
 
+// Systems take bevy queries of many components; naming each tuple would not help a reader.
+#![allow(clippy::type_complexity)]
+
 pub mod collision;
 pub mod components;
 pub mod error;

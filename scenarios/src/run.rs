@@ -129,7 +129,7 @@ pub fn drive_until(
             bar.set_draw_target(ProgressDrawTarget::stderr());
             bar_visible = true;
         }
-        if sim.step_count() % 16 == 0 {
+        if sim.step_count().is_multiple_of(16) {
             bar.set_position(sim.step_count());
         }
     }

@@ -106,7 +106,7 @@ impl Recorder {
         }
         if let Some(mcap) = &mut self.mcap {
             mcap.write_frame(frame)?;
-            if step % self.keyframe_every == 0 {
+            if step.is_multiple_of(self.keyframe_every) {
                 mcap.write_keyframe(capture_keyframe(sim.world_mut()))?;
                 self.last_keyframe = Some(step);
             }

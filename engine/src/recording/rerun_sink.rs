@@ -374,7 +374,7 @@ impl Logger {
     fn log_trails(&mut self, frame: &StepFrame, positions: &[Vec2]) -> Result<()> {
         for (k, &id) in frame.robots.id.iter().enumerate() {
             let i = id as usize;
-            if frame.step % self.trail_stride[i] == 0 {
+            if frame.step.is_multiple_of(self.trail_stride[i]) {
                 self.trails[i].push(positions[k]);
                 if self.trails[i].len() >= TRAIL_POINTS {
                     // Thin to every other point and halve the sampling rate from now on.
@@ -384,7 +384,7 @@ impl Logger {
                 }
             }
         }
-        if frame.step % TRAIL_EVERY == 0 || !frame.events.is_empty() {
+        if frame.step.is_multiple_of(TRAIL_EVERY) || !frame.events.is_empty() {
             let strips = frame.robots.id.iter().enumerate().map(|(k, &id)| {
                 let mut t = self.trails[id as usize].clone();
                 t.push(positions[k]);
