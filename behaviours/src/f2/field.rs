@@ -6,7 +6,8 @@ use glam::DVec2;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Field {
     pub position: DVec2,
-    pub heading: f64,
+    /// Unit vector of the heading.
+    pub direction: DVec2,
     /// k Tp Rr: the field's scale before the speed term.
     pub scale: f64,
     /// Er = |v| / (c v_max), kept below 1.
@@ -20,23 +21,35 @@ pub struct Field {
 impl Field {
     /// Dmax for a point at `bearing` radians from the direction of motion.
     pub fn dmax(&self, bearing: f64) -> f64 {
-        (self.scale * self.er / (1.0 - self.er * bearing.cos())).max(self.rest_field)
+        self.dmax_cos(bearing.cos())
+    }
+
+    /// Dmax from the bearing's cosine (what the formula uses; no trig needed).
+    pub fn dmax_cos(&self, cos_bearing: f64) -> f64 {
+        (self.scale * self.er / (1.0 - self.er * cos_bearing)).max(self.rest_field)
     }
 
     /// The largest Dmax in any direction (straight ahead).
     pub fn reach(&self) -> f64 {
-        self.dmax(0.0)
+        self.dmax_cos(1.0)
     }
 
-    /// Bearing of a world point from the robot's heading.
-    pub fn bearing_of(&self, point: DVec2) -> f64 {
+    /// Cosine of the bearing of a world point from the robot's heading.
+    pub fn cos_bearing_of(&self, point: DVec2) -> f64 {
         let d = point - self.position;
-        swarmsim_engine::geometry::wrap_angle(d.y.atan2(d.x) - self.heading)
+        let len = d.length();
+        if len == 0.0 {
+            return 1.0;
+        }
+        d.dot(self.direction) / len
     }
 
-    /// Repulsion magnitude on an object at body distance `d` and `bearing`.
-    pub fn push(&self, d: f64, bearing: f64) -> f64 {
-        let dmax = self.dmax(bearing);
+    /// Repulsion magnitude on an object at body distance `d` whose reference point is `point`.
+    pub fn push_on(&self, d: f64, point: DVec2) -> f64 {
+        if d >= self.reach() {
+            return 0.0;
+        }
+        let dmax = self.dmax_cos(self.cos_bearing_of(point));
         repulsion(d, dmax, self.rho0 * dmax, self.p, self.fmax)
     }
 }

@@ -36,7 +36,7 @@ pub fn shape_f2_fields(
         }
         let field = Field {
             position: pose.position,
-            heading: pose.heading,
+            direction: DVec2::from_angle(pose.heading),
             scale: f2.k * priority.0 * body.0.circumradius(),
             er: (twist.v.abs() / (f2.c * limits.v_max)).min(0.95),
             rho0: f2.rho0,
@@ -103,7 +103,7 @@ pub fn steer_by_f2(
                 |_, shape| {
                     let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
                     let d = body.distance_to_point(pose.position, pose.heading, point);
-                    push(point, own.push(d, own.bearing_of(point)), f2.swirl, forces);
+                    push(point, own.push_on(d, point), f2.swirl, forces);
                 },
             );
             // Other robots: the stronger of the robot's own field seeing them and their field pushing it.
@@ -114,6 +114,13 @@ pub fn steer_by_f2(
                     if other.id == **id {
                         return;
                     }
+                    let their_field = fields.by_id.get(other.id.0 as usize).copied().flatten();
+                    let reach = own.reach().max(their_field.map_or(0.0, |f| f.reach()));
+                    // Centre distance less both radii never exceeds the body distance:
+                    // skip robots outside both fields without the exact test.
+                    if (other.pose.position - pose.position).length() - radius - other.radius >= reach {
+                        return;
+                    }
                     let d = body.distance_to_body(
                         pose.position,
                         pose.heading,
@@ -121,13 +128,8 @@ pub fn steer_by_f2(
                         other.pose.position,
                         other.pose.heading,
                     );
-                    let mine = own.push(d, own.bearing_of(other.pose.position));
-                    let theirs = fields
-                        .by_id
-                        .get(other.id.0 as usize)
-                        .copied()
-                        .flatten()
-                        .map_or(0.0, |f| f.push(d, f.bearing_of(pose.position)));
+                    let mine = own.push_on(d, other.pose.position);
+                    let theirs = their_field.map_or(0.0, |f| f.push_on(d, pose.position));
                     // Robots move, so they get no swirl: priorities settle who gives way.
                     push(other.pose.position, mine.max(theirs), 0.0, forces);
                 },

@@ -4,7 +4,7 @@ use super::*;
 fn field(er: f64, scale: f64) -> Field {
     Field {
         position: DVec2::ZERO,
-        heading: 0.0,
+        direction: DVec2::X,
         scale,
         er,
         rho0: 0.2,
