@@ -113,3 +113,29 @@ fn u_trap_stalls_the_plain_field_and_the_escape_gets_out() {
     );
     assert_eq!(escaped[0].measures.collisions, 0);
 }
+
+#[test]
+fn in_the_head_on_swap_the_lower_priority_robot_gives_way_more() {
+    use swarmsim_engine::components::{Pose, RobotId};
+    let engine = common::engine();
+    let path = swarmsim::catalogue::resolve("head_on_swap").unwrap();
+    let scenario = engine.load(&path, Overrides::default()).unwrap();
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).unwrap();
+    let starts: Vec<f64> = scenario.robots.iter().map(|r| r.start.position.y).collect();
+    let mut deviation = [0.0f64; 2];
+    while !sim.is_finished() {
+        sim.step();
+        let mut q = sim.world_mut().query::<(&RobotId, &Pose)>();
+        for (id, pose) in q.iter(sim.world()) {
+            let i = id.0 as usize;
+            deviation[i] = deviation[i].max((pose.position.y - starts[i]).abs());
+        }
+    }
+    eprintln!("head-on lateral deviations (priority 2, priority 1): {deviation:?}");
+    // Robot 0 has priority 2, robot 1 priority 1.
+    assert!(deviation[1] > deviation[0], "deviations {deviation:?}");
+    assert!(
+        deviation[1] > 0.2,
+        "the yielding robot should step aside: {deviation:?}"
+    );
+}
