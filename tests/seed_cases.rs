@@ -133,7 +133,7 @@ fn in_the_head_on_swap_the_lower_priority_robot_gives_way_more() {
     }
     eprintln!("head-on lateral deviations (priority 2, priority 1): {deviation:?}");
     // Robot 0 has priority 2, robot 1 priority 1.
-    assert!(deviation[1] > deviation[0], "deviations {deviation:?}");
+    assert!(deviation[1] > 1.1 * deviation[0], "deviations {deviation:?}");
     assert!(
         deviation[1] > 0.2,
         "the yielding robot should step aside: {deviation:?}"

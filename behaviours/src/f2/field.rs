@@ -10,6 +10,8 @@ pub struct Field {
     pub direction: DVec2,
     /// k Tp Rr: the field's scale before the speed term.
     pub scale: f64,
+    /// The robot's task priority Tp.
+    pub priority: f64,
     /// Er = |v| / (c v_max), kept below 1.
     pub er: f64,
     pub rho0: f64,

@@ -38,6 +38,7 @@ pub fn shape_f2_fields(
             position: pose.position,
             direction: DVec2::from_angle(pose.heading),
             scale: f2.k * priority.0 * body.0.circumradius(),
+            priority: priority.0,
             er: (twist.v.abs() / (f2.c * limits.v_max)).min(0.95),
             rho0: f2.rho0,
             rest_field: f2.rest_field,
@@ -128,7 +129,10 @@ pub fn steer_by_f2(
                         other.pose.position,
                         other.pose.heading,
                     );
-                    let mine = own.push_on(d, other.pose.position);
+                    // A robot's own field sees lower-priority robots only in proportion to
+                    // their priority, so it keeps its line and they give way.
+                    let their_priority = their_field.map_or(own.priority, |f| f.priority);
+                    let mine = own.push_on(d, other.pose.position) * (their_priority / own.priority).min(1.0);
                     let theirs = their_field.map_or(0.0, |f| f.push_on(d, pose.position));
                     // Robots move, so they get no swirl: priorities settle who gives way.
                     push(other.pose.position, mine.max(theirs), 0.0, forces);

@@ -5,6 +5,7 @@ fn field(er: f64, scale: f64) -> Field {
     Field {
         position: DVec2::ZERO,
         direction: DVec2::X,
+        priority: 1.0,
         scale,
         er,
         rho0: 0.2,
