@@ -17,6 +17,9 @@ pub struct BenchScene {
     pub obstacles: u32,
     /// Behaviour table, e.g. `{ type = "go_to_goal" }`.
     pub behaviour: String,
+    /// `collision_response`: "block" (robots jam, as real ones would) or "ignore"
+    /// (collisions are still detected and counted, robots pass through).
+    pub collisions: String,
 }
 
 impl BenchScene {
@@ -41,7 +44,7 @@ seed = 1
 dt = 0.05
 max_steps = {steps}
 end_when = "max_steps"
-collision_response = "block"
+collision_response = "{collisions}"
 
 [arena]
 min = [0.0, 0.0]
@@ -61,6 +64,7 @@ goals = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
             robots = self.robots,
             obs = self.obstacles,
             behaviour = self.behaviour,
+            collisions = self.collisions,
             inner = side - 0.5,
         )
     }

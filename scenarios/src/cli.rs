@@ -83,6 +83,9 @@ pub struct BenchArgs {
     /// Worker threads.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
     pub threads: u64,
+    /// Collision response in the scenes: block (robots jam) or ignore (detected and counted only).
+    #[arg(long, default_value = "block", value_parser = ["block", "ignore", "stop"])]
+    pub collisions: String,
     /// Also time each scene with MCAP and Rerun recording on, and report the overhead and sizes.
     #[arg(long)]
     pub record: bool,
@@ -260,6 +263,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
             robots,
             obstacles: args.obstacles,
             behaviour: args.behaviour.clone(),
+            collisions: args.collisions.clone(),
         };
         let steps = args.steps.unwrap_or_else(|| default_steps(robots));
         let plain = measure(&scene, args.warmup, steps, args.threads as usize, None)?;
