@@ -276,7 +276,7 @@ fn write_loop(
                     put(&mut w, ch.scene, time, &to_json(&update)).map_err(err)?;
                     wrote_static = true;
                 }
-                let visual = frame.step % visual_every == 0 || !frame.events.is_empty();
+                let visual = frame.step.is_multiple_of(visual_every);
                 if visual {
                     let update = scene.dynamic_update(&frame, fg::Time::from_nanos(time));
                     put(&mut w, ch.scene, time, &to_json(&update)).map_err(err)?;

@@ -384,7 +384,7 @@ impl Logger {
                 }
             }
         }
-        if frame.step.is_multiple_of(TRAIL_EVERY) || !frame.events.is_empty() {
+        if frame.step.is_multiple_of(TRAIL_EVERY) {
             let strips = frame.robots.id.iter().enumerate().map(|(k, &id)| {
                 let mut t = self.trails[id as usize].clone();
                 t.push(positions[k]);
