@@ -390,3 +390,32 @@ mod cli {
         );
     }
 }
+
+#[test]
+fn horizon_name_and_size_limits() {
+    expect(
+        &BASE.replace("max_steps = 100", "max_steps = 100\nproximity_horizon = -1"),
+        "proximity_horizon",
+        3,
+        "above 0",
+    );
+    expect(
+        &BASE.replace("max_steps = 100", "max_steps = 100\nname = \"../escape\""),
+        "name",
+        3,
+        "letters, digits",
+    );
+    expect(&BASE.replace("dt = 0.05", "dt = 1e6"), "dt", 1, "60 s at most");
+    let huge_box = format!(
+        "{BASE}\n[[robot_groups]]\ncount = 3\nlayout = {{ type = \"random\", min = [-1e308, 0], max = [1e308, 10] }}\n"
+    );
+    expect(&huge_box, "robot_groups[0].layout.max", 24, "too large");
+    let many = format!(
+        "{BASE}\n[[robot_groups]]\ncount = 4000000000\nlayout = {{ type = \"circle\", centre = [5, 5], radius = 3 }}\n"
+    );
+    expect(&many, "robot_groups[0].count", 23, "at most 1000000 robots");
+    let discs = format!(
+        "{BASE}\n[[obstacle_groups]]\ntype = \"random_discs\"\ncount = 4000000000\nradius = [0.2, 0.3]\nmin = [0, 0]\nmax = [10, 10]\n"
+    );
+    expect(&discs, "obstacle_groups[0].count", 24, "cannot fit");
+}

@@ -127,12 +127,10 @@ fn replay_matches_and_names_the_first_differing_step() {
     );
 }
 
-#[test]
-fn resume_continues_exactly_as_the_original() {
-    let dir = temp_dir("resume");
+fn check_resume(name: &str, text: &str) {
+    let dir = temp_dir(name);
     let path = dir.join("run.mcap");
-    let text = common::crowd(80, 120).replace("collision_response = \"block\"", "collision_response = \"stop\"");
-    let original = record(&text, &mcap_only(&path), 1);
+    let original = record(text, &mcap_only(&path), 1);
     let args = swarmsim::cli::RecordArgs {
         rerun: swarmsim::cli::RerunMode::Off,
         connect_url: String::new(),
@@ -142,11 +140,24 @@ fn resume_continues_exactly_as_the_original() {
     for from in [0, 37, 50, 119] {
         let out = dir.join(format!("from{from}"));
         let report = swarmsim::recordings::resume(&path, from, &out, &args, 1, true).unwrap();
-        assert_eq!(report.final_hash, *original.last().unwrap(), "resume from {from}");
+        assert_eq!(
+            report.final_hash,
+            *original.last().unwrap(),
+            "{name}: resume from {from}"
+        );
         let continuation = RecordingFile::open(report.files.mcap.as_ref().unwrap()).unwrap();
         let hashes: Vec<u64> = continuation.frames().map(|f| f.unwrap().hash).collect();
-        assert_eq!(hashes, original[from as usize..], "resume from {from}");
+        assert_eq!(hashes, original[from as usize..], "{name}: resume from {from}");
     }
+}
+
+#[test]
+fn resume_continues_exactly_as_the_original() {
+    let go_to_goal = common::crowd(80, 120).replace("collision_response = \"block\"", "collision_response = \"stop\"");
+    check_resume("resume-stop", &go_to_goal);
+    // F2 reads the robot index and carries its own fields: resume must restore both paths.
+    let f2 = common::crowd(300, 120).replace("type = \"go_to_goal\"", "type = \"f2\"");
+    check_resume("resume-f2-block", &f2);
 }
 
 #[test]

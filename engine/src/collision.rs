@@ -41,6 +41,10 @@ impl Default for Proximity {
 #[derive(Resource, Clone, Debug, Default, PartialEq)]
 pub struct InContact(pub Vec<Entity>);
 
+/// Whether the collision response put any robot back this step (the robot index is then stale).
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct RobotsMovedBack(pub bool);
+
 /// The scenario's choice of what a collision does.
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CollisionPolicy(pub CollisionResponse);
@@ -132,13 +136,15 @@ pub fn detect_contacts(
 }
 
 /// Counts new contacts as collisions, reports them, and applies the response.
+/// Only robots in contact are visited, in ascending id.
 pub fn respond_to_collisions(
     mut commands: Commands,
     clock: Res<SimClock>,
     policy: Res<CollisionPolicy>,
     mut events: ResMut<StepEvents>,
+    in_contact: Res<InContact>,
+    mut moved_back: ResMut<RobotsMovedBack>,
     mut robots: Query<(
-        Entity,
         &RobotId,
         &Contacts,
         &PreviousPose,
@@ -147,10 +153,11 @@ pub fn respond_to_collisions(
         &mut RobotMeasures,
     )>,
 ) {
-    for (entity, id, contacts, previous, mut pose, mut twist, mut measures) in &mut robots {
-        if contacts.current.is_empty() {
+    moved_back.0 = false;
+    for &entity in &in_contact.0 {
+        let Ok((id, contacts, previous, mut pose, mut twist, mut measures)) = robots.get_mut(entity) else {
             continue;
-        }
+        };
         let mut new_contact = false;
         for with in &contacts.current {
             if contacts.previous.binary_search(with).is_err() {
@@ -163,18 +170,17 @@ pub fn respond_to_collisions(
                 });
             }
         }
-        match policy.0 {
-            CollisionResponse::Ignore => {}
-            CollisionResponse::Block => {
-                *pose = previous.0;
-                *twist = Twist::default();
-            }
-            CollisionResponse::Stop => {
-                if new_contact {
-                    *pose = previous.0;
-                    *twist = Twist::default();
-                    commands.entity(entity).insert(Halted);
-                }
+        let undo = match policy.0 {
+            CollisionResponse::Ignore => false,
+            CollisionResponse::Block => true,
+            CollisionResponse::Stop => new_contact,
+        };
+        if undo {
+            *pose = previous.0;
+            *twist = Twist::default();
+            moved_back.0 = true;
+            if policy.0 == CollisionResponse::Stop {
+                commands.entity(entity).insert(Halted);
             }
         }
     }

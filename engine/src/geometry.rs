@@ -242,6 +242,13 @@ impl Footprint {
             }
             (None, _) => other.distance_to_body(other_position, other_heading, self, position, heading),
             (Some(c), _) => {
+                // A body wholly inside the other touches none of its edges: check corners both ways.
+                let inside = other
+                    .corners(other_position, other_heading)
+                    .is_some_and(|oc| oc.iter().any(|p| self.distance_to_point(position, heading, *p) <= 0.0));
+                if inside {
+                    return 0.0;
+                }
                 let mut d = f64::INFINITY;
                 for i in 0..4 {
                     d = d.min(other.distance_to_segment(other_position, other_heading, c[i], c[(i + 1) % 4]));

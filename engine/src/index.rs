@@ -176,6 +176,18 @@ pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &Robot
     }));
 }
 
+/// Rebuilds the robot index when the collision response moved robots back,
+/// so the next step's behaviours see where robots really are.
+pub fn reindex_after_collisions(
+    moved_back: Res<crate::collision::RobotsMovedBack>,
+    index: ResMut<RobotIndex>,
+    robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>,
+) {
+    if moved_back.0 {
+        index_robots(index, robots);
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

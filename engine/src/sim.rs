@@ -6,12 +6,13 @@ use bevy_ecs::prelude::*;
 use rand::seq::SliceRandom;
 
 use crate::collision::{
-    CollisionPolicy, Contacts, InContact, Proximity, ProximityHorizon, detect_contacts, respond_to_collisions,
+    CollisionPolicy, Contacts, InContact, Proximity, ProximityHorizon, RobotsMovedBack, detect_contacts,
+    respond_to_collisions,
 };
 use crate::components::*;
 use crate::error::{EngineError, Result, ScenarioIssues};
 use crate::events::{StepEvents, sort_step_events};
-use crate::index::{Arena, ObstacleIndex, RobotIndex, index_robots};
+use crate::index::{Arena, ObstacleIndex, RobotIndex, index_robots, reindex_after_collisions};
 use crate::kinematics::integrate_unicycles;
 use crate::layers::{LayersWanted, VisualLayers};
 use crate::measures::{RobotMeasures, update_measures};
@@ -38,7 +39,13 @@ impl SimPlugin for CorePlugin {
         sim.add_systems(Phase::Integrate, integrate_unicycles)
             .add_systems(
                 Phase::Measure,
-                (index_robots, detect_contacts, respond_to_collisions, update_measures)
+                (
+                    index_robots,
+                    detect_contacts,
+                    respond_to_collisions,
+                    reindex_after_collisions,
+                    update_measures,
+                )
                     .chain()
                     .in_set(CoreSystems::Measure),
             )
@@ -179,6 +186,7 @@ impl Simulation {
         world.insert_resource(CollisionPolicy(scenario.collision_response));
         world.insert_resource(ProximityHorizon(scenario.proximity_horizon));
         world.insert_resource(InContact::default());
+        world.insert_resource(RobotsMovedBack::default());
         world.insert_resource(StepEvents::default());
         world.insert_resource(StateHash::default());
         world.insert_resource(VisualLayers::default());

@@ -200,7 +200,15 @@ pub fn export_rerun(path: &Path, out: Option<&Path>) -> Result<std::path::PathBu
     )?;
     let mut frames = 0;
     for frame in file.frames() {
-        sink.write_frame(Arc::new(frame?))?;
+        let frame = frame?;
+        let robots = scenario.robots.len();
+        if frame.robots.len() > robots || frame.robots.id.iter().any(|&id| id as usize >= robots) {
+            return Err(EngineError::BadRecording {
+                file: file.file().to_owned(),
+                reason: format!("step {} names robots the recorded scenario does not have", frame.step),
+            });
+        }
+        sink.write_frame(Arc::new(frame))?;
         frames += 1;
     }
     sink.finish()?;

@@ -120,6 +120,32 @@ impl RobotColumns {
         self.id.len()
     }
 
+    /// Every column has one value per robot (a decoded file may not).
+    pub fn check(&self) -> Result<(), String> {
+        let n = self.id.len();
+        let lengths = [
+            self.x.len(),
+            self.y.len(),
+            self.heading.len(),
+            self.v.len(),
+            self.omega.len(),
+            self.command_v.len(),
+            self.command_omega.len(),
+            self.path_length.len(),
+            self.distance_to_goal.len(),
+            self.clearance.len(),
+            self.min_clearance.len(),
+            self.collisions.len(),
+            self.reached.len(),
+            self.halted.len(),
+        ];
+        if lengths.iter().all(|&l| l == n) {
+            Ok(())
+        } else {
+            Err(format!("robot columns of unequal length ({n} ids)"))
+        }
+    }
+
     pub fn is_empty(&self) -> bool {
         self.id.is_empty()
     }
@@ -160,6 +186,13 @@ pub struct StepFrame {
     pub robots: RobotColumns,
     pub events: Vec<EventRecord>,
     pub layers: VisualLayers,
+}
+
+impl StepFrame {
+    /// Checks a decoded frame's shape.
+    pub fn check(&self) -> Result<(), String> {
+        self.robots.check()
+    }
 }
 
 type FrameQuery = (

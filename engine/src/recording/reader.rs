@@ -59,6 +59,14 @@ impl RecordingFile {
         self.bytes.len() as u64
     }
 
+    /// The mcap crate slices `offset..offset + length` unchecked: check it first.
+    fn check_span(&self, offset: u64, length: u64, what: &str) -> Result<()> {
+        match offset.checked_add(length) {
+            Some(end) if offset >= 8 && end <= self.size() => Ok(()),
+            _ => Err(self.bad(format!("{what} points outside the file"))),
+        }
+    }
+
     fn bad(&self, reason: impl Into<String>) -> EngineError {
         EngineError::BadRecording {
             file: self.file.clone(),
@@ -69,6 +77,7 @@ impl RecordingFile {
     fn metadata(&self, name: &str) -> Result<Option<BTreeMap<String, String>>> {
         for index in &self.summary.metadata_indexes {
             if index.name == name {
+                self.check_span(index.offset, index.length, "metadata index")?;
                 let record = mcap::read::metadata(&self.bytes, index)
                     .map_err(|e| self.bad(format!("metadata `{name}`: {e}")))?;
                 return Ok(Some(record.metadata));
@@ -100,6 +109,7 @@ impl RecordingFile {
     pub fn scenario_text(&self) -> Result<String> {
         for index in &self.summary.attachment_indexes {
             if index.name == SCENARIO_ATTACHMENT {
+                self.check_span(index.offset, index.length, "attachment index")?;
                 let a = mcap::read::attachment(&self.bytes, index).map_err(|e| self.bad(format!("attachment: {e}")))?;
                 return String::from_utf8(a.data.into_owned())
                     .map_err(|_| self.bad("the scenario attachment is not UTF-8"));

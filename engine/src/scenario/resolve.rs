@@ -17,6 +17,10 @@ use crate::plugin::BehaviourRegistry;
 use crate::rng::derive_stream;
 use crate::spatial::UniformGrid;
 
+/// Most robots, and most obstacles from groups, one scenario may hold.
+pub const MAX_ROBOTS: usize = 1_000_000;
+pub const MAX_GROUP_OBSTACLES: u32 = 1_000_000;
+
 /// Goal tolerance when neither robot nor defaults give one, m.
 pub const DEFAULT_GOAL_TOLERANCE: f64 = 0.1;
 
@@ -121,6 +125,32 @@ impl Checker<'_> {
         self.positive(&root().key("dt"), file_spec.dt, "the step length dt");
         if max_steps == 0 {
             self.fail(&root().key("max_steps"), "must be at least 1");
+        }
+        if file_spec.dt > 60.0 {
+            self.fail(
+                &root().key("dt"),
+                format!(
+                    "a step of {} s is longer than this engine supports (60 s at most)",
+                    file_spec.dt
+                ),
+            );
+        }
+        self.positive(
+            &root().key("proximity_horizon"),
+            file_spec.proximity_horizon,
+            "the proximity horizon",
+        );
+        if let Some(name) = &file_spec.name {
+            // The name becomes part of recording file names.
+            if name.is_empty()
+                || !name.chars().all(|c| c.is_ascii_alphanumeric() || "_-.".contains(c))
+                || name.starts_with('.')
+            {
+                self.fail(
+                    &root().key("name"),
+                    "use letters, digits, `_`, `-` and `.` only (it names the recording files)",
+                );
+            }
         }
         let arena = Aabb {
             min: vec2(file_spec.arena.min),
@@ -315,6 +345,15 @@ impl Checker<'_> {
         if !ok_r {
             return;
         }
+        // Discs cannot cover more than about 90% of a box: fail at once instead of searching for ages.
+        let least_area = f64::from(*count) * std::f64::consts::PI * lo * lo;
+        if *count > MAX_GROUP_OBSTACLES || least_area > 0.9 * area.size().x * area.size().y {
+            self.fail(
+                &path.key("count"),
+                format!("{count} discs of radius {lo} m or more cannot fit in the box"),
+            );
+            return;
+        }
         let mut rng = derive_stream(seed, group as u64, "obstacle_group");
         let mut placed: Vec<(DVec2, f64)> = Vec::new();
         let mut bins = Bins::new(2.0 * hi);
@@ -360,6 +399,10 @@ impl Checker<'_> {
                 &path.key("max"),
                 "the box's max corner must lie above and right of its min corner",
             );
+            return None;
+        }
+        if !((max[0] - min[0]).is_finite() && (max[1] - min[1]).is_finite()) {
+            self.fail(&path.key("max"), "the box is too large to sample from");
             return None;
         }
         Some(Aabb {
@@ -571,6 +614,13 @@ impl Checker<'_> {
         }
         if group.count == 0 {
             self.fail(&path.key("count"), "a group needs at least 1 robot");
+            return;
+        }
+        if robots.len() + group.count as usize > MAX_ROBOTS {
+            self.fail(
+                &path.key("count"),
+                format!("a scenario may hold at most {MAX_ROBOTS} robots"),
+            );
             return;
         }
         let n = group.count as usize;
