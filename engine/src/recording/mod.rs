@@ -56,10 +56,20 @@ impl Recorder {
         let scenario = sim.scenario().clone();
         let scene = Arc::new(SceneInfo::from_scenario(&scenario));
         let keyframe_every = config.keyframe_every.max(1);
+        // The Rerun sink first: if spawning or connecting fails, no MCAP has been started.
+        let rerun = match &config.rerun {
+            Some(target) => Some(RerunSink::create(
+                target,
+                scene.clone(),
+                recording_id(&scenario.source.text, scenario.seed),
+                scenario.proximity_horizon,
+            )?),
+            None => None,
+        };
         let mcap = match &config.mcap {
             Some(path) => Some(McapSink::create(
                 path,
-                scene.clone(),
+                scene,
                 RunInfo {
                     scenario_name: scenario.name.clone(),
                     scenario_file: scenario.source.file.clone(),
@@ -69,15 +79,6 @@ impl Recorder {
                 },
                 scenario.source.text.clone(),
                 keyframe_every,
-            )?),
-            None => None,
-        };
-        let rerun = match &config.rerun {
-            Some(target) => Some(RerunSink::create(
-                target,
-                scene,
-                recording_id(&scenario.source.text, scenario.seed),
-                scenario.proximity_horizon,
             )?),
             None => None,
         };
