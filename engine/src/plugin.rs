@@ -26,6 +26,19 @@ impl ParamError {
             message: message.into(),
         }
     }
+
+    /// Checks that every named parameter is a finite number above 0.
+    pub fn require_positive(params: &[(&str, f64)]) -> Result<(), ParamError> {
+        for &(field, value) in params {
+            if !(value.is_finite() && value > 0.0) {
+                return Err(ParamError::field(
+                    field,
+                    format!("must be a finite number above 0, got {value}"),
+                ));
+            }
+        }
+        Ok(())
+    }
 }
 
 /// A behaviour's per-robot parameters: read from the scenario's behaviour table

@@ -79,14 +79,7 @@ impl Behaviour for F2 {
             ("k_omega", self.k_omega),
             ("slow_radius", self.slow_radius),
         ];
-        for (field, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(ParamError::field(
-                    field,
-                    format!("must be a finite number above 0, got {value}"),
-                ));
-            }
-        }
+        ParamError::require_positive(&positive)?;
         if !(self.c.is_finite() && self.c > 1.0) {
             return Err(ParamError::field(
                 "c",

@@ -31,14 +31,6 @@ impl Behaviour for GoToGoal {
     const SUMMARY: &'static str = "unicycle point controller straight to the goal (no avoidance)";
 
     fn validate(&self) -> Result<(), ParamError> {
-        for (field, value) in [("k_v", self.k_v), ("k_omega", self.k_omega)] {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(ParamError::field(
-                    field,
-                    format!("must be a finite number above 0, got {value}"),
-                ));
-            }
-        }
-        Ok(())
+        ParamError::require_positive(&[("k_v", self.k_v), ("k_omega", self.k_omega)])
     }
 }

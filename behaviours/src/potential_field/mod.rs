@@ -67,14 +67,7 @@ impl Behaviour for PotentialField {
             ("slow_radius", self.slow_radius),
             ("stall_progress", self.stall_progress),
         ];
-        for (field, value) in positive {
-            if !(value.is_finite() && value > 0.0) {
-                return Err(ParamError::field(
-                    field,
-                    format!("must be a finite number above 0, got {value}"),
-                ));
-            }
-        }
+        ParamError::require_positive(&positive)?;
         if self.stall_window == 0 || self.escape_steps == 0 {
             return Err(ParamError::field(
                 "stall_window",
