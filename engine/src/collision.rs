@@ -99,17 +99,11 @@ pub fn detect_contacts(
                 return;
             }
             // Centre distance less both radii never exceeds the body distance: skip the exact test when it cannot matter.
-            let bound = (other.pose.position - pose.position).length() - radius - other.radius;
+            let bound = other.distance_bound(body, pose);
             if bound > horizon || bound >= separation {
                 return;
             }
-            let d = body.distance_to_body(
-                pose.position,
-                pose.heading,
-                &other.body,
-                other.pose.position,
-                other.pose.heading,
-            );
+            let d = other.distance_to(body, pose);
             if d <= 0.0 {
                 contacts.current.push(ContactWith::Robot(other.id));
             }

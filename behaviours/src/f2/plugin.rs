@@ -119,16 +119,10 @@ pub fn steer_by_f2(
                     let reach = own.reach().max(their_field.map_or(0.0, |f| f.reach()));
                     // Centre distance less both radii never exceeds the body distance:
                     // skip robots outside both fields without the exact test.
-                    if (other.pose.position - pose.position).length() - radius - other.radius >= reach {
+                    if other.distance_bound(body, pose) >= reach {
                         return;
                     }
-                    let d = body.distance_to_body(
-                        pose.position,
-                        pose.heading,
-                        &other.body,
-                        other.pose.position,
-                        other.pose.heading,
-                    );
+                    let d = other.distance_to(body, pose);
                     // A robot's own field sees lower-priority robots only in proportion to
                     // their priority, so it keeps its line and they give way.
                     let their_priority = their_field.map_or(own.priority, |f| f.priority);
