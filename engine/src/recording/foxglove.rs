@@ -158,6 +158,27 @@ pub struct Line {
     pub indices: Vec<u32>,
 }
 
+/// Line kinds.
+pub const LINE_STRIP: u8 = 0;
+pub const LINE_LOOP: u8 = 1;
+pub const LINE_LIST: u8 = 2;
+
+impl Line {
+    /// A planar line of one colour at height `z`.
+    pub fn planar(kind: u8, points: &[glam::DVec2], z: f64, thickness: f64, color: [u8; 4]) -> Self {
+        Self {
+            kind,
+            pose: Pose::planar(0.0, 0.0, z, 0.0),
+            thickness,
+            scale_invariant: false,
+            points: points.iter().map(|p| Vector3::planar(p.x, p.y, 0.0)).collect(),
+            color: Color::rgba(color),
+            colors: Vec::new(),
+            indices: Vec::new(),
+        }
+    }
+}
+
 #[derive(Serialize, Clone, Debug, PartialEq)]
 pub struct Text {
     pub pose: Pose,

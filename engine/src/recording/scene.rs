@@ -84,16 +84,14 @@ impl SceneInfo {
 
     fn static_entity(&self, time: fg::Time) -> fg::SceneEntity {
         let mut e = fg::SceneEntity::new("static", time);
-        let z0 = fg::Pose::planar(0.0, 0.0, 0.0, 0.0);
-        let line = |points: &[DVec2], closed: bool, color: [u8; 4], thickness: f64| fg::Line {
-            kind: if closed { 1 } else { 0 },
-            pose: z0,
-            thickness,
-            scale_invariant: false,
-            points: points.iter().map(|p| fg::Vector3::planar(p.x, p.y, 0.0)).collect(),
-            color: fg::Color::rgba(color),
-            colors: Vec::new(),
-            indices: Vec::new(),
+        let line = |points: &[DVec2], closed: bool, color: [u8; 4], thickness: f64| {
+            fg::Line::planar(
+                if closed { fg::LINE_LOOP } else { fg::LINE_STRIP },
+                points,
+                0.0,
+                thickness,
+                color,
+            )
         };
         e.lines.push(line(&self.arena_ring(), true, ARENA_COLOR, 0.03));
         for shape in &self.obstacles {
@@ -149,16 +147,7 @@ impl SceneInfo {
     /// Robot bodies, headings and behaviour layers at one step.
     pub fn dynamic_update(&self, frame: &StepFrame, time: fg::Time) -> fg::SceneUpdate {
         let mut robots = fg::SceneEntity::new("robots", time);
-        let mut headings = fg::Line {
-            kind: 2,
-            pose: fg::Pose::planar(0.0, 0.0, 0.0, 0.0),
-            thickness: 0.03,
-            scale_invariant: false,
-            points: Vec::with_capacity(2 * frame.robots.len()),
-            color: fg::Color::rgba([255, 255, 255, 255]),
-            colors: Vec::new(),
-            indices: Vec::new(),
-        };
+        let mut headings = fg::Line::planar(fg::LINE_LIST, &[], 0.0, 0.03, [255, 255, 255, 255]);
         let r = &frame.robots;
         for k in 0..r.len() {
             let info = &self.robots[r.id[k] as usize];
@@ -220,16 +209,8 @@ impl SceneInfo {
                 }
             }
             for (points, closed, color) in &layer.strips {
-                e.lines.push(fg::Line {
-                    kind: if *closed { 1 } else { 0 },
-                    pose: fg::Pose::planar(0.0, 0.0, 0.02, 0.0),
-                    thickness: 0.02,
-                    scale_invariant: false,
-                    points: points.iter().map(|p| fg::Vector3::planar(p.x, p.y, 0.0)).collect(),
-                    color: fg::Color::rgba(*color),
-                    colors: Vec::new(),
-                    indices: Vec::new(),
-                });
+                let kind = if *closed { fg::LINE_LOOP } else { fg::LINE_STRIP };
+                e.lines.push(fg::Line::planar(kind, points, 0.02, 0.02, *color));
             }
             for (p, radius, color) in &layer.points {
                 e.spheres.push(fg::Cube {
