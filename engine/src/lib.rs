@@ -19,6 +19,7 @@ pub mod index;
 pub mod kinematics;
 pub mod layers;
 pub mod measures;
+pub mod optimise;
 pub mod parallel;
 pub mod plugin;
 pub mod recording;
