@@ -21,7 +21,10 @@ fn hypervolume_share(number: u8, seed: u64) -> (f64, usize) {
     let result = Mopso::new(zdt_config(seed)).run(&zdt, None, |_| {});
     assert_eq!(result.evaluations, 25_000);
     let points: Vec<[f64; 2]> = result.front.iter().map(|s| [s.f[0], s.f[1]]).collect();
-    (hypervolume_2d(&points, REFERENCE) / zdt.analytic_hypervolume(REFERENCE), points.len())
+    (
+        hypervolume_2d(&points, REFERENCE) / zdt.analytic_hypervolume(REFERENCE),
+        points.len(),
+    )
 }
 
 #[test]
@@ -29,7 +32,10 @@ fn mopso_reaches_98_percent_of_the_zdt1_2_3_hypervolume_in_25000_evaluations() {
     let mut failures = Vec::new();
     for number in [1, 2, 3] {
         let (share, size) = hypervolume_share(number, 1);
-        println!("ZDT{number}: {:.2}% of the analytic hypervolume, {size} points", share * 100.0);
+        println!(
+            "ZDT{number}: {:.2}% of the analytic hypervolume, {size} points",
+            share * 100.0
+        );
         if share < 0.98 {
             failures.push(format!("ZDT{number}: {:.2}%", share * 100.0));
         }
@@ -42,7 +48,10 @@ fn mopso_on_zdt4_and_zdt6_is_reported() {
     // Not held to the bar (ZDT4's 21^9 local fronts defeat plain MOPSO); printed for the note.
     for number in [4, 6] {
         let (share, size) = hypervolume_share(number, 1);
-        println!("ZDT{number}: {:.2}% of the analytic hypervolume, {size} points", share * 100.0);
+        println!(
+            "ZDT{number}: {:.2}% of the analytic hypervolume, {size} points",
+            share * 100.0
+        );
         assert!(share.is_finite());
     }
 }
@@ -74,7 +83,10 @@ fn pso_finds_the_sphere_minimum_in_10_dimensions() {
     .run(&sphere, None, |_| {});
     println!("sphere: f = {:e}", result.best.f[0]);
     assert!(result.best.f[0] < 1e-10, "sphere best {}", result.best.f[0]);
-    assert!(result.history.windows(2).all(|w| w[1] <= w[0]), "the best never gets worse");
+    assert!(
+        result.history.windows(2).all(|w| w[1] <= w[0]),
+        "the best never gets worse"
+    );
 }
 
 #[test]
@@ -94,7 +106,11 @@ fn pso_gets_within_two_local_minima_of_the_rastrigin_optimum_in_10_dimensions() 
         })
         .run(&rastrigin, None, |_| {});
         println!("rastrigin seed {seed}: f = {:.4}", result.best.f[0]);
-        assert!(result.best.f[0] < 2.0, "seed {seed}: rastrigin best {}", result.best.f[0]);
+        assert!(
+            result.best.f[0] < 2.0,
+            "seed {seed}: rastrigin best {}",
+            result.best.f[0]
+        );
     }
 }
 

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+use clap::builder::TypedValueParser as _;
 use clap::{Args, Parser, Subcommand};
 use swarmsim_engine::Result;
 use swarmsim_engine::scenario::Overrides;
@@ -61,6 +62,54 @@ pub enum Command {
     Info { file: PathBuf },
     /// Measure step throughput (robot-steps per second) on generated scenes.
     Bench(BenchArgs),
+    /// Tune F2's (k, P, Q, c, rho0) with PSO or MOPSO, each evaluation a whole headless run.
+    Tune(TuneArgs),
+}
+
+/// The optimiser `tune` uses.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TuneMethod {
+    /// Particle swarm on the report's fitness f1 + f2.
+    Pso,
+    /// Multi-objective particle swarm: the Pareto front of (f1, f2).
+    Mopso,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct TuneArgs {
+    /// Scenario files or shipped names; the objectives are averaged over them.
+    #[arg(required = true)]
+    pub scenarios: Vec<String>,
+    #[arg(long, value_enum, default_value_t = TuneMethod::Pso)]
+    pub method: TuneMethod,
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=100_000).map(|v| v as usize))]
+    pub particles: usize,
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(0..=1_000_000).map(|v| v as usize))]
+    pub iterations: usize,
+    /// Seed of the optimiser (the scenarios keep their own).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Worker threads for the evaluations (the result does not depend on it).
+    #[arg(long, default_value_t = default_threads(), value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub threads: u64,
+    /// Folder for the front CSV, the optimisation .rrd and the best run's recordings.
+    #[arg(long, default_value = "recordings")]
+    pub out: PathBuf,
+    /// Also record this many front members, spread along the front.
+    #[arg(long, default_value_t = 0)]
+    pub record_front: usize,
+    /// Write no files: print the table only.
+    #[arg(long)]
+    pub no_files: bool,
+    #[arg(long, short)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub record: RecordArgs,
+}
+
+/// Every core the machine has.
+fn default_threads() -> u64 {
+    std::thread::available_parallelism().map_or(1, |n| n.get() as u64)
 }
 
 #[derive(Args, Debug, Clone)]
@@ -178,6 +227,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Bench(args) => bench(&args),
+        Command::Tune(args) => crate::tune::tune(&args).map(|_| ()),
         Command::Replay { file, threads } => match recordings::replay(&file, threads as usize)? {
             recordings::Verdict::Matches { .. } => Ok(()),
             _ => Err(swarmsim_engine::EngineError::Recording(

@@ -7,6 +7,7 @@ pub mod recordings;
 pub mod run;
 pub mod seed_table;
 pub mod table;
+pub mod tune;
 
 use std::process::ExitCode;
 

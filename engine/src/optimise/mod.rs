@@ -85,7 +85,11 @@ pub(crate) fn evaluate_all<P: Problem + ?Sized>(
     points: &[Vec<f64>],
     pool: Option<&rayon::ThreadPool>,
 ) -> Vec<Vec<f64>> {
-    let sanitise = |f: Vec<f64>| f.into_iter().map(|v| if v.is_nan() { f64::INFINITY } else { v }).collect();
+    let sanitise = |f: Vec<f64>| {
+        f.into_iter()
+            .map(|v| if v.is_nan() { f64::INFINITY } else { v })
+            .collect()
+    };
     match pool {
         Some(pool) => pool.install(|| points.par_iter().map(|x| sanitise(problem.evaluate(x))).collect()),
         None => points.iter().map(|x| sanitise(problem.evaluate(x))).collect(),

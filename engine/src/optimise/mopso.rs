@@ -129,7 +129,10 @@ impl Mopso {
         let mut pbest: Vec<Solution> = x
             .iter()
             .zip(&fx)
-            .map(|(x, f)| Solution { x: x.clone(), f: f.clone() })
+            .map(|(x, f)| Solution {
+                x: x.clone(),
+                f: f.clone(),
+            })
             .collect();
         let mut repository = Repository::new(cfg.repository_size.max(1), cfg.divisions.max(1));
         repository.insert_all(&pbest);
@@ -155,7 +158,15 @@ impl Mopso {
                     true => &pbest[i].x,
                     false => &repository.members[grid.roulette(&mut rng)].x,
                 };
-                step_particle(cfg.velocity, bounds, &mut x[i], &mut v[i], &pbest[i].x, leader, &mut rng);
+                step_particle(
+                    cfg.velocity,
+                    bounds,
+                    &mut x[i],
+                    &mut v[i],
+                    &pbest[i].x,
+                    leader,
+                    &mut rng,
+                );
                 if fading > 0.0 && rng.random::<f64>() < fading {
                     mutate(&mut x[i], bounds, fading, &mut rng);
                 }
@@ -170,7 +181,10 @@ impl Mopso {
             let swarm: Vec<Solution> = x
                 .iter()
                 .zip(&fx)
-                .map(|(x, f)| Solution { x: x.clone(), f: f.clone() })
+                .map(|(x, f)| Solution {
+                    x: x.clone(),
+                    f: f.clone(),
+                })
                 .collect();
             repository.insert_all(&swarm);
             for (best, new) in pbest.iter_mut().zip(swarm) {
@@ -194,7 +208,11 @@ impl Mopso {
             });
         }
         let mut front = repository.members;
-        front.sort_by(|a, b| a.f.iter().zip(&b.f).fold(std::cmp::Ordering::Equal, |o, (p, q)| o.then(p.total_cmp(q))));
+        front.sort_by(|a, b| {
+            a.f.iter()
+                .zip(&b.f)
+                .fold(std::cmp::Ordering::Equal, |o, (p, q)| o.then(p.total_cmp(q)))
+        });
         MopsoResult { front, evaluations }
     }
 }
@@ -230,7 +248,11 @@ fn step_particle(
     // SMPSO draws r1 and r2 once per particle; the paper per variable.
     let (pr1, pr2): (f64, f64) = (rng.random(), rng.random());
     for d in 0..x.len() {
-        let (r1, r2): (f64, f64) = if constricted { (pr1, pr2) } else { (rng.random(), rng.random()) };
+        let (r1, r2): (f64, f64) = if constricted {
+            (pr1, pr2)
+        } else {
+            (rng.random(), rng.random())
+        };
         let mut vel = chi * (inertia * v[d] + c1 * r1 * (pbest[d] - x[d]) + c2 * r2 * (leader[d] - x[d]));
         if constricted {
             let cap = bounds.range(d) / 2.0;
@@ -249,15 +271,11 @@ fn step_particle(
 /// perturbation shaped by the distribution index `eta` (larger: smaller steps).
 fn polynomial_mutation(x: &mut [f64], bounds: &Bounds, eta: f64, rng: &mut ChaCha8Rng) {
     let probability = 1.0 / x.len() as f64;
-    for d in 0..x.len() {
-        if rng.random::<f64>() >= probability {
+    for ((value, &lo), &hi) in x.iter_mut().zip(&bounds.lower).zip(&bounds.upper) {
+        if rng.random::<f64>() >= probability || hi <= lo {
             continue;
         }
-        let (lo, hi) = (bounds.lower[d], bounds.upper[d]);
-        if hi <= lo {
-            continue;
-        }
-        let y = x[d];
+        let y = *value;
         let (delta1, delta2) = ((y - lo) / (hi - lo), (hi - y) / (hi - lo));
         let u: f64 = rng.random();
         let power = 1.0 / (eta + 1.0);
@@ -268,7 +286,7 @@ fn polynomial_mutation(x: &mut [f64], bounds: &Bounds, eta: f64, rng: &mut ChaCh
             let base = 2.0 * (1.0 - u) + 2.0 * (u - 0.5) * (1.0 - delta2).powf(eta + 1.0);
             1.0 - base.powf(power)
         };
-        x[d] = (y + dq * (hi - lo)).clamp(lo, hi);
+        *value = (y + dq * (hi - lo)).clamp(lo, hi);
     }
 }
 
@@ -334,9 +352,12 @@ impl Repository {
         let objectives = self.members[0].f.len();
         let extent: Vec<f64> = (0..objectives)
             .map(|k| {
-                let (lo, hi) = self.members.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| {
-                    (lo.min(m.f[k]), hi.max(m.f[k]))
-                });
+                let (lo, hi) = self
+                    .members
+                    .iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), m| {
+                        (lo.min(m.f[k]), hi.max(m.f[k]))
+                    });
                 if hi > lo { hi - lo } else { 1.0 }
             })
             .collect();

@@ -67,7 +67,10 @@ mod tests {
     use super::*;
 
     fn sol(f: [f64; 2]) -> Solution {
-        Solution { x: vec![], f: f.to_vec() }
+        Solution {
+            x: vec![],
+            f: f.to_vec(),
+        }
     }
 
     #[test]
@@ -79,7 +82,13 @@ mod tests {
 
     #[test]
     fn non_dominated_filters_and_dedups() {
-        let set = [sol([1.0, 3.0]), sol([2.0, 2.0]), sol([2.0, 4.0]), sol([1.0, 3.0]), sol([3.0, 1.0])];
+        let set = [
+            sol([1.0, 3.0]),
+            sol([2.0, 2.0]),
+            sol([2.0, 4.0]),
+            sol([1.0, 3.0]),
+            sol([3.0, 1.0]),
+        ];
         let front = non_dominated(&set);
         let fs: Vec<_> = front.iter().map(|s| s.f.clone()).collect();
         assert_eq!(fs, vec![vec![1.0, 3.0], vec![2.0, 2.0], vec![3.0, 1.0]]);

@@ -1,5 +1,6 @@
 //! Particle swarm optimisation of one objective:
 //! v <- w v + c1 r1 (pbest - x) + c2 r2 (leader - x); x <- x + v, inside the bounds.
+//! It minimises a problem's first objective; the others ride along for observers.
 
 use rand::Rng;
 
@@ -92,26 +93,34 @@ impl Pso {
         let vmax: Vec<f64> = (0..dims).map(|d| cfg.max_velocity * bounds.range(d)).collect();
         let scatter_velocity = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<Vec<f64>> {
             (0..n)
-                .map(|_| (0..dims).map(|d| (rng.random::<f64>() * 2.0 - 1.0) * 0.1 * vmax[d]).collect())
+                .map(|_| {
+                    (0..dims)
+                        .map(|d| (rng.random::<f64>() * 2.0 - 1.0) * 0.1 * vmax[d])
+                        .collect()
+                })
                 .collect()
         };
         let mut v = scatter_velocity(&mut rng);
-        let mut fx: Vec<f64> = evaluate_all(problem, &x, pool).into_iter().map(|f| f[0]).collect();
+        let mut full = evaluate_all(problem, &x, pool);
+        let mut fx: Vec<f64> = full.iter().map(|f| f[0]).collect();
         let mut pbest = x.clone();
         let mut pbest_f = fx.clone();
+        let mut pbest_full = full.clone();
         let mut evaluations = n;
-        let mut best = best_of(&pbest, &pbest_f);
+        let mut best = best_of(&pbest, &pbest_f, &pbest_full);
         let mut history = vec![best.f[0]];
         let mut stagnant = 0;
-        report(&mut observe, 0, evaluations, &x, &fx, &best);
+        report(&mut observe, 0, evaluations, &x, &full, &best);
 
         for iteration in 1..=cfg.iterations {
             if cfg.restart_after.is_some_and(|k| stagnant >= k) {
                 x = (0..n).map(|_| random_point(bounds, &mut rng)).collect();
                 v = scatter_velocity(&mut rng);
-                fx = evaluate_all(problem, &x, pool).into_iter().map(|f| f[0]).collect();
+                full = evaluate_all(problem, &x, pool);
+                fx = full.iter().map(|f| f[0]).collect();
                 pbest.clone_from(&x);
                 pbest_f.clone_from(&fx);
+                pbest_full.clone_from(&full);
                 stagnant = 0;
             } else {
                 let leaders: Vec<usize> = (0..n).map(|i| leader(cfg.topology, i, &pbest_f)).collect();
@@ -131,12 +140,14 @@ impl Pso {
                         x[i][d] = moved.clamp(bounds.lower[d], bounds.upper[d]);
                     }
                 }
-                fx = evaluate_all(problem, &x, pool).into_iter().map(|f| f[0]).collect();
+                full = evaluate_all(problem, &x, pool);
+                fx = full.iter().map(|f| f[0]).collect();
                 let swarm_best = pbest_f.iter().copied().fold(f64::INFINITY, f64::min);
                 for i in 0..n {
                     if fx[i] < pbest_f[i] {
                         pbest_f[i] = fx[i];
                         pbest[i].clone_from(&x[i]);
+                        pbest_full[i].clone_from(&full[i]);
                     }
                 }
                 // Creeping down a local minimum's floor is not progress.
@@ -145,12 +156,12 @@ impl Pso {
                 stagnant = if improved { 0 } else { stagnant + 1 };
             }
             evaluations += n;
-            let swarm_best = best_of(&pbest, &pbest_f);
+            let swarm_best = best_of(&pbest, &pbest_f, &pbest_full);
             if swarm_best.f[0] < best.f[0] {
                 best = swarm_best;
             }
             history.push(best.f[0]);
-            report(&mut observe, iteration, evaluations, &x, &fx, &best);
+            report(&mut observe, iteration, evaluations, &x, &full, &best);
         }
         PsoResult {
             best,
@@ -165,15 +176,14 @@ fn report(
     iteration: usize,
     evaluations: usize,
     x: &[Vec<f64>],
-    fx: &[f64],
+    objectives: &[Vec<f64>],
     best: &Solution,
 ) {
-    let objectives: Vec<Vec<f64>> = fx.iter().map(|f| vec![*f]).collect();
     observe(&IterationView {
         iteration,
         evaluations,
         positions: x,
-        objectives: &objectives,
+        objectives,
         best: std::slice::from_ref(best),
     });
 }
@@ -185,12 +195,12 @@ pub(crate) fn clamp_point(p: &[f64], bounds: &Bounds) -> Vec<f64> {
         .collect()
 }
 
-/// The lowest value, first index on ties.
-fn best_of(points: &[Vec<f64>], values: &[f64]) -> Solution {
+/// The lowest value, first index on ties, with all its objectives.
+fn best_of(points: &[Vec<f64>], values: &[f64], objectives: &[Vec<f64>]) -> Solution {
     let i = argmin(values, 0..values.len());
     Solution {
         x: points[i].clone(),
-        f: vec![values[i]],
+        f: objectives[i].clone(),
     }
 }
 
