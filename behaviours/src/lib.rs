@@ -11,8 +11,12 @@ use std::sync::Arc;
 
 use swarmsim_engine::plugin::SimPlugin;
 
+pub mod assignment;
+pub mod dispersion;
 pub mod f2;
+pub mod formation;
 pub mod go_to_goal;
+pub mod point_control;
 pub mod potential_field;
 
 /// Every behaviour this crate ships, for [`swarmsim_engine::sim::Engine::new`].
@@ -21,5 +25,7 @@ pub fn all_plugins() -> Vec<Arc<dyn SimPlugin>> {
         Arc::new(go_to_goal::GoToGoalPlugin),
         Arc::new(f2::F2Plugin),
         Arc::new(potential_field::PotentialFieldPlugin),
+        Arc::new(dispersion::DispersionPlugin),
+        Arc::new(formation::FormationPlugin),
     ]
 }

@@ -29,6 +29,7 @@ pub mod schedule;
 pub mod sim;
 pub mod spatial;
 pub mod state_hash;
+pub mod swarm_metrics;
 
 /// What a behaviour usually needs.
 pub mod prelude {
@@ -43,6 +44,7 @@ pub mod prelude {
     pub use crate::rng::{EntityRng, SimSeed};
     pub use crate::schedule::{Phase, SimClock};
     pub use crate::sim::{Engine, SimOptions, Simulation};
+    pub use crate::swarm_metrics::SwarmMetrics;
     pub use bevy_ecs::prelude::*;
     pub use glam::DVec2;
 }

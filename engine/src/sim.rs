@@ -190,6 +190,7 @@ impl Simulation {
         world.insert_resource(StepEvents::default());
         world.insert_resource(StateHash::default());
         world.insert_resource(VisualLayers::default());
+        world.insert_resource(crate::swarm_metrics::SwarmMetrics::default());
         world.insert_resource(LayersWanted(false));
         for plugin in &engine.plugins {
             plugin.build(&mut SimBuilder {

@@ -186,6 +186,9 @@ pub struct StepFrame {
     pub robots: RobotColumns,
     pub events: Vec<EventRecord>,
     pub layers: VisualLayers,
+    /// Whole-swarm measures by name (see [`crate::swarm_metrics::SwarmMetrics`]).
+    #[serde(default)]
+    pub metrics: std::collections::BTreeMap<String, f64>,
 }
 
 impl StepFrame {
@@ -251,6 +254,10 @@ impl FrameCapture {
             robots: r,
             events: world.resource::<StepEvents>().0.iter().map(EventRecord::from).collect(),
             layers: world.get_resource::<VisualLayers>().cloned().unwrap_or_default(),
+            metrics: world
+                .get_resource::<crate::swarm_metrics::SwarmMetrics>()
+                .map(|m| m.0.clone())
+                .unwrap_or_default(),
         }
     }
 }

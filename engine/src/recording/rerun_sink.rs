@@ -357,6 +357,13 @@ impl Logger {
         }
         self.log_trails(frame, &origins)?;
         self.log_layers(frame)?;
+        for (name, value) in &frame.metrics {
+            if value.is_finite() {
+                self.rec
+                    .log(format!("metrics/swarm/{name}"), &rerun::Scalars::single(*value))
+                    .map_err(rerun_error)?;
+            }
+        }
         for event in &frame.events {
             let level = if event.kind == "collision" {
                 rerun::TextLogLevel::WARN

@@ -1,0 +1,105 @@
+//! One robot's step under the dispersion law, from what it can see.
+
+use swarmsim_engine::geometry::Aabb;
+use swarmsim_engine::prelude::*;
+
+use super::Phi;
+use crate::point_control::cap_length;
+
+/// The law's settings (w = -1 coverage, w = +1 convergence).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Law {
+    pub w: f64,
+    pub phi: Phi,
+    pub gain: f64,
+    pub sensing_radius: f64,
+    pub separation: f64,
+    /// Gather here, not at the centroid (convergence only).
+    pub rendezvous: Option<DVec2>,
+    /// Walls and obstacles push like mirror-image robots (coverage: the gas's container).
+    pub walls_push: bool,
+}
+
+/// What one robot sees this step.
+pub struct Neighbourhood<'a> {
+    pub position: DVec2,
+    pub radius: f64,
+    /// Every robot under this law (self included), in id order: for phi = d.
+    pub all: &'a [DVec2],
+    /// The sum of `all`, for phi = 1.
+    pub all_sum: DVec2,
+    /// Other robots' (centre, radius) within reach of `position`.
+    pub near: &'a [(DVec2, f64)],
+    /// The nearest point of each obstacle within reach.
+    pub obstacle_points: &'a [DVec2],
+    /// The arena, when it has walls.
+    pub walls: Option<Aabb>,
+}
+
+/// The displacement this step, at most `max_step` long.
+pub fn step(law: &Law, nb: &Neighbourhood, max_step: f64) -> DVec2 {
+    let p = nb.position;
+    let n = nb.all.len() as f64;
+    let pull = match (law.rendezvous, law.phi) {
+        (Some(r), _) => (r - p) * (n - 1.0).max(1.0),
+        (None, Phi::Centroid) => nb.all_sum - p * n,
+        (None, Phi::Linear) => nb.all.iter().map(|q| (*q - p) * (*q - p).length()).sum(),
+        (None, Phi::InverseSquare) => {
+            let mut sum = DVec2::ZERO;
+            let r2 = law.sensing_radius * law.sensing_radius;
+            for (q, _) in nb.near {
+                let d = *q - p;
+                let d2 = d.length_squared();
+                if d2 > 0.0 && d2 < r2 {
+                    sum += d / d2;
+                }
+            }
+            if law.walls_push {
+                // A wall or obstacle at distance s acts as a robot mirrored behind it, at 2 s.
+                for q in surface_points(nb) {
+                    let d = (q - p) * 2.0;
+                    let d2 = d.length_squared();
+                    if d2 > 0.0 && d2 < r2 {
+                        sum += d / d2;
+                    }
+                }
+            }
+            sum
+        }
+    };
+    let mut delta = cap_length(pull * (law.gain * law.w), max_step);
+    // Never step into a body, obstacle or wall closer than the separation; back off from one inside it.
+    let mut keep_clear = |towards: DVec2, gap: f64| {
+        let len = towards.length();
+        if len == 0.0 || gap >= law.separation {
+            return;
+        }
+        let normal = towards / len;
+        let inward = delta.dot(normal);
+        if inward > 0.0 {
+            delta -= normal * inward;
+        }
+        delta -= normal * ((law.separation - gap) * 0.5).min(max_step);
+    };
+    for (q, r) in nb.near {
+        keep_clear(*q - p, (*q - p).length() - nb.radius - r);
+    }
+    for q in surface_points(nb) {
+        keep_clear(q - p, (q - p).length() - nb.radius);
+    }
+    cap_length(delta, max_step)
+}
+
+/// Nearest obstacle points, then the nearest point of each wall within the sensing reach.
+fn surface_points<'a>(nb: &'a Neighbourhood) -> impl Iterator<Item = DVec2> + 'a {
+    let p = nb.position;
+    let walls = nb.walls.into_iter().flat_map(move |b| {
+        [
+            DVec2::new(b.min.x, p.y),
+            DVec2::new(b.max.x, p.y),
+            DVec2::new(p.x, b.min.y),
+            DVec2::new(p.x, b.max.y),
+        ]
+    });
+    nb.obstacle_points.iter().copied().chain(walls)
+}

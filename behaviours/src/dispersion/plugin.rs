@@ -1,0 +1,178 @@
+use swarmsim_engine::prelude::*;
+use swarmsim_engine::schedule::SimClock;
+
+use super::law::{Law, Neighbourhood, step};
+use super::measures::{CoverageGrid, nearest_neighbour_spread};
+use super::{Convergence, Coverage};
+use crate::point_control::command_for_point_velocity;
+
+pub struct DispersionPlugin;
+
+impl SimPlugin for DispersionPlugin {
+    fn build(&self, sim: &mut SimBuilder<'_>) {
+        sim.behaviour::<Coverage>()
+            .behaviour::<Convergence>()
+            .add_systems(Phase::Act, (disperse::<Coverage>, disperse::<Convergence>))
+            .add_systems(Phase::Measure, (measure_coverage, measure_convergence));
+    }
+}
+
+/// Distance to the nearest other robot's centre this step (capped at the sensing reach).
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq)]
+pub struct NearestNeighbour(pub f64);
+
+/// A behaviour that follows the dispersion law.
+pub trait Dispersing: Component {
+    fn law(&self) -> Law;
+    fn lookahead(&self) -> f64;
+}
+
+impl Dispersing for Coverage {
+    fn law(&self) -> Law {
+        Coverage::law(self)
+    }
+    fn lookahead(&self) -> f64 {
+        self.lookahead
+    }
+}
+
+impl Dispersing for Convergence {
+    fn law(&self) -> Law {
+        Convergence::law(self)
+    }
+    fn lookahead(&self) -> f64 {
+        self.lookahead
+    }
+}
+
+/// Every robot under law `B` steps by the law, as a point-velocity command.
+#[allow(clippy::too_many_arguments)]
+pub fn disperse<B: Dispersing>(
+    clock: Res<SimClock>,
+    arena: Res<Arena>,
+    obstacles: Res<ObstacleIndex>,
+    index: Res<RobotIndex>,
+    mut robots: Query<(
+        &RobotId,
+        &B,
+        &Pose,
+        &Body,
+        &KinematicLimits,
+        &mut VelocityCommand,
+        &mut NearestNeighbour,
+    )>,
+) {
+    let mut members: Vec<(RobotId, DVec2)> = robots.iter().map(|(id, _, pose, ..)| (*id, pose.position)).collect();
+    if members.is_empty() {
+        return;
+    }
+    // Sums in id order, so the result does not depend on spawn order.
+    members.sort_unstable_by_key(|m| m.0);
+    let all: Vec<DVec2> = members.iter().map(|m| m.1).collect();
+    let all_sum: DVec2 = all.iter().copied().sum();
+    let walls = arena.walls.then_some(arena.bounds);
+    let dt = clock.dt;
+    let mut items: Vec<_> = robots.iter_mut().collect();
+    for_each_item(&mut items, |(id, behaviour, pose, body, limits, command, nearest)| {
+        let law = behaviour.law();
+        let radius = body.0.circumradius();
+        let reach = law.sensing_radius.max(law.separation + radius + index.max_radius());
+        let p = pose.position;
+        let mut near = Vec::with_capacity(16);
+        let mut closest = reach;
+        index.for_each_near(p, reach, |other| {
+            if other.id != **id {
+                let d = (other.pose.position - p).length();
+                if d <= reach {
+                    closest = closest.min(d);
+                    near.push((other.pose.position, other.radius));
+                }
+            }
+        });
+        let mut obstacle_points = Vec::new();
+        obstacles.for_each_within(p, reach, |_, shape| {
+            if let Some(q) = shape.nearest_point(p)
+                && (q - p).length() <= reach
+            {
+                obstacle_points.push(q);
+            }
+        });
+        let nb = Neighbourhood {
+            position: p,
+            radius,
+            all: &all,
+            all_sum,
+            near: &near,
+            obstacle_points: &obstacle_points,
+            walls,
+        };
+        let delta = step(&law, &nb, limits.v_max * dt);
+        nearest.0 = closest;
+        let u = delta / dt;
+        **command = if delta.length() < 1e-6 {
+            VelocityCommand::default()
+        } else {
+            command_for_point_velocity(pose, u, behaviour.lookahead(), limits)
+        };
+    });
+}
+
+/// Sorted by robot id so sums do not depend on spawn order.
+fn by_id<T: Copy>(mut rows: Vec<(RobotId, T)>) -> Vec<T> {
+    rows.sort_unstable_by_key(|r| r.0);
+    rows.into_iter().map(|r| r.1).collect()
+}
+
+/// Covered fraction, its best possible value, and the nearest-neighbour spread.
+pub fn measure_coverage(
+    mut grid: Local<Option<CoverageGrid>>,
+    mut metrics: ResMut<SwarmMetrics>,
+    arena: Res<Arena>,
+    obstacles: Res<ObstacleIndex>,
+    robots: Query<(&RobotId, &Coverage, &Pose, &NearestNeighbour)>,
+) {
+    let rows = by_id(
+        robots
+            .iter()
+            .map(|(id, c, p, nn)| (*id, (c.sensing_radius, p.position, nn.0)))
+            .collect(),
+    );
+    let Some(&(radius, _, _)) = rows.first() else {
+        return;
+    };
+    let grid = grid.get_or_insert_with(|| CoverageGrid::new(&arena.bounds, &obstacles, radius));
+    let fraction = grid.covered_fraction(rows.iter().map(|r| r.1));
+    let nn: Vec<f64> = rows.iter().map(|r| r.2).collect();
+    let (mean, spread) = nearest_neighbour_spread(&nn);
+    metrics.set("covered_fraction", fraction);
+    metrics.set("covered_fraction_best", grid.best_fraction(rows.len()));
+    metrics.set("nearest_neighbour_mean", mean);
+    metrics.set("nearest_neighbour_std", spread);
+}
+
+/// The largest distance to the centroid (or rendezvous point) and the nearest-neighbour mean.
+pub fn measure_convergence(
+    mut metrics: ResMut<SwarmMetrics>,
+    robots: Query<(&RobotId, &Convergence, &Pose, &NearestNeighbour)>,
+) {
+    let rows = by_id(
+        robots
+            .iter()
+            .map(|(id, c, p, nn)| (*id, (c.rendezvous, p.position, nn.0)))
+            .collect(),
+    );
+    let Some(&(rendezvous, _, _)) = rows.first() else {
+        return;
+    };
+    let n = rows.len() as f64;
+    let centre = rendezvous.map_or_else(
+        || rows.iter().map(|r| r.1).sum::<DVec2>() / n,
+        |p| DVec2::new(p[0], p[1]),
+    );
+    let largest = rows.iter().map(|r| (r.1 - centre).length()).fold(0.0, f64::max);
+    let nn: Vec<f64> = rows.iter().map(|r| r.2).collect();
+    let (mean, spread) = nearest_neighbour_spread(&nn);
+    metrics.set("max_distance_to_centre", largest);
+    metrics.set("nearest_neighbour_mean", mean);
+    metrics.set("nearest_neighbour_std", spread);
+}
