@@ -16,6 +16,7 @@ pub mod dispersion;
 pub mod f2;
 pub mod formation;
 pub mod go_to_goal;
+pub mod platoon;
 pub mod point_control;
 pub mod potential_field;
 
@@ -27,5 +28,6 @@ pub fn all_plugins() -> Vec<Arc<dyn SimPlugin>> {
         Arc::new(potential_field::PotentialFieldPlugin),
         Arc::new(dispersion::DispersionPlugin),
         Arc::new(formation::FormationPlugin),
+        Arc::new(platoon::PlatoonPlugin),
     ]
 }

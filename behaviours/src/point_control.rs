@@ -26,6 +26,17 @@ pub fn command_for_point_velocity(pose: &Pose, u: DVec2, lookahead: f64, limits:
     }
 }
 
+/// Zeroes the forward speed when it would carry the centre towards any of
+/// `close` (unit vectors pointing away from nearby bodies): a unicycle moves
+/// along its heading, not along the point velocity asked of it, so turning
+/// in place is the safe move next to a neighbour.
+pub fn hold_off(command: &mut VelocityCommand, pose: &Pose, close: &[DVec2]) {
+    let motion = unit(pose.heading) * command.v;
+    if close.iter().any(|away| motion.dot(*away) < 0.0) {
+        command.v = 0.0;
+    }
+}
+
 /// `v` shortened to at most `max` long.
 pub fn cap_length(v: DVec2, max: f64) -> DVec2 {
     let len = v.length();

@@ -4,7 +4,7 @@ use swarmsim_engine::schedule::SimClock;
 use super::law::{Law, Neighbourhood, step};
 use super::measures::{CoverageGrid, nearest_neighbour_spread};
 use super::{Convergence, Coverage};
-use crate::point_control::command_for_point_velocity;
+use crate::point_control::{command_for_point_velocity, hold_off};
 
 pub struct DispersionPlugin;
 
@@ -80,12 +80,16 @@ pub fn disperse<B: Dispersing>(
         let p = pose.position;
         let mut near = Vec::with_capacity(16);
         let mut closest = reach;
+        let mut close = Vec::new();
         index.for_each_near(p, reach, |other| {
             if other.id != **id {
                 let d = (other.pose.position - p).length();
                 if d <= reach {
                     closest = closest.min(d);
                     near.push((other.pose.position, other.radius));
+                }
+                if d - radius - other.radius < law.separation && d > 0.0 {
+                    close.push((p - other.pose.position) / d);
                 }
             }
         });
@@ -109,11 +113,13 @@ pub fn disperse<B: Dispersing>(
         let delta = step(&law, &nb, limits.v_max * dt);
         nearest.0 = closest;
         let u = delta / dt;
-        **command = if delta.length() < 1e-6 {
+        let mut next = if delta.length() < 1e-6 {
             VelocityCommand::default()
         } else {
             command_for_point_velocity(pose, u, behaviour.lookahead(), limits)
         };
+        hold_off(&mut next, pose, &close);
+        **command = next;
     });
 }
 

@@ -4,7 +4,7 @@ use swarmsim_engine::schedule::SimClock;
 use super::plan::{BLOCKED_PENALTY, FormationPlan, shapes_of};
 use super::{Formation, FormationTarget};
 use crate::assignment::{Assignment, CostMatrix, resolve, solve};
-use crate::point_control::{cap_length, command_for_point_velocity, control_point};
+use crate::point_control::{cap_length, command_for_point_velocity, control_point, hold_off};
 
 pub struct FormationPlugin;
 
@@ -271,8 +271,7 @@ pub fn drive_formation(
             // A sideways share slides the two past each other instead of deadlocking.
             u += push + push.perp() * 0.5;
         });
-        // Never drive into a body that is already close: pushing only jams both
-        // (the centre moves along the heading, so check the command, not just u).
+        // Never drive into a body that is already close: pushing only jams both.
         for away in &close {
             let inward = -u.dot(*away);
             if inward > 0.0 {
@@ -285,10 +284,7 @@ pub fn drive_formation(
         } else {
             command_for_point_velocity(pose, u, params.lookahead, limits)
         };
-        let motion = unit(pose.heading) * next.v;
-        if close.iter().any(|away| motion.dot(*away) < 0.0) {
-            next.v = 0.0;
-        }
+        hold_off(&mut next, pose, &close);
         **command = next;
     });
 }

@@ -9,7 +9,7 @@ mod tests;
 use serde::Deserialize;
 use swarmsim_engine::prelude::*;
 
-pub use plugin::{GoToGoalPlugin, steer_to_goal};
+pub use plugin::{GoToGoalPlugin, command_towards, steer_to_goal};
 
 #[derive(Component, Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
