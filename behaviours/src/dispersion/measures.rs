@@ -14,11 +14,11 @@ pub struct CoverageGrid {
     cell: f64,
     nx: usize,
     ny: usize,
-    free: Vec<bool>,
+    /// Bit per cell: free, and covered this step. Bitsets keep even a big
+    /// arena's grid in cache while robots all over it mark their discs.
+    free: Vec<u64>,
     free_count: usize,
-    /// `stamp[c] == generation`: covered this step (no clearing between steps).
-    stamp: Vec<u32>,
-    generation: u32,
+    covered: Vec<u64>,
     pub radius: f64,
 }
 
@@ -29,16 +29,20 @@ impl CoverageGrid {
         let cell = (radius / 4.0).max((size.x * size.y / MAX_CELLS).sqrt());
         let nx = ((size.x / cell).ceil() as usize).max(1);
         let ny = ((size.y / cell).ceil() as usize).max(1);
-        let mut free = vec![true; nx * ny];
-        for (c, slot) in free.iter_mut().enumerate() {
+        let words = (nx * ny).div_ceil(64);
+        let mut free = vec![0u64; words];
+        let mut free_count = 0;
+        for c in 0..nx * ny {
             let centre = arena.min + DVec2::new((c % nx) as f64 + 0.5, (c / nx) as f64 + 0.5) * cell;
             let mut inside = !arena.contains(centre);
             obstacles.for_each_within(centre, 0.0, |_, shape| {
                 inside |= shape.distance_to_point(centre) <= 0.0;
             });
-            *slot = !inside;
+            if !inside {
+                free[c / 64] |= 1 << (c % 64);
+                free_count += 1;
+            }
         }
-        let free_count = free.iter().filter(|f| **f).count();
         Self {
             origin: arena.min,
             cell,
@@ -46,8 +50,7 @@ impl CoverageGrid {
             ny,
             free,
             free_count,
-            stamp: vec![0; nx * ny],
-            generation: 0,
+            covered: vec![0; words],
             radius,
         }
     }
@@ -59,37 +62,88 @@ impl CoverageGrid {
 
     /// The covered share of the free cells with robots at `positions`.
     pub fn covered_fraction(&mut self, positions: impl Iterator<Item = DVec2>) -> f64 {
-        self.generation = self.generation.wrapping_add(1);
-        if self.generation == 0 {
-            self.stamp.iter_mut().for_each(|s| *s = 0);
-            self.generation = 1;
-        }
+        self.covered.fill(0);
         let r2 = self.radius * self.radius;
-        let reach = (self.radius / self.cell).ceil() as i64 + 1;
-        let mut covered = 0usize;
         for p in positions {
-            let cx = ((p.x - self.origin.x) / self.cell).floor() as i64;
-            let cy = ((p.y - self.origin.y) / self.cell).floor() as i64;
-            for y in (cy - reach).max(0)..=(cy + reach).min(self.ny as i64 - 1) {
-                for x in (cx - reach).max(0)..=(cx + reach).min(self.nx as i64 - 1) {
-                    let c = y as usize * self.nx + x as usize;
-                    if !self.free[c] || self.stamp[c] == self.generation {
-                        continue;
-                    }
-                    let centre = self.origin + DVec2::new(x as f64 + 0.5, y as f64 + 0.5) * self.cell;
-                    if (centre - p).length_squared() <= r2 {
-                        self.stamp[c] = self.generation;
-                        covered += 1;
-                    }
+            // Cell centres within the radius, row by row: each row's span is
+            // solved for directly, so no cell outside the disc is visited.
+            let local = (p - self.origin) / self.cell - DVec2::splat(0.5);
+            let reach = self.radius / self.cell;
+            let (Some(y_lo), Some(y_hi)) = (ceil_index(local.y - reach), floor_index(local.y + reach, self.ny)) else {
+                continue;
+            };
+            for y in y_lo..=y_hi {
+                let dy = (y as f64 - local.y) * self.cell;
+                let half = ((r2 - dy * dy).max(0.0)).sqrt() / self.cell;
+                if let (Some(x_lo), Some(x_hi)) = (ceil_index(local.x - half), floor_index(local.x + half, self.nx))
+                    && x_lo <= x_hi
+                {
+                    let row = y * self.nx;
+                    set_bits(&mut self.covered, row + x_lo, row + x_hi);
                 }
             }
         }
+        let covered: u32 = self
+            .covered
+            .iter()
+            .zip(&self.free)
+            .map(|(c, f)| (c & f).count_ones())
+            .sum();
         covered as f64 / self.free_count.max(1) as f64
+    }
+
+    /// Centres of the free cells left uncovered by the last [`Self::covered_fraction`].
+    pub fn uncovered_cells(&self) -> impl Iterator<Item = DVec2> + '_ {
+        (0..self.nx * self.ny)
+            .filter(|&c| self.free[c / 64] >> (c % 64) & 1 == 1 && self.covered[c / 64] >> (c % 64) & 1 == 0)
+            .map(|c| self.origin + DVec2::new((c % self.nx) as f64 + 0.5, (c / self.nx) as f64 + 0.5) * self.cell)
+    }
+
+    pub fn cells(&self) -> usize {
+        self.nx * self.ny
+    }
+
+    pub fn cell(&self) -> f64 {
+        self.cell
     }
 
     /// The most `robots` discs of the sensing radius could cover: min(1, N pi r^2 / free area).
     pub fn best_fraction(&self, robots: usize) -> f64 {
         (robots as f64 * std::f64::consts::PI * self.radius * self.radius / self.free_area().max(1e-12)).min(1.0)
+    }
+}
+
+/// The first index at or after `x` (0 for negative `x`); integer casts, as
+/// libm's floor and ceil are calls without SSE4.1.
+fn ceil_index(x: f64) -> Option<usize> {
+    if x.is_nan() || x <= 0.0 {
+        return Some(0);
+    }
+    let t = x as usize;
+    Some(if (t as f64) < x { t + 1 } else { t })
+}
+
+/// The last index at or before `x`, below `len`; `None` when `x < 0`.
+fn floor_index(x: f64, len: usize) -> Option<usize> {
+    if x < 0.0 || len == 0 {
+        return None;
+    }
+    Some((x as usize).min(len - 1))
+}
+
+/// Sets bits `first..=last`, a word at a time.
+fn set_bits(words: &mut [u64], first: usize, last: usize) {
+    let mut c = first;
+    while c <= last {
+        let (word, bit) = (c / 64, c % 64);
+        let span = (last - c + 1).min(64 - bit);
+        let mask = if span == 64 {
+            u64::MAX
+        } else {
+            ((1u64 << span) - 1) << bit
+        };
+        words[word] |= mask;
+        c += span;
     }
 }
 

@@ -129,10 +129,18 @@ fn by_id<T: Copy>(mut rows: Vec<(RobotId, T)>) -> Vec<T> {
     rows.into_iter().map(|r| r.1).collect()
 }
 
-/// Covered fraction, its best possible value, and the nearest-neighbour spread.
+/// Grids with more cells than this are not drawn (the picture would cost more than the step).
+const MAX_DRAWN_CELLS: usize = 20_000;
+
+const CENTROID_COLOUR: [u8; 4] = [250, 200, 60, 255];
+
+/// Covered fraction, its best possible value, and the nearest-neighbour
+/// spread; draws the uncovered cells and the centroid.
 pub fn measure_coverage(
     mut grid: Local<Option<CoverageGrid>>,
     mut metrics: ResMut<SwarmMetrics>,
+    wanted: Res<LayersWanted>,
+    mut layers: ResMut<VisualLayers>,
     arena: Res<Arena>,
     obstacles: Res<ObstacleIndex>,
     robots: Query<(&RobotId, &Coverage, &Pose, &NearestNeighbour)>,
@@ -150,6 +158,16 @@ pub fn measure_coverage(
     let fraction = grid.covered_fraction(rows.iter().map(|r| r.1));
     let nn: Vec<f64> = rows.iter().map(|r| r.2).collect();
     let (mean, spread) = nearest_neighbour_spread(&nn);
+    if wanted.0 {
+        if grid.cells() <= MAX_DRAWN_CELLS {
+            let radius = grid.cell() * 0.2;
+            for centre in grid.uncovered_cells() {
+                layers.point("coverage/uncovered", centre, radius, [200, 70, 70, 160]);
+            }
+        }
+        let centroid = rows.iter().map(|r| r.1).sum::<DVec2>() / rows.len() as f64;
+        layers.point("dispersion/centroid", centroid, 0.2, CENTROID_COLOUR);
+    }
     metrics.set("covered_fraction", fraction);
     metrics.set("covered_fraction_best", grid.best_fraction(rows.len()));
     metrics.set("nearest_neighbour_mean", mean);
@@ -159,6 +177,8 @@ pub fn measure_coverage(
 /// The largest distance to the centroid (or rendezvous point) and the nearest-neighbour mean.
 pub fn measure_convergence(
     mut metrics: ResMut<SwarmMetrics>,
+    wanted: Res<LayersWanted>,
+    mut layers: ResMut<VisualLayers>,
     robots: Query<(&RobotId, &Convergence, &Pose, &NearestNeighbour)>,
 ) {
     let rows = by_id(
@@ -176,6 +196,9 @@ pub fn measure_convergence(
         |p| DVec2::new(p[0], p[1]),
     );
     let largest = rows.iter().map(|r| (r.1 - centre).length()).fold(0.0, f64::max);
+    if wanted.0 {
+        layers.point("dispersion/centroid", centre, 0.2, CENTROID_COLOUR);
+    }
     let nn: Vec<f64> = rows.iter().map(|r| r.2).collect();
     let (mean, spread) = nearest_neighbour_spread(&nn);
     metrics.set("max_distance_to_centre", largest);

@@ -209,7 +209,7 @@ pub fn measure_slot_error(
     if rows.is_empty() {
         return;
     }
-    rows.sort_unstable_by(|a, b| a.0.cmp(&b.0));
+    rows.sort_unstable_by_key(|r| r.0);
     let squares: f64 = rows.iter().map(|r| r.1 * r.1).sum();
     sums.squares += squares;
     sums.samples += rows.len() as u64;
