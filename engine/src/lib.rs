@@ -26,6 +26,7 @@ pub mod recording;
 pub mod rng;
 pub mod scenario;
 pub mod schedule;
+pub mod sensing;
 pub mod sim;
 pub mod spatial;
 pub mod state_hash;

@@ -36,7 +36,13 @@ pub enum CoreSystems {
 
 impl SimPlugin for CorePlugin {
     fn build(&self, sim: &mut SimBuilder<'_>) {
-        sim.add_systems(Phase::Integrate, integrate_unicycles)
+        sim.persist::<crate::sensing::SonarReadings>("sonar_readings")
+            .persist::<crate::sensing::SonarRng>("sonar_rng")
+            .add_systems(
+                Phase::Sense,
+                (crate::sensing::read_sonars, crate::sensing::draw_sonars).chain(),
+            )
+            .add_systems(Phase::Integrate, integrate_unicycles)
             .add_systems(
                 Phase::Measure,
                 (
@@ -209,7 +215,7 @@ impl Simulation {
             SpawnOrder::Shuffled(seed) => order.shuffle(&mut derive_stream(seed, 0, "spawn_order")),
         }
         for robot in order {
-            spawn_robot(&mut world, &registry, robot)?;
+            spawn_robot(&mut world, &registry, robot, scenario.seed)?;
         }
         // The index must describe the start before the first Sense phase reads it.
         world
@@ -335,7 +341,7 @@ pub struct RobotSummary {
     pub halted: bool,
 }
 
-fn spawn_robot(world: &mut World, registry: &BehaviourRegistry, robot: &RobotSetup) -> Result<()> {
+fn spawn_robot(world: &mut World, registry: &BehaviourRegistry, robot: &RobotSetup, seed: u64) -> Result<()> {
     let goal = robot.goal.map(|goal| world.spawn((GoalId(robot.id), goal)).id());
     let mut entity = world.spawn((
         (
@@ -368,6 +374,17 @@ fn spawn_robot(world: &mut World, registry: &BehaviourRegistry, robot: &RobotSet
         ))
     })?;
     spawn(&mut entity);
+    if !robot.sonar.is_empty() {
+        entity.insert((
+            robot.sonar_model,
+            crate::sensing::SonarRing::new(robot.sonar.clone()),
+            crate::sensing::SonarReadings {
+                ranges: vec![robot.sonar_model.max_range; robot.sonar.len()],
+                step: 0,
+            },
+            crate::sensing::SonarRng(derive_stream(seed, u64::from(robot.id), "sonar")),
+        ));
+    }
     let robot_entity = entity.id();
     for (index, mount) in robot.sonar.iter().enumerate() {
         world.spawn((

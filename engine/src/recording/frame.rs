@@ -50,6 +50,12 @@ pub struct RobotColumns {
     pub reached: Vec<bool>,
     #[serde(with = "le::bools")]
     pub halted: Vec<bool>,
+    /// Sonars per robot (0 without a ring); robot k's readings follow robot k-1's in `sonar_ranges`.
+    #[serde(with = "le::u32s", default)]
+    pub sonar_counts: Vec<u32>,
+    /// Every sonar's latest reading, m, robot by robot in ring order.
+    #[serde(with = "le::f64s", default)]
+    pub sonar_ranges: Vec<f64>,
 }
 
 /// Columns as little-endian byte strings.
@@ -139,11 +145,18 @@ impl RobotColumns {
             self.reached.len(),
             self.halted.len(),
         ];
-        if lengths.iter().all(|&l| l == n) {
-            Ok(())
-        } else {
-            Err(format!("robot columns of unequal length ({n} ids)"))
+        if !lengths.iter().all(|&l| l == n) {
+            return Err(format!("robot columns of unequal length ({n} ids)"));
         }
+        let sonars: u64 = self.sonar_counts.iter().map(|&c| u64::from(c)).sum();
+        if !(self.sonar_counts.is_empty() || self.sonar_counts.len() == n) || sonars != self.sonar_ranges.len() as u64 {
+            return Err(format!(
+                "sonar columns do not match: {} counts for {n} robots, {} readings for {sonars} sonars",
+                self.sonar_counts.len(),
+                self.sonar_ranges.len()
+            ));
+        }
+        Ok(())
     }
 
     pub fn is_empty(&self) -> bool {
@@ -206,6 +219,7 @@ type FrameQuery = (
     &'static RobotMeasures,
     &'static Proximity,
     Has<Halted>,
+    Option<&'static crate::sensing::SonarReadings>,
 );
 
 /// Reads frames out of a world; keeps its query state between steps.
@@ -230,7 +244,7 @@ impl FrameCapture {
         self.order.sort_unstable_by_key(|&i| rows[i].0);
         let mut r = RobotColumns::default();
         for &i in &self.order {
-            let (id, pose, twist, command, m, proximity, halted) = rows[i];
+            let (id, pose, twist, command, m, proximity, halted, sonar) = rows[i];
             r.id.push(id.0);
             r.x.push(pose.position.x);
             r.y.push(pose.position.y);
@@ -246,6 +260,12 @@ impl FrameCapture {
             r.collisions.push(m.collisions);
             r.reached.push(m.reached);
             r.halted.push(halted);
+            let ranges = sonar.map_or(&[][..], |s| &s.ranges[..]);
+            r.sonar_counts.push(ranges.len() as u32);
+            r.sonar_ranges.extend_from_slice(ranges);
+        }
+        if r.sonar_ranges.is_empty() {
+            r.sonar_counts.clear(); // no ring anywhere: no column
         }
         StepFrame {
             step: clock.step,

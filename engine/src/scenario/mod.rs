@@ -72,6 +72,7 @@ pub struct RobotSetup {
     /// The behaviour table without its `type`.
     pub behaviour_params: toml::Table,
     pub sonar: Vec<SonarPose>,
+    pub sonar_model: crate::sensing::SonarModel,
 }
 
 impl Scenario {

@@ -6,8 +6,10 @@ use glam::DVec2;
 use rand::Rng;
 
 use super::locate::{FieldPath, line_col, locate};
-use super::presets::{DEFAULT_DISC_RADIUS, preset};
-use super::schema::{GoalPattern, Layout, ObstacleGroupSpec, ObstacleSpec, RobotFields, RobotGroupSpec, ScenarioFile};
+use super::presets::{DEFAULT_DISC_RADIUS, SonarPose, preset};
+use super::schema::{
+    GoalPattern, Layout, ObstacleGroupSpec, ObstacleSpec, RobotFields, RobotGroupSpec, ScenarioFile, SonarModelSpec,
+};
 use super::{Overrides, RobotSetup, Scenario, ScenarioSource, vec2};
 use crate::components::{Footprint, Goal, KinematicLimits, Pose, RobotModel};
 use crate::error::{Issue, ScenarioIssues};
@@ -15,6 +17,7 @@ use crate::geometry::{Aabb, ObstacleShape, wrap_angle};
 use crate::index::ObstacleIndex;
 use crate::plugin::BehaviourRegistry;
 use crate::rng::derive_stream;
+use crate::sensing::SonarModel;
 use crate::spatial::UniformGrid;
 
 /// Most robots, and most obstacles from groups, one scenario may hold.
@@ -482,10 +485,11 @@ impl Checker<'_> {
             None => None,
         };
         let (behaviour, behaviour_params) = self.behaviour(ctx, src)?;
-        let sonar = if own.sonar.or(defaults.sonar).unwrap_or(true) {
-            base.sonar
-        } else {
+        let (sonar_model, ring) = self.sonar_model(src);
+        let sonar = if !own.sonar.or(defaults.sonar).unwrap_or(true) {
             Vec::new()
+        } else {
+            ring.unwrap_or(base.sonar)
         };
         (self.issues.len() == issues_before).then_some(RobotSetup {
             id,
@@ -499,7 +503,109 @@ impl Checker<'_> {
             behaviour,
             behaviour_params,
             sonar,
+            sonar_model,
         })
+    }
+
+    /// The sonar model, the robot's fields over `[defaults]`'s, and a custom ring if given.
+    fn sonar_model(&mut self, src: &Sources<'_>) -> (SonarModel, Option<Vec<SonarPose>>) {
+        let empty = SonarModelSpec::default();
+        let own = src.own.sonar_model.as_ref().unwrap_or(&empty);
+        let defaults = src.defaults.sonar_model.as_ref().unwrap_or(&empty);
+        let mut model = SonarModel::default();
+        let path = |field: &str, own_has: bool| {
+            src.path(src.own.sonar_model.is_some() && own_has, "sonar_model")
+                .key(field)
+        };
+        let mut pick =
+            |field: &str, a: Option<f64>, b: Option<f64>, ok: fn(f64) -> bool, rule: &str, slot: &mut f64| {
+                if let Some(v) = a.or(b) {
+                    if ok(v) {
+                        *slot = v;
+                    } else {
+                        self.fail(&path(field, a.is_some()), format!("{field} {rule}, got {v}"));
+                    }
+                }
+            };
+        pick(
+            "min_range",
+            own.min_range,
+            defaults.min_range,
+            |v| v.is_finite() && v >= 0.0,
+            "must be a finite distance >= 0",
+            &mut model.min_range,
+        );
+        pick(
+            "max_range",
+            own.max_range,
+            defaults.max_range,
+            |v| v.is_finite() && v > 0.0,
+            "must be a finite distance above 0",
+            &mut model.max_range,
+        );
+        let mut cone = model.cone.to_degrees();
+        pick(
+            "cone",
+            own.cone,
+            defaults.cone,
+            |v| (0.0..=180.0).contains(&v),
+            "must be a width in degrees between 0 and 180",
+            &mut cone,
+        );
+        model.cone = cone.to_radians();
+        pick(
+            "noise",
+            own.noise,
+            defaults.noise,
+            |v| v.is_finite() && v >= 0.0,
+            "must be a standard deviation >= 0",
+            &mut model.noise,
+        );
+        pick(
+            "dropout",
+            own.dropout,
+            defaults.dropout,
+            |v| (0.0..1.0).contains(&v),
+            "must be a probability in [0, 1)",
+            &mut model.dropout,
+        );
+        for (field, a, b, slot) in [
+            ("rays", own.rays, defaults.rays, &mut model.rays),
+            ("period", own.period, defaults.period, &mut model.period),
+        ] {
+            if let Some(v) = a.or(b) {
+                if (1..=64).contains(&v) || (field == "period" && v >= 1) {
+                    *slot = v;
+                } else {
+                    self.fail(
+                        &path(field, a.is_some()),
+                        format!("{field} must be at least 1 (rays at most 64), got {v}"),
+                    );
+                }
+            }
+        }
+        if model.min_range >= model.max_range {
+            self.fail(
+                &path("max_range", own.max_range.is_some()),
+                format!(
+                    "max_range ({}) must exceed min_range ({})",
+                    model.max_range, model.min_range
+                ),
+            );
+        }
+        let ring = own.ring.as_ref().or(defaults.ring.as_ref()).map(|ring| {
+            let ring_path = path("ring", own.ring.is_some());
+            if ring.is_empty() || ring.iter().flatten().any(|v| !v.is_finite()) {
+                self.fail(&ring_path, "must list at least one finite [x, y, heading_deg] mount");
+            }
+            ring.iter()
+                .map(|m| SonarPose {
+                    offset: DVec2::new(m[0], m[1]),
+                    heading: m[2].to_radians(),
+                })
+                .collect()
+        });
+        (model, ring)
     }
 
     fn behaviour(&mut self, ctx: &RobotContext<'_>, src: &Sources<'_>) -> Option<(String, toml::Table)> {

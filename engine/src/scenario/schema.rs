@@ -107,6 +107,27 @@ pub struct RobotFields {
     pub priority: Option<f64>,
     /// Whether to mount the preset's sonar ring (default: yes for presets that have one).
     pub sonar: Option<bool>,
+    /// The sonar model, field by field over `[defaults]`'s.
+    pub sonar_model: Option<SonarModelSpec>,
+}
+
+/// Sonar settings; anything left out keeps its default (SPEC: 0.1-5 m, 15 deg, 5 rays).
+#[derive(Deserialize, Debug, Clone, Default)]
+#[serde(deny_unknown_fields)]
+pub struct SonarModelSpec {
+    pub min_range: Option<f64>,
+    pub max_range: Option<f64>,
+    /// Full cone width, degrees.
+    pub cone: Option<f64>,
+    pub rays: Option<u32>,
+    /// Steps between readings.
+    pub period: Option<u32>,
+    /// Gaussian range noise (standard deviation), m.
+    pub noise: Option<f64>,
+    /// Chance a reading is lost, in [0, 1).
+    pub dropout: Option<f64>,
+    /// A custom ring replacing the preset's: [x m, y m, heading deg] per sonar.
+    pub ring: Option<Vec<[f64; 3]>>,
 }
 
 #[derive(Deserialize, Debug, Clone)]

@@ -1,0 +1,265 @@
+//! Sonar: the nearest echo in a cone, from every obstacle shape, other robots'
+//! bodies and the arena walls (never the robot's own body), with seeded
+//! Gaussian noise and dropout, refreshed every `period` steps.
+
+use bevy_ecs::prelude::*;
+use glam::DVec2;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::raycast::{POINT_ECHO_RADIUS, mount_ray, ray_body, ray_box_exit, ray_obstacle};
+use crate::components::{Pose, RobotId};
+use crate::geometry::{Aabb, Footprint, ObstacleShape, unit, wrap_angle};
+use crate::index::{Arena, ObstacleIndex, RobotIndex};
+use crate::layers::{LayersWanted, VisualLayers};
+use crate::scenario::SonarPose;
+use crate::schedule::SimClock;
+
+/// One robot's sonar model (every sonar on its ring shares it).
+#[derive(Component, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SonarModel {
+    /// Echoes nearer than this read as this, m.
+    pub min_range: f64,
+    /// No echo within this reads as this, m.
+    pub max_range: f64,
+    /// Full cone width, rad.
+    pub cone: f64,
+    /// Rays spread evenly across the cone (1: the centre ray only).
+    pub rays: u32,
+    /// Readings refresh every this many steps.
+    pub period: u32,
+    /// Standard deviation of the Gaussian range noise, m.
+    pub noise: f64,
+    /// Chance a reading is lost (reads max range).
+    pub dropout: f64,
+}
+
+impl Default for SonarModel {
+    /// SPEC: about 0.1 to 5 m, a 15 degree cone, sampled with 5 rays, every step, no noise.
+    fn default() -> Self {
+        Self {
+            min_range: 0.1,
+            max_range: 5.0,
+            cone: 15f64.to_radians(),
+            rays: 5,
+            period: 1,
+            noise: 0.0,
+            dropout: 0.0,
+        }
+    }
+}
+
+/// The robot's mounts (a copy of its `SensorMount` children, in index order,
+/// kept on the robot so a reading needs no child lookups).
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct SonarRing {
+    pub mounts: Vec<SonarPose>,
+    /// The farthest mount from the robot's origin, m.
+    pub reach: f64,
+}
+
+impl SonarRing {
+    pub fn new(mounts: Vec<SonarPose>) -> Self {
+        let reach = mounts.iter().map(|m| m.offset.length()).fold(0.0, f64::max);
+        Self { mounts, reach }
+    }
+}
+
+/// The latest reading of every sonar on the ring (index order), m, and the step it was taken.
+#[derive(Component, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct SonarReadings {
+    pub ranges: Vec<f64>,
+    pub step: u64,
+}
+
+/// The robot's sonar noise stream.
+#[derive(Component, Clone, Debug, Serialize, Deserialize)]
+pub struct SonarRng(pub ChaCha8Rng);
+
+/// Something a ray can hit, with what a cone needs to skip it cheaply.
+#[derive(Clone, Copy)]
+struct Candidate<'a> {
+    bearing: f64,
+    /// Angular half-width seen from the robot (pi when it is close).
+    half: f64,
+    /// A lower bound on the distance from any mount to its surface.
+    lower: f64,
+    target: Target<'a>,
+}
+
+#[derive(Clone, Copy)]
+enum Target<'a> {
+    Obstacle(&'a ObstacleShape),
+    Robot(Footprint, DVec2, f64),
+}
+
+/// A circle around the shape (centre, radius).
+fn bounding_circle(shape: &ObstacleShape) -> (DVec2, f64) {
+    match shape {
+        ObstacleShape::Point(p) => (*p, POINT_ECHO_RADIUS),
+        ObstacleShape::Disc { centre, radius } => (*centre, *radius),
+        ObstacleShape::Polygon(ring) => {
+            let b = Aabb::of_points(ring);
+            let c = (b.min + b.max) / 2.0;
+            (c, ring.iter().map(|p| (*p - c).length()).fold(0.0, f64::max))
+        }
+        ObstacleShape::Segment(a, b) => ((*a + *b) / 2.0, (*b - *a).length() / 2.0),
+    }
+}
+
+/// Reads every ring whose period is due this step.
+pub fn read_sonars(
+    clock: Res<SimClock>,
+    arena: Res<Arena>,
+    obstacles: Res<ObstacleIndex>,
+    index: Res<RobotIndex>,
+    mut robots: Query<(
+        &RobotId,
+        &Pose,
+        &SonarModel,
+        &SonarRing,
+        &mut SonarReadings,
+        &mut SonarRng,
+    )>,
+) {
+    let step = clock.step;
+    let walls = arena.walls.then_some(arena.bounds);
+    let mut items: Vec<_> = robots.iter_mut().collect();
+    crate::parallel::for_each_item(&mut items, |(id, pose, model, ring, readings, rng)| {
+        if !(step - 1).is_multiple_of(u64::from(model.period.max(1))) {
+            return;
+        }
+        readings.ranges.resize(ring.mounts.len(), model.max_range);
+        readings.step = step;
+        let mut cands = Vec::with_capacity(64);
+        gather(&mut cands, **id, pose, model, ring, &obstacles, &index);
+        for (k, mount) in ring.mounts.iter().enumerate() {
+            let range = cast_cone(&cands, pose, mount, model, walls.as_ref());
+            readings.ranges[k] = perturb(range, model, &mut rng.0);
+        }
+    });
+}
+
+/// Everything within reach of the ring, nearest first.
+fn gather<'a>(
+    cands: &mut Vec<Candidate<'a>>,
+    me: RobotId,
+    pose: &Pose,
+    model: &SonarModel,
+    ring: &SonarRing,
+    obstacles: &'a ObstacleIndex,
+    index: &RobotIndex,
+) {
+    let p = pose.position;
+    let reach = model.max_range + ring.reach;
+    let mut push = |centre: DVec2, radius: f64, target: Target<'a>| {
+        let to = centre - p;
+        let d = to.length();
+        let lower = d - radius - ring.reach;
+        if lower >= model.max_range {
+            return;
+        }
+        let half = if d <= radius + ring.reach {
+            std::f64::consts::PI
+        } else {
+            ((radius + ring.reach) / d).asin()
+        };
+        cands.push(Candidate {
+            bearing: to.y.atan2(to.x),
+            half,
+            lower,
+            target,
+        });
+    };
+    obstacles.for_each_near(Aabb::around(p, reach), |id, _| {
+        let shape = &obstacles.shapes[id.0 as usize];
+        let (c, r) = bounding_circle(shape);
+        push(c, r, Target::Obstacle(shape));
+    });
+    index.for_each_near(p, reach + index.max_radius(), |other| {
+        if other.id != me {
+            push(
+                other.pose.position,
+                other.radius,
+                Target::Robot(other.body, other.pose.position, other.pose.heading),
+            );
+        }
+    });
+    // Stable: equal bounds keep the index's (deterministic) order.
+    cands.sort_by(|a, b| a.lower.total_cmp(&b.lower));
+}
+
+/// The nearest echo over the cone's rays, clamped to the sonar's range.
+fn cast_cone(cands: &[Candidate], pose: &Pose, mount: &SonarPose, model: &SonarModel, walls: Option<&Aabb>) -> f64 {
+    let (origin, centre) = mount_ray(pose.position, pose.heading, mount.offset, mount.heading);
+    let rays = model.rays.max(1) as usize;
+    let mut best = model.max_range;
+    let mut dirs = [DVec2::ZERO; 64];
+    for (j, dir) in dirs.iter_mut().enumerate().take(rays.min(64)) {
+        let share = if rays == 1 { 0.5 } else { j as f64 / (rays - 1) as f64 };
+        *dir = unit(centre + model.cone * (share - 0.5));
+        if let Some(bounds) = walls {
+            best = best.min(ray_box_exit(origin, *dir, bounds));
+        }
+    }
+    let dirs = &dirs[..rays.min(64)];
+    let half_cone = model.cone / 2.0;
+    for c in cands {
+        if c.lower >= best {
+            break; // sorted: nothing further can be nearer
+        }
+        if wrap_angle(c.bearing - centre).abs() > c.half + half_cone {
+            continue;
+        }
+        for dir in dirs {
+            let hit = match c.target {
+                Target::Obstacle(shape) => ray_obstacle(origin, *dir, shape),
+                Target::Robot(body, position, heading) => ray_body(origin, *dir, &body, position, heading),
+            };
+            if let Some(t) = hit {
+                best = best.min(t);
+            }
+        }
+    }
+    best.clamp(model.min_range, model.max_range)
+}
+
+/// Dropout and Gaussian noise (Box-Muller), drawn from the robot's stream.
+fn perturb(range: f64, model: &SonarModel, rng: &mut ChaCha8Rng) -> f64 {
+    if model.dropout > 0.0 && rng.random::<f64>() < model.dropout {
+        return model.max_range;
+    }
+    if model.noise > 0.0 && range < model.max_range {
+        let (u1, u2): (f64, f64) = (rng.random::<f64>().max(f64::MIN_POSITIVE), rng.random());
+        let gauss = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        return (range + model.noise * gauss).clamp(model.min_range, model.max_range);
+    }
+    range
+}
+
+/// Each sonar's centre ray to its reading, coloured from red (near) to green (far).
+pub fn draw_sonars(
+    wanted: Res<LayersWanted>,
+    mut layers: ResMut<VisualLayers>,
+    robots: Query<(&RobotId, &Pose, &SonarModel, &SonarRing, &SonarReadings)>,
+) {
+    if !wanted.0 {
+        return;
+    }
+    let mut rows: Vec<_> = robots.iter().collect();
+    rows.sort_unstable_by_key(|r| *r.0);
+    for (_, pose, model, ring, readings) in rows {
+        for (mount, range) in ring.mounts.iter().zip(&readings.ranges) {
+            let (origin, heading) = mount_ray(pose.position, pose.heading, mount.offset, mount.heading);
+            let share = ((range - model.min_range) / (model.max_range - model.min_range)).clamp(0.0, 1.0);
+            let colour = [(230.0 * (1.0 - share)) as u8 + 20, (200.0 * share) as u8 + 40, 60, 200];
+            layers.strip(
+                "sonar/rays",
+                vec![origin, origin + unit(heading) * *range],
+                false,
+                colour,
+            );
+        }
+    }
+}
