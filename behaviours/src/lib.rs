@@ -19,6 +19,8 @@ pub mod go_to_goal;
 pub mod platoon;
 pub mod point_control;
 pub mod potential_field;
+pub mod sonar_platoon;
+pub mod threshold;
 
 /// Every behaviour this crate ships, for [`swarmsim_engine::sim::Engine::new`].
 pub fn all_plugins() -> Vec<Arc<dyn SimPlugin>> {
@@ -29,5 +31,7 @@ pub fn all_plugins() -> Vec<Arc<dyn SimPlugin>> {
         Arc::new(dispersion::DispersionPlugin),
         Arc::new(formation::FormationPlugin),
         Arc::new(platoon::PlatoonPlugin),
+        Arc::new(threshold::ThresholdPlugin),
+        Arc::new(sonar_platoon::SonarPlatoonPlugin),
     ]
 }

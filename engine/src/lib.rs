@@ -44,7 +44,7 @@ pub mod prelude {
     pub use crate::plugin::{Behaviour, ParamError, SimBuilder, SimPlugin};
     pub use crate::rng::{EntityRng, SimSeed};
     pub use crate::schedule::{Phase, SimClock};
-    pub use crate::sim::{Engine, SimOptions, Simulation};
+    pub use crate::sim::{CoreSystems, Engine, SimOptions, Simulation};
     pub use crate::swarm_metrics::SwarmMetrics;
     pub use bevy_ecs::prelude::*;
     pub use glam::DVec2;

@@ -377,7 +377,7 @@ fn spawn_robot(world: &mut World, registry: &BehaviourRegistry, robot: &RobotSet
     if !robot.sonar.is_empty() {
         entity.insert((
             robot.sonar_model,
-            crate::sensing::SonarRing::new(robot.sonar.clone()),
+            crate::sensing::SonarRing::new(robot.sonar.clone(), &robot.sonar_model),
             crate::sensing::SonarReadings {
                 ranges: vec![robot.sonar_model.max_range; robot.sonar.len()],
                 step: 0,

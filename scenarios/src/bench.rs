@@ -20,6 +20,8 @@ pub struct BenchScene {
     /// `collision_response`: "block" (robots jam, as real ones would) or "ignore"
     /// (collisions are still detected and counted, robots pass through).
     pub collisions: String,
+    /// Robot preset: `disc` (r = 0.2 m, no sonar), `p3dx` (16 sonars) or `amigo` (8).
+    pub preset: String,
 }
 
 impl BenchScene {
@@ -51,9 +53,8 @@ min = [0.0, 0.0]
 max = [{side}, {side}]
 
 [defaults]
-preset = "disc"
-radius = 0.2
-behaviour = {behaviour}
+preset = "{preset}"
+{radius}behaviour = {behaviour}
 
 [[robot_groups]]
 count = {robots}
@@ -65,6 +66,8 @@ goals = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
             obs = self.obstacles,
             behaviour = self.behaviour,
             collisions = self.collisions,
+            preset = self.preset,
+            radius = if self.preset == "disc" { "radius = 0.2\n" } else { "" },
             inner = side - 0.5,
         )
     }
@@ -79,11 +82,18 @@ pub struct BenchResult {
     /// Sizes of the recordings written (0 when not recording).
     pub mcap_bytes: u64,
     pub rrd_bytes: u64,
+    /// Sonar rays cast per step (every sonar's every ray; 0 without sonar).
+    pub rays_per_step: u64,
 }
 
 impl BenchResult {
     pub fn robot_steps_per_second(&self) -> f64 {
         f64::from(self.robots) * self.steps as f64 / self.seconds
+    }
+
+    /// Sonar rays per second of whole steps (the rest of the step included).
+    pub fn rays_per_second(&self) -> f64 {
+        self.rays_per_step as f64 * self.steps as f64 / self.seconds
     }
 }
 
@@ -100,6 +110,11 @@ pub fn measure(
     let engine = engine();
     let text = scene.scenario_text(warmup + steps);
     let scenario = engine.parse(&text, "bench", Overrides::default())?;
+    let rays_per_step = scenario
+        .robots
+        .iter()
+        .map(|r| r.sonar.len() as u64 * u64::from(r.sonar_model.rays) / u64::from(r.sonar_model.period.max(1)))
+        .sum();
     let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads))?;
     for _ in 0..warmup {
         sim.step();
@@ -132,6 +147,7 @@ pub fn measure(
         seconds,
         mcap_bytes,
         rrd_bytes,
+        rays_per_step,
     })
 }
 

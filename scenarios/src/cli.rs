@@ -135,6 +135,9 @@ pub struct BenchArgs {
     /// Collision response in the scenes: block (robots jam) or ignore (detected and counted only).
     #[arg(long, default_value = "block", value_parser = ["block", "ignore", "stop"])]
     pub collisions: String,
+    /// Robot preset: disc (no sonar), p3dx (16 sonars x 5 rays) or amigo (8 sonars).
+    #[arg(long, default_value = "disc", value_parser = ["disc", "p3dx", "amigo"])]
+    pub preset: String,
     /// Also time each scene with MCAP and Rerun recording on, and report the overhead and sizes.
     #[arg(long)]
     pub record: bool,
@@ -294,8 +297,8 @@ fn list() {
 
 fn bench(args: &BenchArgs) -> Result<()> {
     println!(
-        "threads {}, behaviour {}, {} obstacles",
-        args.threads, args.behaviour, args.obstacles
+        "threads {}, behaviour {}, {} obstacles, preset {}",
+        args.threads, args.behaviour, args.obstacles, args.preset
     );
     let mut header = format!(
         "{:>8}  {:>6}  {:>9}  {:>14}",
@@ -314,6 +317,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
             obstacles: args.obstacles,
             behaviour: args.behaviour.clone(),
             collisions: args.collisions.clone(),
+            preset: args.preset.clone(),
         };
         let steps = args.steps.unwrap_or_else(|| default_steps(robots));
         let plain = measure(&scene, args.warmup, steps, args.threads as usize, None)?;
@@ -324,6 +328,9 @@ fn bench(args: &BenchArgs) -> Result<()> {
             plain.seconds,
             plain.robot_steps_per_second()
         );
+        if plain.rays_per_step > 0 {
+            line += &format!("  {:>12.0} rays/s", plain.rays_per_second());
+        }
         if args.record {
             let dir = std::env::temp_dir().join(format!("swarmsim-bench-{}", std::process::id()));
             std::fs::create_dir_all(&dir).map_err(|e| swarmsim_engine::EngineError::Recording(e.to_string()))?;

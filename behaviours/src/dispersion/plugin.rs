@@ -13,7 +13,10 @@ impl SimPlugin for DispersionPlugin {
         sim.behaviour::<Coverage>()
             .behaviour::<Convergence>()
             .add_systems(Phase::Act, (disperse::<Coverage>, disperse::<Convergence>))
-            .add_systems(Phase::Measure, (measure_coverage, measure_convergence));
+            .add_systems(
+                Phase::Measure,
+                (measure_coverage, measure_convergence).after(CoreSystems::Measure),
+            );
     }
 }
 

@@ -13,7 +13,7 @@ mod tests;
 use serde::{Deserialize, Serialize};
 use swarmsim_engine::prelude::*;
 
-pub use plugin::{PlatoonPlugin, slot_offsets, track_slot};
+pub use plugin::{PlatoonPlugin, SlotErrorSums, slot_offsets, slot_position, track_slot};
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]

@@ -15,7 +15,7 @@ impl SimPlugin for PlatoonPlugin {
             .persist::<PlatoonState>("platoon_state")
             .add_systems(Phase::Decide, assign_slots)
             .add_systems(Phase::Act, (drive_leaders, drive_followers))
-            .add_systems(Phase::Measure, measure_slot_error);
+            .add_systems(Phase::Measure, measure_slot_error.after(CoreSystems::Measure));
     }
 }
 
@@ -188,6 +188,31 @@ pub struct SlotErrorSums {
     pub samples: u64,
 }
 
+impl SlotErrorSums {
+    /// Adds this step's slot errors (sorted by robot id) and publishes
+    /// `<prefix>_slot_error_rms`, `_max` and `_rms_run`.
+    pub fn record(&mut self, prefix: &str, errors: &[(RobotId, f64)], metrics: &mut SwarmMetrics) {
+        if errors.is_empty() {
+            return;
+        }
+        let squares: f64 = errors.iter().map(|r| r.1 * r.1).sum();
+        self.squares += squares;
+        self.samples += errors.len() as u64;
+        metrics.set(
+            &format!("{prefix}_slot_error_rms"),
+            (squares / errors.len() as f64).sqrt(),
+        );
+        metrics.set(
+            &format!("{prefix}_slot_error_max"),
+            errors.iter().map(|r| r.1).fold(0.0, f64::max),
+        );
+        metrics.set(
+            &format!("{prefix}_slot_error_rms_run"),
+            (self.squares / self.samples as f64).sqrt(),
+        );
+    }
+}
+
 /// This step's RMS and largest slot error, the run's RMS, and the leaders' turn rate.
 pub fn measure_slot_error(
     index: Res<RobotIndex>,
@@ -210,14 +235,6 @@ pub fn measure_slot_error(
         return;
     }
     rows.sort_unstable_by_key(|r| r.0);
-    let squares: f64 = rows.iter().map(|r| r.1 * r.1).sum();
-    sums.squares += squares;
-    sums.samples += rows.len() as u64;
-    metrics.set("platoon_slot_error_rms", (squares / rows.len() as f64).sqrt());
-    metrics.set("platoon_slot_error_max", rows.iter().map(|r| r.1).fold(0.0, f64::max));
-    metrics.set(
-        "platoon_slot_error_rms_run",
-        (sums.squares / sums.samples as f64).sqrt(),
-    );
+    sums.record("platoon", &rows, &mut metrics);
     metrics.set("platoon_leader_turn_rate", turn);
 }

@@ -40,11 +40,17 @@ pub fn ray_segment(origin: DVec2, dir: DVec2, a: DVec2, b: DVec2) -> Option<f64>
     (t >= 0.0 && (0.0..=1.0).contains(&s)).then_some(t)
 }
 
-/// Nearest crossing of a closed ring of edges.
+/// Nearest crossing of a closed ring of edges, 0 from inside it.
 fn ray_ring(origin: DVec2, dir: DVec2, ring: &[DVec2]) -> Option<f64> {
     if point_in_polygon(origin, ring) {
         return Some(0.0);
     }
+    ray_edges(origin, dir, ring)
+}
+
+/// Nearest crossing of a closed ring's edges (no inside test: for bodies a
+/// sonar cannot sit inside).
+pub fn ray_edges(origin: DVec2, dir: DVec2, ring: &[DVec2]) -> Option<f64> {
     let mut best: Option<f64> = None;
     for i in 0..ring.len() {
         if let Some(t) = ray_segment(origin, dir, ring[i], ring[(i + 1) % ring.len()]) {

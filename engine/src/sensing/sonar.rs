@@ -8,9 +8,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::raycast::{POINT_ECHO_RADIUS, mount_ray, ray_body, ray_box_exit, ray_obstacle};
+use super::raycast::{POINT_ECHO_RADIUS, mount_ray, ray_box_exit, ray_disc, ray_edges, ray_obstacle};
 use crate::components::{Pose, RobotId};
-use crate::geometry::{Aabb, Footprint, ObstacleShape, unit, wrap_angle};
+use crate::geometry::{Aabb, Footprint, ObstacleShape, unit};
 use crate::index::{Arena, ObstacleIndex, RobotIndex};
 use crate::layers::{LayersWanted, VisualLayers};
 use crate::scenario::SonarPose;
@@ -51,18 +51,37 @@ impl Default for SonarModel {
 }
 
 /// The robot's mounts (a copy of its `SensorMount` children, in index order,
-/// kept on the robot so a reading needs no child lookups).
+/// kept on the robot so a reading needs no child lookups), with every ray's
+/// direction in the robot frame worked out once.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct SonarRing {
     pub mounts: Vec<SonarPose>,
     /// The farthest mount from the robot's origin, m.
     pub reach: f64,
+    /// `rays` unit directions per mount, mount after mount, robot frame.
+    ray_dirs: Vec<DVec2>,
+    rays: usize,
 }
 
 impl SonarRing {
-    pub fn new(mounts: Vec<SonarPose>) -> Self {
+    pub fn new(mounts: Vec<SonarPose>, model: &SonarModel) -> Self {
         let reach = mounts.iter().map(|m| m.offset.length()).fold(0.0, f64::max);
-        Self { mounts, reach }
+        let rays = model.rays.max(1) as usize;
+        let ray_dirs = mounts
+            .iter()
+            .flat_map(|m| {
+                (0..rays).map(move |j| {
+                    let share = if rays == 1 { 0.5 } else { j as f64 / (rays - 1) as f64 };
+                    unit(m.heading + model.cone * (share - 0.5))
+                })
+            })
+            .collect();
+        Self {
+            mounts,
+            reach,
+            ray_dirs,
+            rays,
+        }
     }
 }
 
@@ -85,13 +104,17 @@ struct Candidate<'a> {
     half: f64,
     /// A lower bound on the distance from any mount to its surface.
     lower: f64,
+    /// Position in the (deterministic) gathering order, to break ties.
+    order: u32,
     target: Target<'a>,
 }
 
 #[derive(Clone, Copy)]
 enum Target<'a> {
     Obstacle(&'a ObstacleShape),
-    Robot(Footprint, DVec2, f64),
+    Disc(DVec2, f64),
+    /// A box body (corners worked out only if a cone reaches it).
+    Box(Footprint, DVec2, f64),
 }
 
 /// A circle around the shape (centre, radius).
@@ -134,8 +157,9 @@ pub fn read_sonars(
         readings.step = step;
         let mut cands = Vec::with_capacity(64);
         gather(&mut cands, **id, pose, model, ring, &obstacles, &index);
-        for (k, mount) in ring.mounts.iter().enumerate() {
-            let range = cast_cone(&cands, pose, mount, model, walls.as_ref());
+        let heading = pose.heading.sin_cos();
+        for k in 0..ring.mounts.len() {
+            let range = cast_cone(&cands, pose, heading, ring, k, model, walls.as_ref());
             readings.ranges[k] = perturb(range, model, &mut rng.0);
         }
     });
@@ -160,15 +184,18 @@ fn gather<'a>(
         if lower >= model.max_range {
             return;
         }
-        let half = if d <= radius + ring.reach {
+        // asin(x) <= x + x^3 / 4 for x <= 0.7: a cheap half-width that is never too narrow.
+        let x = (radius + ring.reach) / d;
+        let half = if x > 0.7 {
             std::f64::consts::PI
         } else {
-            ((radius + ring.reach) / d).asin()
+            x * (1.0 + 0.25 * x * x)
         };
         cands.push(Candidate {
             bearing: to.y.atan2(to.x),
             half,
             lower,
+            order: cands.len() as u32,
             target,
         });
     };
@@ -179,43 +206,60 @@ fn gather<'a>(
     });
     index.for_each_near(p, reach + index.max_radius(), |other| {
         if other.id != me {
-            push(
-                other.pose.position,
-                other.radius,
-                Target::Robot(other.body, other.pose.position, other.pose.heading),
-            );
+            let target = match other.body {
+                Footprint::Disc { radius } => Target::Disc(other.pose.position, radius),
+                body => Target::Box(body, other.pose.position, other.pose.heading),
+            };
+            push(other.pose.position, other.radius, target);
         }
     });
-    // Stable: equal bounds keep the index's (deterministic) order.
-    cands.sort_by(|a, b| a.lower.total_cmp(&b.lower));
+    // Equal bounds keep the index's (deterministic) order.
+    cands.sort_unstable_by(|a, b| a.lower.total_cmp(&b.lower).then(a.order.cmp(&b.order)));
 }
 
-/// The nearest echo over the cone's rays, clamped to the sonar's range.
-fn cast_cone(cands: &[Candidate], pose: &Pose, mount: &SonarPose, model: &SonarModel, walls: Option<&Aabb>) -> f64 {
-    let (origin, centre) = mount_ray(pose.position, pose.heading, mount.offset, mount.heading);
-    let rays = model.rays.max(1) as usize;
-    let mut best = model.max_range;
+/// The nearest echo over mount `k`'s rays, clamped to the sonar's range.
+#[allow(clippy::too_many_arguments)]
+fn cast_cone(
+    cands: &[Candidate],
+    pose: &Pose,
+    (sin, cos): (f64, f64),
+    ring: &SonarRing,
+    k: usize,
+    model: &SonarModel,
+    walls: Option<&Aabb>,
+) -> f64 {
+    let turn = |v: DVec2| DVec2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y);
+    let origin = pose.position + turn(ring.mounts[k].offset);
     let mut dirs = [DVec2::ZERO; 64];
-    for (j, dir) in dirs.iter_mut().enumerate().take(rays.min(64)) {
-        let share = if rays == 1 { 0.5 } else { j as f64 / (rays - 1) as f64 };
-        *dir = unit(centre + model.cone * (share - 0.5));
-        if let Some(bounds) = walls {
+    let rays = ring.rays.min(64);
+    for (dir, local) in dirs.iter_mut().zip(&ring.ray_dirs[k * ring.rays..k * ring.rays + rays]) {
+        *dir = turn(*local);
+    }
+    let dirs = &dirs[..rays];
+    let mut best = model.max_range;
+    if let Some(bounds) = walls {
+        for dir in dirs {
             best = best.min(ray_box_exit(origin, *dir, bounds));
         }
     }
-    let dirs = &dirs[..rays.min(64)];
     let half_cone = model.cone / 2.0;
+    let centre = crate::geometry::wrap_angle(pose.heading + ring.mounts[k].heading);
     for c in cands {
         if c.lower >= best {
-            break; // sorted: nothing further can be nearer
+            break; // nearest-first: nothing further can be nearer
         }
-        if wrap_angle(c.bearing - centre).abs() > c.half + half_cone {
+        if angle_between(c.bearing, centre) > c.half + half_cone {
             continue;
         }
+        let corners = match c.target {
+            Target::Box(body, position, heading) => body.corners(position, heading),
+            _ => None,
+        };
         for dir in dirs {
             let hit = match c.target {
                 Target::Obstacle(shape) => ray_obstacle(origin, *dir, shape),
-                Target::Robot(body, position, heading) => ray_body(origin, *dir, &body, position, heading),
+                Target::Disc(centre, radius) => ray_disc(origin, *dir, centre, radius),
+                Target::Box(..) => corners.as_ref().and_then(|corners| ray_edges(origin, *dir, corners)),
             };
             if let Some(t) = hit {
                 best = best.min(t);
@@ -223,6 +267,16 @@ fn cast_cone(cands: &[Candidate], pose: &Pose, mount: &SonarPose, model: &SonarM
         }
     }
     best.clamp(model.min_range, model.max_range)
+}
+
+/// |a - b| wrapped into [0, pi], for angles in (-pi, pi] (no fmod).
+fn angle_between(a: f64, b: f64) -> f64 {
+    let d = (a - b).abs();
+    if d > std::f64::consts::PI {
+        std::f64::consts::TAU - d
+    } else {
+        d
+    }
 }
 
 /// Dropout and Gaussian noise (Box-Muller), drawn from the robot's stream.
@@ -238,7 +292,12 @@ fn perturb(range: f64, model: &SonarModel, rng: &mut ChaCha8Rng) -> f64 {
     range
 }
 
-/// Each sonar's centre ray to its reading, coloured from red (near) to green (far).
+/// Rings drawn per step: beyond this many robots the picture would outweigh
+/// the recording (16 strips a robot), so only the lowest ids are drawn.
+pub const MAX_DRAWN_RINGS: usize = 64;
+
+/// Each sonar's centre ray to its reading, coloured from red (near) to green
+/// (far), for the first [`MAX_DRAWN_RINGS`] robots by id.
 pub fn draw_sonars(
     wanted: Res<LayersWanted>,
     mut layers: ResMut<VisualLayers>,
@@ -249,7 +308,7 @@ pub fn draw_sonars(
     }
     let mut rows: Vec<_> = robots.iter().collect();
     rows.sort_unstable_by_key(|r| *r.0);
-    for (_, pose, model, ring, readings) in rows {
+    for (_, pose, model, ring, readings) in rows.into_iter().take(MAX_DRAWN_RINGS) {
         for (mount, range) in ring.mounts.iter().zip(&readings.ranges) {
             let (origin, heading) = mount_ray(pose.position, pose.heading, mount.offset, mount.heading);
             let share = ((range - model.min_range) / (model.max_range - model.min_range)).clamp(0.0, 1.0);
