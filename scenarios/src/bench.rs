@@ -84,6 +84,8 @@ pub struct BenchResult {
     pub rrd_bytes: u64,
     /// Sonar rays cast per step (every sonar's every ray; 0 without sonar).
     pub rays_per_step: u64,
+    /// Time of the sonar system alone over the same number of steps, s (0 without sonar).
+    pub sonar_seconds: f64,
 }
 
 impl BenchResult {
@@ -94,6 +96,11 @@ impl BenchResult {
     /// Sonar rays per second of whole steps (the rest of the step included).
     pub fn rays_per_second(&self) -> f64 {
         self.rays_per_step as f64 * self.steps as f64 / self.seconds
+    }
+
+    /// Sonar rays per second of the sonar system alone.
+    pub fn sonar_rays_per_second(&self) -> f64 {
+        self.rays_per_step as f64 * self.steps as f64 / self.sonar_seconds.max(1e-12)
     }
 }
 
@@ -141,6 +148,17 @@ pub fn measure(
             .map_or(0, |m| m.len())
     };
     let (mcap_bytes, rrd_bytes) = files.map_or((0, 0), |f| (size(&f.mcap), size(&f.rrd)));
+    // The sonar system alone, on the final state, as many times as steps were timed.
+    let mut sonar_seconds = 0.0;
+    if rays_per_step > 0 {
+        let started = Instant::now();
+        for _ in 0..steps {
+            sim.world_mut()
+                .run_system_cached(swarmsim_engine::sensing::read_sonars)
+                .map_err(|e| swarmsim_engine::EngineError::Recording(e.to_string()))?;
+        }
+        sonar_seconds = started.elapsed().as_secs_f64();
+    }
     Ok(BenchResult {
         robots: scene.robots,
         steps,
@@ -148,6 +166,7 @@ pub fn measure(
         mcap_bytes,
         rrd_bytes,
         rays_per_step,
+        sonar_seconds,
     })
 }
 

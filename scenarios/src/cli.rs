@@ -329,7 +329,11 @@ fn bench(args: &BenchArgs) -> Result<()> {
             plain.robot_steps_per_second()
         );
         if plain.rays_per_step > 0 {
-            line += &format!("  {:>12.0} rays/s", plain.rays_per_second());
+            line += &format!(
+                "  {:>12.0} rays/s (sonar system alone: {:.0} rays/s)",
+                plain.rays_per_second(),
+                plain.sonar_rays_per_second()
+            );
         }
         if args.record {
             let dir = std::env::temp_dir().join(format!("swarmsim-bench-{}", std::process::id()));

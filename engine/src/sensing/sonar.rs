@@ -104,8 +104,9 @@ struct Candidate<'a> {
     half: f64,
     /// A lower bound on the distance from any mount to its surface.
     lower: f64,
-    /// Position in the (deterministic) gathering order, to break ties.
-    order: u32,
+    /// A circle round it: rays that miss the circle skip the exact test.
+    centre: DVec2,
+    radius: f64,
     target: Target<'a>,
 }
 
@@ -165,7 +166,16 @@ pub fn read_sonars(
     });
 }
 
-/// Everything within reach of the ring, nearest first.
+/// Width of a distance band in the candidates' sort, m.
+const BAND: f64 = 0.25;
+const BANDS: usize = 32;
+
+/// The band of a lower bound (the last band holds everything beyond).
+fn band(lower: f64) -> usize {
+    ((lower.max(0.0) / BAND) as usize).min(BANDS - 1)
+}
+
+/// Everything within reach of the ring, nearest band first.
 fn gather<'a>(
     cands: &mut Vec<Candidate<'a>>,
     me: RobotId,
@@ -195,7 +205,8 @@ fn gather<'a>(
             bearing: to.y.atan2(to.x),
             half,
             lower,
-            order: cands.len() as u32,
+            centre,
+            radius,
             target,
         });
     };
@@ -213,8 +224,24 @@ fn gather<'a>(
             push(other.pose.position, other.radius, target);
         }
     });
-    // Equal bounds keep the index's (deterministic) order.
-    cands.sort_unstable_by(|a, b| a.lower.total_cmp(&b.lower).then(a.order.cmp(&b.order)));
+    // Nearest first, by a counting sort into distance bands (stable, so equal
+    // bands keep the index's deterministic order): O(n), where a comparison
+    // sort was a tenth of a sonar step.
+    let Some(&filler) = cands.first() else { return };
+    let mut counts = [0usize; BANDS + 1];
+    for c in cands.iter() {
+        counts[band(c.lower) + 1] += 1;
+    }
+    for b in 1..=BANDS {
+        counts[b] += counts[b - 1];
+    }
+    let mut sorted = vec![filler; cands.len()];
+    for c in cands.iter() {
+        let slot = &mut counts[band(c.lower)];
+        sorted[*slot] = *c;
+        *slot += 1;
+    }
+    *cands = sorted;
 }
 
 /// The nearest echo over mount `k`'s rays, clamped to the sonar's range.
@@ -245,17 +272,28 @@ fn cast_cone(
     let half_cone = model.cone / 2.0;
     let centre = crate::geometry::wrap_angle(pose.heading + ring.mounts[k].heading);
     for c in cands {
+        if band_floor(c.lower) >= best {
+            break; // nearest band first: nothing further can be nearer
+        }
         if c.lower >= best {
-            break; // nearest-first: nothing further can be nearer
+            continue;
         }
         if angle_between(c.bearing, centre) > c.half + half_cone {
             continue;
         }
-        let corners = match c.target {
-            Target::Box(body, position, heading) => body.corners(position, heading),
-            _ => None,
-        };
+        let to = c.centre - origin;
+        if to.length() - c.radius >= best {
+            continue;
+        }
+        let mut corners = None;
         for dir in dirs {
+            // Cheap reject: the ray passes the bounding circle by, or it lies behind.
+            if (dir.x * to.y - dir.y * to.x).abs() > c.radius || dir.dot(to) < -c.radius {
+                continue;
+            }
+            if let (Target::Box(body, position, heading), None) = (c.target, corners) {
+                corners = body.corners(position, heading);
+            }
             let hit = match c.target {
                 Target::Obstacle(shape) => ray_obstacle(origin, *dir, shape),
                 Target::Disc(centre, radius) => ray_disc(origin, *dir, centre, radius),
@@ -267,6 +305,11 @@ fn cast_cone(
         }
     }
     best.clamp(model.min_range, model.max_range)
+}
+
+/// The nearest distance any candidate in `lower`'s band can have.
+fn band_floor(lower: f64) -> f64 {
+    band(lower) as f64 * BAND
 }
 
 /// |a - b| wrapped into [0, pi], for angles in (-pi, pi] (no fmod).
