@@ -136,7 +136,9 @@ def check_mcap(mcap_path):
             states.append((log_time, s))
         expect(states, "no /world/state messages")
     # Columns are little-endian byte strings: f64 ('d'), u32 ('I') or one byte per bool ('B').
-    kinds = {"id": "I", "collisions": "I", "reached": "B", "halted": "B"}
+    kinds = {"id": "I", "collisions": "I", "reached": "B", "halted": "B", "sonar_counts": "I"}
+    # Sonar columns are ragged: a count per robot (or none), then every reading.
+    ragged = {"sonar_counts", "sonar_ranges"}
     with check("robots is a dict of equal-length little-endian columns with id, x, y, heading, v, omega"):
         for _, s in states:
             robots = s["robots"]
@@ -144,8 +146,16 @@ def check_mcap(mcap_path):
             expect(not missing, f"step {s['step']}: missing {sorted(missing)}")
             expect(all(isinstance(v, bytes) for v in robots.values()), f"step {s['step']}: non-bytes columns")
             s["robots"] = {k: array(kinds.get(k, "d"), v) for k, v in robots.items()}
-            lengths = {k: len(v) for k, v in s["robots"].items()}
+            lengths = {k: len(v) for k, v in s["robots"].items() if k not in ragged}
             expect(len(set(lengths.values())) == 1, f"step {s['step']}: lengths {lengths}")
+            counts = s["robots"].get("sonar_counts", [])
+            expect(len(counts) in (0, lengths["id"]), f"step {s['step']}: {len(counts)} sonar counts")
+            expect(sum(counts) == len(s["robots"].get("sonar_ranges", [])),
+                   f"step {s['step']}: sonar counts sum to {sum(counts)}")
+    with check("every robot's sonar readings are in every state, within range"):
+        ranges = [v for _, s in states for v in s["robots"].get("sonar_ranges", [])]
+        expect(ranges, "no sonar readings (the showcase's Amigos carry 8 sonars each)")
+        expect(all(0.0 <= v <= 5.0 for v in ranges), f"readings outside 0..5 m: {[v for v in ranges if not 0 <= v <= 5][:3]}")
     with check("steps run 1..N consecutively with N == swarmsim.result steps"):
         steps = [s["step"] for _, s in states]
         gaps = [(i + 1, got) for i, got in enumerate(steps) if got != i + 1]

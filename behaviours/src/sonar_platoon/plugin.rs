@@ -95,14 +95,7 @@ pub fn master_decides(
     let smallest = watched.smallest();
     let release = params.release.unwrap_or(params.threshold);
     if mode.update(smallest, params.threshold, release) {
-        events.push(SimEvent {
-            step: clock.step,
-            robot: *id,
-            kind: EventKind::ModeSwitch {
-                from: AvoidMode::name(!mode.avoiding).into(),
-                to: AvoidMode::name(mode.avoiding).into(),
-            },
-        });
+        events.push(mode.switch_event(clock.step, *id));
     }
     *command = match (mode.avoiding, goal.and_then(|g| goals.get(g.0).ok())) {
         (true, _) if !watched.readings.is_empty() => avoid_command(params.avoider(), &watched, &params.gains(), limits),

@@ -109,4 +109,16 @@ impl AvoidMode {
     pub fn name(avoiding: bool) -> &'static str {
         if avoiding { "avoid" } else { "go_to_goal" }
     }
+
+    /// The event for a switch just made (into the current mode).
+    pub fn switch_event(&self, step: u64, robot: RobotId) -> SimEvent {
+        SimEvent {
+            step,
+            robot,
+            kind: EventKind::ModeSwitch {
+                from: Self::name(!self.avoiding).into(),
+                to: Self::name(self.avoiding).into(),
+            },
+        }
+    }
 }

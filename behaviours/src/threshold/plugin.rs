@@ -38,14 +38,7 @@ pub fn switch_and_steer(
         });
         let smallest = sides.as_ref().map_or(f64::INFINITY, |s| s.smallest());
         if mode.update(smallest, params.threshold, params.release()) {
-            switches.push(SimEvent {
-                step: clock.step,
-                robot: *id,
-                kind: EventKind::ModeSwitch {
-                    from: AvoidMode::name(!mode.avoiding).into(),
-                    to: AvoidMode::name(mode.avoiding).into(),
-                },
-            });
+            switches.push(mode.switch_event(clock.step, *id));
         }
         *command = match (mode.avoiding, sides, goal.and_then(|g| goals.get(g.0).ok())) {
             (true, Some(sides), _) => avoid_command(params.avoider, &sides, &params.gains(), limits),

@@ -108,6 +108,36 @@ pub fn worker_pool(threads: usize) -> Result<Option<rayon::ThreadPool>, String> 
         .map_err(|e| format!("cannot start {threads} worker threads: {e}"))
 }
 
+/// The starting swarm: the given points first (clamped into the bounds), the rest uniform.
+pub(crate) fn initial_swarm(
+    initial: &[Vec<f64>],
+    bounds: &Bounds,
+    n: usize,
+    rng: &mut impl rand::Rng,
+) -> Vec<Vec<f64>> {
+    (0..n)
+        .map(|i| match initial.get(i) {
+            Some(p) => p
+                .iter()
+                .enumerate()
+                .map(|(d, v)| v.clamp(bounds.lower[d], bounds.upper[d]))
+                .collect(),
+            None => random_point(bounds, rng),
+        })
+        .collect()
+}
+
+/// Pairs each point with its objectives.
+pub(crate) fn solutions(x: &[Vec<f64>], f: &[Vec<f64>]) -> Vec<Solution> {
+    x.iter()
+        .zip(f)
+        .map(|(x, f)| Solution {
+            x: x.clone(),
+            f: f.clone(),
+        })
+        .collect()
+}
+
 /// A uniform point in the bounds.
 pub(crate) fn random_point(bounds: &Bounds, rng: &mut impl rand::Rng) -> Vec<f64> {
     (0..bounds.dimensions())

@@ -19,7 +19,7 @@ use std::collections::BTreeMap;
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
-use super::{Bounds, IterationView, Problem, Solution, dominates, evaluate_all, random_point};
+use super::{Bounds, IterationView, Problem, Solution, dominates, evaluate_all, initial_swarm, solutions};
 use crate::rng::derive_stream;
 
 /// How a particle's velocity is updated.
@@ -118,22 +118,10 @@ impl Mopso {
         let dims = bounds.dimensions();
         let n = cfg.particles.max(1);
         let mut rng = derive_stream(cfg.seed, 0, "mopso");
-        let mut x: Vec<Vec<f64>> = (0..n)
-            .map(|i| match cfg.initial.get(i) {
-                Some(p) => super::pso::clamp_point(p, bounds),
-                None => random_point(bounds, &mut rng),
-            })
-            .collect();
+        let mut x = initial_swarm(&cfg.initial, bounds, n, &mut rng);
         let mut v = vec![vec![0.0; dims]; n];
         let mut fx = evaluate_all(problem, &x, pool);
-        let mut pbest: Vec<Solution> = x
-            .iter()
-            .zip(&fx)
-            .map(|(x, f)| Solution {
-                x: x.clone(),
-                f: f.clone(),
-            })
-            .collect();
+        let mut pbest = solutions(&x, &fx);
         let mut repository = Repository::new(cfg.repository_size.max(1), cfg.divisions.max(1));
         repository.insert_all(&pbest);
         let mut evaluations = n;
@@ -178,14 +166,7 @@ impl Mopso {
             }
             fx = evaluate_all(problem, &x, pool);
             evaluations += n;
-            let swarm: Vec<Solution> = x
-                .iter()
-                .zip(&fx)
-                .map(|(x, f)| Solution {
-                    x: x.clone(),
-                    f: f.clone(),
-                })
-                .collect();
+            let swarm = solutions(&x, &fx);
             repository.insert_all(&swarm);
             for (best, new) in pbest.iter_mut().zip(swarm) {
                 let replace = if dominates(&new.f, &best.f) {

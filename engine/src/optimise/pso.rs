@@ -4,7 +4,7 @@
 
 use rand::Rng;
 
-use super::{Bounds, IterationView, Problem, Solution, evaluate_all, random_point};
+use super::{IterationView, Problem, Solution, evaluate_all, initial_swarm, random_point};
 use crate::rng::derive_stream;
 
 /// Whose best a particle follows.
@@ -84,12 +84,7 @@ impl Pso {
         let dims = bounds.dimensions();
         let n = cfg.particles.max(1);
         let mut rng = derive_stream(cfg.seed, 0, "pso");
-        let mut x: Vec<Vec<f64>> = (0..n)
-            .map(|i| match cfg.initial.get(i) {
-                Some(p) => clamp_point(p, bounds),
-                None => random_point(bounds, &mut rng),
-            })
-            .collect();
+        let mut x = initial_swarm(&cfg.initial, bounds, n, &mut rng);
         let vmax: Vec<f64> = (0..dims).map(|d| cfg.max_velocity * bounds.range(d)).collect();
         let scatter_velocity = |rng: &mut rand_chacha::ChaCha8Rng| -> Vec<Vec<f64>> {
             (0..n)
@@ -186,13 +181,6 @@ fn report(
         objectives,
         best: std::slice::from_ref(best),
     });
-}
-
-pub(crate) fn clamp_point(p: &[f64], bounds: &Bounds) -> Vec<f64> {
-    p.iter()
-        .enumerate()
-        .map(|(d, v)| v.clamp(bounds.lower[d], bounds.upper[d]))
-        .collect()
 }
 
 /// The lowest value, first index on ties, with all its objectives.
