@@ -31,6 +31,9 @@ pub fn command_for_point_velocity(pose: &Pose, u: DVec2, lookahead: f64, limits:
 /// along its heading, not along the point velocity asked of it, so turning
 /// in place is the safe move next to a neighbour.
 pub fn hold_off(command: &mut VelocityCommand, pose: &Pose, close: &[DVec2]) {
+    if close.is_empty() || command.v == 0.0 {
+        return;
+    }
     let motion = unit(pose.heading) * command.v;
     if close.iter().any(|away| motion.dot(*away) < 0.0) {
         command.v = 0.0;

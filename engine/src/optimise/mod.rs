@@ -6,8 +6,8 @@
 //! Nothing here knows about robots: a [`Problem`] is a box of decision
 //! variables and a function returning objective values to minimise. Crates
 //! checked first (see README): `argmin` and `pso-rs` offer single-objective
-//! PSO only (`pso-rs` draws from an unseeded thread RNG, so runs do not repeat),
-//! and `heuropt` is a young toolkit whose MOPSO is not Coello's grid variant.
+//! PSO only (`pso-rs` draws from an unseeded thread RNG, so runs do not repeat);
+//! `heuropt` and `turboswarm-core` have MOPSO modules we did not evaluate in depth.
 
 mod mopso;
 mod pareto;
