@@ -63,18 +63,20 @@ impl CoverageGrid {
     /// The covered share of the free cells with robots at `positions`.
     pub fn covered_fraction(&mut self, positions: impl Iterator<Item = DVec2>) -> f64 {
         self.covered.fill(0);
-        let r2 = self.radius * self.radius;
+        // All in cell units, so a row costs one square root and no division.
+        let inv_cell = 1.0 / self.cell;
+        let reach = self.radius * inv_cell;
+        let reach2 = reach * reach;
         for p in positions {
             // Cell centres within the radius, row by row: each row's span is
             // solved for directly, so no cell outside the disc is visited.
-            let local = (p - self.origin) / self.cell - DVec2::splat(0.5);
-            let reach = self.radius / self.cell;
+            let local = (p - self.origin) * inv_cell - DVec2::splat(0.5);
             let (Some(y_lo), Some(y_hi)) = (ceil_index(local.y - reach), floor_index(local.y + reach, self.ny)) else {
                 continue;
             };
             for y in y_lo..=y_hi {
-                let dy = (y as f64 - local.y) * self.cell;
-                let half = ((r2 - dy * dy).max(0.0)).sqrt() / self.cell;
+                let dy = y as f64 - local.y;
+                let half = (reach2 - dy * dy).max(0.0).sqrt();
                 if let (Some(x_lo), Some(x_hi)) = (ceil_index(local.x - half), floor_index(local.x + half, self.nx))
                     && x_lo <= x_hi
                 {
