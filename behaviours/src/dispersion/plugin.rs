@@ -65,10 +65,16 @@ pub fn disperse<B: Dispersing>(
         &mut NearestNeighbour,
     )>,
 ) {
-    let mut members: Vec<(RobotId, DVec2)> = robots.iter().map(|(id, _, pose, ..)| (*id, pose.position)).collect();
-    if members.is_empty() {
-        return;
-    }
+    // Only the global kernels (and rendezvous) need every position; the local
+    // one reads neighbours from the index, so it skips the gather and the sort.
+    let global = robots.iter().any(|(_, b, ..)| {
+        let law = b.law();
+        law.phi != super::Phi::InverseSquare || law.rendezvous.is_some()
+    });
+    let mut members: Vec<(RobotId, DVec2)> = match global {
+        true => robots.iter().map(|(id, _, pose, ..)| (*id, pose.position)).collect(),
+        false => Vec::new(),
+    };
     // Sums in id order, so the result does not depend on spawn order.
     members.sort_unstable_by_key(|m| m.0);
     let all: Vec<DVec2> = members.iter().map(|m| m.1).collect();
@@ -81,49 +87,56 @@ pub fn disperse<B: Dispersing>(
         let radius = body.0.circumradius();
         let reach = law.sensing_radius.max(law.separation + radius + index.max_radius());
         let p = pose.position;
-        let mut near = Vec::with_capacity(16);
-        let mut closest = reach;
-        let mut close = Vec::new();
-        index.for_each_near(p, reach, |other| {
-            if other.id != **id {
-                let d = (other.pose.position - p).length();
-                if d <= reach {
-                    closest = closest.min(d);
-                    near.push((other.pose.position, other.radius));
+        NEAR.with_borrow_mut(|near| {
+            near.clear();
+            let mut closest = reach;
+            let mut close = Vec::new();
+            index.for_each_near(p, reach, |other| {
+                if other.id != **id {
+                    let d = (other.pose.position - p).length();
+                    if d <= reach {
+                        closest = closest.min(d);
+                        near.push((other.pose.position, other.radius));
+                    }
+                    if d - radius - other.radius < law.separation && d > 0.0 {
+                        close.push((p - other.pose.position) / d);
+                    }
                 }
-                if d - radius - other.radius < law.separation && d > 0.0 {
-                    close.push((p - other.pose.position) / d);
+            });
+            let mut obstacle_points = Vec::new();
+            obstacles.for_each_within(p, reach, |_, shape| {
+                if let Some(q) = shape.nearest_point(p)
+                    && (q - p).length() <= reach
+                {
+                    obstacle_points.push(q);
                 }
-            }
+            });
+            let nb = Neighbourhood {
+                position: p,
+                radius,
+                all: &all,
+                all_sum,
+                near,
+                obstacle_points: &obstacle_points,
+                walls,
+            };
+            let delta = step(&law, &nb, limits.v_max * dt);
+            nearest.0 = closest;
+            let u = delta / dt;
+            let mut next = if delta.length() < 1e-6 {
+                VelocityCommand::default()
+            } else {
+                command_for_point_velocity(pose, u, behaviour.lookahead(), limits)
+            };
+            hold_off(&mut next, pose, &close);
+            **command = next;
         });
-        let mut obstacle_points = Vec::new();
-        obstacles.for_each_within(p, reach, |_, shape| {
-            if let Some(q) = shape.nearest_point(p)
-                && (q - p).length() <= reach
-            {
-                obstacle_points.push(q);
-            }
-        });
-        let nb = Neighbourhood {
-            position: p,
-            radius,
-            all: &all,
-            all_sum,
-            near: &near,
-            obstacle_points: &obstacle_points,
-            walls,
-        };
-        let delta = step(&law, &nb, limits.v_max * dt);
-        nearest.0 = closest;
-        let u = delta / dt;
-        let mut next = if delta.length() < 1e-6 {
-            VelocityCommand::default()
-        } else {
-            command_for_point_velocity(pose, u, behaviour.lookahead(), limits)
-        };
-        hold_off(&mut next, pose, &close);
-        **command = next;
     });
+}
+
+thread_local! {
+    /// Each worker's neighbour list, reused robot after robot.
+    static NEAR: std::cell::RefCell<Vec<(DVec2, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Sorted by robot id so sums do not depend on spawn order.
