@@ -89,20 +89,26 @@ pub fn disperse<B: Dispersing>(
         let p = pose.position;
         NEAR.with_borrow_mut(|near| {
             near.clear();
-            let mut closest = reach;
+            // Squared distances: a square root only for the few that are close.
+            let reach2 = reach * reach;
+            let mut closest2 = reach2;
             let mut close = Vec::new();
             index.for_each_near(p, reach, |other| {
-                if other.id != **id {
-                    let d = (other.pose.position - p).length();
-                    if d <= reach {
-                        closest = closest.min(d);
-                        near.push((other.pose.position, other.radius));
-                    }
-                    if d - radius - other.radius < law.separation && d > 0.0 {
-                        close.push((p - other.pose.position) / d);
-                    }
+                if other.id == **id {
+                    return;
+                }
+                let d2 = (other.pose.position - p).length_squared();
+                if d2 > reach2 {
+                    return;
+                }
+                closest2 = closest2.min(d2);
+                near.push((other.pose.position, other.radius));
+                let touch = law.separation + radius + other.radius;
+                if d2 < touch * touch && d2 > 0.0 {
+                    close.push((p - other.pose.position) / d2.sqrt());
                 }
             });
+            let closest = closest2.sqrt();
             let mut obstacle_points = Vec::new();
             obstacles.for_each_within(p, reach, |_, shape| {
                 if let Some(q) = shape.nearest_point(p)
