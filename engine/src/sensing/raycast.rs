@@ -3,7 +3,7 @@
 
 use glam::DVec2;
 
-use crate::geometry::{Aabb, Footprint, ObstacleShape, point_in_polygon, rotate};
+use crate::geometry::{Aabb, ObstacleShape, point_in_polygon, rotate};
 
 /// Point obstacles have no size; sonar sees them as discs of this radius, m.
 pub const POINT_ECHO_RADIUS: f64 = 0.05;
@@ -67,17 +67,6 @@ pub fn ray_obstacle(origin: DVec2, dir: DVec2, shape: &ObstacleShape) -> Option<
         ObstacleShape::Disc { centre, radius } => ray_disc(origin, dir, *centre, *radius),
         ObstacleShape::Polygon(ring) => ray_ring(origin, dir, ring),
         ObstacleShape::Segment(a, b) => ray_segment(origin, dir, *a, *b),
-    }
-}
-
-/// Distance to a robot body at `position`, `heading` along the ray.
-pub fn ray_body(origin: DVec2, dir: DVec2, body: &Footprint, position: DVec2, heading: f64) -> Option<f64> {
-    match body {
-        Footprint::Disc { radius } => ray_disc(origin, dir, position, *radius),
-        Footprint::Rect { .. } => {
-            let corners = body.corners(position, heading)?;
-            ray_ring(origin, dir, &corners)
-        }
     }
 }
 

@@ -134,6 +134,7 @@ fn bounding_circle(shape: &ObstacleShape) -> (DVec2, f64) {
 
 /// Reads every ring whose period is due this step.
 pub fn read_sonars(
+    mut circles: Local<Vec<(DVec2, f64)>>,
     clock: Res<SimClock>,
     arena: Res<Arena>,
     obstacles: Res<ObstacleIndex>,
@@ -148,6 +149,11 @@ pub fn read_sonars(
     )>,
 ) {
     let step = clock.step;
+    // Obstacles never move: their bounding circles are worked out once per run.
+    if circles.len() != obstacles.shapes.len() {
+        *circles = obstacles.shapes.iter().map(bounding_circle).collect();
+    }
+    let circles = &*circles;
     let walls = arena.walls.then_some(arena.bounds);
     let mut items: Vec<_> = robots.iter_mut().collect();
     crate::parallel::for_each_item(&mut items, |(id, pose, model, ring, readings, rng)| {
@@ -157,7 +163,7 @@ pub fn read_sonars(
         readings.ranges.resize(ring.mounts.len(), model.max_range);
         readings.step = step;
         let mut cands = Vec::with_capacity(64);
-        gather(&mut cands, **id, pose, model, ring, &obstacles, &index);
+        gather(&mut cands, **id, pose, model, ring, (&obstacles, circles), &index);
         let heading = pose.heading.sin_cos();
         for k in 0..ring.mounts.len() {
             let range = cast_cone(&cands, pose, heading, ring, k, model, walls.as_ref());
@@ -175,14 +181,15 @@ fn band(lower: f64) -> usize {
     ((lower.max(0.0) / BAND) as usize).min(BANDS - 1)
 }
 
-/// Everything within reach of the ring, nearest band first.
+/// Everything within reach of the ring (obstacles with their bounding
+/// circles, and other robots), nearest band first.
 fn gather<'a>(
     cands: &mut Vec<Candidate<'a>>,
     me: RobotId,
     pose: &Pose,
     model: &SonarModel,
     ring: &SonarRing,
-    obstacles: &'a ObstacleIndex,
+    (obstacles, circles): (&'a ObstacleIndex, &[(DVec2, f64)]),
     index: &RobotIndex,
 ) {
     let p = pose.position;
@@ -212,7 +219,7 @@ fn gather<'a>(
     };
     obstacles.for_each_near(Aabb::around(p, reach), |id, _| {
         let shape = &obstacles.shapes[id.0 as usize];
-        let (c, r) = bounding_circle(shape);
+        let (c, r) = circles[id.0 as usize];
         push(c, r, Target::Obstacle(shape));
     });
     index.for_each_near(p, reach + index.max_radius(), |other| {

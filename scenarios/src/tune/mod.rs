@@ -216,7 +216,7 @@ fn record_runs(
     let mut files = Vec::new();
     for scenario in problem.scenarios() {
         let tuned = with_parameters(scenario, x);
-        let mut sim = Simulation::new(&crate::engine(), &tuned, SimOptions::default())?;
+        let mut sim = Simulation::new(problem.engine(), &tuned, SimOptions::default())?;
         let config: RecordConfig = record.config(out, &format!("{}_{label}_seed{}", tuned.name, tuned.seed));
         let done = run::drive(&mut sim, &config, true)?;
         if !quiet {

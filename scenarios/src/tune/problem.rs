@@ -99,6 +99,10 @@ impl F2Tuning {
         &self.scenarios
     }
 
+    pub fn engine(&self) -> &Engine {
+        &self.engine
+    }
+
     /// The first scenario's F2 parameters as a decision vector (the defaults to beat).
     pub fn defaults(&self) -> Vec<f64> {
         let params = self
