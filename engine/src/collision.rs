@@ -41,9 +41,17 @@ impl Default for Proximity {
 #[derive(Resource, Clone, Debug, Default, PartialEq)]
 pub struct InContact(pub Vec<Entity>);
 
-/// Whether the collision response put any robot back this step (the robot index is then stale).
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct RobotsMovedBack(pub bool);
+/// A robot the collision response put back this step: where it now is, and whether it was halted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MovedBack {
+    pub id: RobotId,
+    pub pose: Pose,
+    pub halted: bool,
+}
+
+/// The robots the collision response put back this step (the robot index is then stale for them).
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct RobotsMovedBack(pub Vec<MovedBack>);
 
 /// The scenario's choice of what a collision does.
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
@@ -67,17 +75,83 @@ fn outside_arena(arena: &Arena, body: &crate::components::Footprint, pose: &Pose
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct ProximityHorizon(pub f64);
 
+/// Robot-to-robot distances of one step, from a single sweep over close pairs.
+#[derive(Default)]
+pub struct PairScratch {
+    /// Smallest distance to another robot, by index slot (infinite when none is close).
+    separation: Vec<f64>,
+    /// Touching pairs as found: (slot, the robot it touches), both ways round.
+    pairs: Vec<(u32, RobotId)>,
+    /// `touching[starts[s]..starts[s + 1]]`: the robots slot `s` touches.
+    starts: Vec<u32>,
+    touching: Vec<RobotId>,
+}
+
+impl PairScratch {
+    /// Every pair of robots whose bodies may lie within `horizon` is measured
+    /// once: sweeping the index cell by cell costs a fraction of one query per robot.
+    fn measure(&mut self, index: &RobotIndex, horizon: f64) {
+        let robots = index.by_slot();
+        self.separation.clear();
+        self.separation.resize(robots.len(), f64::INFINITY);
+        self.pairs.clear();
+        let reach = horizon + 2.0 * index.max_radius();
+        index.for_each_pair_within(reach, |a, b, d2| {
+            let (ra, rb) = (&robots[a], &robots[b]);
+            // Centre distance less both radii never exceeds the body distance:
+            // skip the exact test when it cannot matter.
+            let bound = d2.sqrt() - ra.radius - rb.radius;
+            if bound > horizon || (bound > 0.0 && bound >= self.separation[a] && bound >= self.separation[b]) {
+                return;
+            }
+            let d = rb.distance_to(&ra.body, &ra.pose);
+            self.separation[a] = self.separation[a].min(d);
+            self.separation[b] = self.separation[b].min(d);
+            if d <= 0.0 {
+                self.pairs.push((a as u32, rb.id));
+                self.pairs.push((b as u32, ra.id));
+            }
+        });
+        // Group by slot with a counting sort.
+        self.starts.clear();
+        self.starts.resize(robots.len() + 1, 0);
+        for &(slot, _) in &self.pairs {
+            self.starts[slot as usize + 1] += 1;
+        }
+        for s in 1..self.starts.len() {
+            self.starts[s] += self.starts[s - 1];
+        }
+        self.touching.clear();
+        self.touching.resize(self.pairs.len(), RobotId(0));
+        for &(slot, other) in &self.pairs {
+            let at = &mut self.starts[slot as usize];
+            self.touching[*at as usize] = other;
+            *at += 1;
+        }
+        // Each start moved up to the next slot's: shift back.
+        self.starts.rotate_right(1);
+        self.starts[0] = 0;
+    }
+
+    fn touching(&self, slot: usize) -> &[RobotId] {
+        &self.touching[self.starts[slot] as usize..self.starts[slot + 1] as usize]
+    }
+}
+
 /// Finds every robot's contacts and its distances to its surroundings within the horizon.
+#[allow(clippy::too_many_arguments)]
 pub fn detect_contacts(
     arena: Res<Arena>,
     horizon: Res<ProximityHorizon>,
     obstacles: Res<ObstacleIndex>,
     robots_index: Res<RobotIndex>,
     mut in_contact: ResMut<InContact>,
+    mut pairs: Local<PairScratch>,
     mut robots: Query<(Entity, &RobotId, &Pose, &Body, &mut Contacts, &mut Proximity)>,
 ) {
-    let max_radius = robots_index.max_radius();
     let horizon = horizon.0;
+    pairs.measure(&robots_index, horizon);
+    let pairs = &*pairs;
     let mut items: Vec<_> = robots.iter_mut().collect();
     for_each_item(&mut items, |(_, id, pose, body, contacts, proximity)| {
         let body = &body.0;
@@ -93,22 +167,14 @@ pub fn detect_contacts(
             }
             clearance = clearance.min(d);
         });
-        let mut separation = f64::INFINITY;
-        robots_index.for_each_near(pose.position, radius + max_radius + horizon, |other| {
-            if other.id == **id {
-                return;
-            }
-            // Centre distance less both radii never exceeds the body distance: skip the exact test when it cannot matter.
-            let bound = other.distance_bound(body, pose);
-            if bound > horizon || bound >= separation {
-                return;
-            }
-            let d = other.distance_to(body, pose);
-            if d <= 0.0 {
-                contacts.current.push(ContactWith::Robot(other.id));
-            }
-            separation = separation.min(d);
-        });
+        // The index describes the poses this system sees, so every robot has a slot.
+        let slot = robots_index.slot_of(**id);
+        let separation = slot.map_or(f64::INFINITY, |s| pairs.separation[s]);
+        if let Some(slot) = slot {
+            contacts
+                .current
+                .extend(pairs.touching(slot).iter().map(|&other| ContactWith::Robot(other)));
+        }
         if arena.walls && outside_arena(&arena, body, pose) {
             contacts.current.push(ContactWith::Arena);
         }
@@ -147,7 +213,7 @@ pub fn respond_to_collisions(
         &mut RobotMeasures,
     )>,
 ) {
-    moved_back.0 = false;
+    moved_back.0.clear();
     for &entity in &in_contact.0 {
         let Ok((id, contacts, previous, mut pose, mut twist, mut measures)) = robots.get_mut(entity) else {
             continue;
@@ -172,8 +238,13 @@ pub fn respond_to_collisions(
         if undo {
             *pose = previous.0;
             *twist = Twist::default();
-            moved_back.0 = true;
-            if policy.0 == CollisionResponse::Stop {
+            let halted = policy.0 == CollisionResponse::Stop;
+            moved_back.0.push(MovedBack {
+                id: *id,
+                pose: *pose,
+                halted,
+            });
+            if halted {
                 commands.entity(entity).insert(Halted);
             }
         }

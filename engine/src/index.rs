@@ -106,15 +106,22 @@ impl RobotEntry {
 /// All robots, by id, with a grid over their positions.
 #[derive(Resource, Debug, Default)]
 pub struct RobotIndex {
-    /// `slots[id]`, `None` for ids not (or no longer) in the world.
-    slots: Vec<Option<RobotEntry>>,
-    /// Ids present, ascending; grid item `k` is `members[k]`.
-    members: Vec<u32>,
-    /// `dense[k]` is the entry of `members[k]`, for cache-friendly neighbour visits.
+    /// `slots[id]` is the robot's place in `dense` (`NO_ROBOT` for ids not, or no longer, in the world).
+    slots: Vec<u32>,
+    /// Every robot's entry, ascending by id; grid item `k` is `dense[k]`.
     dense: Vec<RobotEntry>,
+    /// The entries again in the grid's slot order (cell by cell), so a
+    /// neighbour query reads the robots it finds from a few contiguous runs.
+    by_slot: Vec<RobotEntry>,
+    /// `slot_of_dense[k]` is `dense[k]`'s place in `by_slot`.
+    slot_of_dense: Vec<u32>,
+    /// Scratch: `dense[k]`'s position, for the grid rebuild.
+    positions: Vec<DVec2>,
     grid: UniformGrid,
     max_radius: f64,
 }
+
+const NO_ROBOT: u32 = u32::MAX;
 
 impl RobotIndex {
     pub fn new(arena: &Aabb, expected_robots: usize, max_radius: f64) -> Self {
@@ -127,7 +134,10 @@ impl RobotIndex {
     }
 
     pub fn get(&self, id: RobotId) -> Option<&RobotEntry> {
-        self.slots.get(id.0 as usize).and_then(Option::as_ref)
+        match self.slots.get(id.0 as usize) {
+            Some(&k) if k != NO_ROBOT => Some(&self.dense[k as usize]),
+            _ => None,
+        }
     }
 
     /// Robots in ascending id order.
@@ -136,11 +146,11 @@ impl RobotIndex {
     }
 
     pub fn len(&self) -> usize {
-        self.members.len()
+        self.dense.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.members.is_empty()
+        self.dense.is_empty()
     }
 
     /// The largest body circumradius among the robots.
@@ -149,37 +159,84 @@ impl RobotIndex {
     }
 
     /// Calls `f` for each robot whose centre lies within `reach` of `p` in
-    /// both axes (a box query; callers check their own distance).
+    /// both axes, or a little further (a box query; callers check their own distance).
     pub fn for_each_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry)) {
         self.grid
             .for_each_in(Aabb::around(p, reach), |k| f(&self.dense[k as usize]));
     }
 
+    /// Calls `f(robot, squared centre distance)` for each robot whose centre
+    /// lies within `reach` of `p`: the test runs on positions stored in cell
+    /// order, so robots out of reach cost no visit to their entry.
+    pub fn for_each_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry, f64)) {
+        self.grid
+            .for_each_slot_within(p, reach, |slot, d2| f(&self.by_slot[slot], d2));
+    }
+
     fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
-        for slot in &mut self.slots {
-            *slot = None;
+        self.dense.clear();
+        self.dense.extend(robots);
+        // Queries come in spawn order, which is id order unless a test shuffled it.
+        if !self.dense.is_sorted_by_key(|e| e.id) {
+            self.dense.sort_unstable_by_key(|e| e.id);
         }
+        self.slots.iter_mut().for_each(|s| *s = NO_ROBOT);
         self.max_radius = 0.0;
-        for entry in robots {
+        for (k, entry) in self.dense.iter().enumerate() {
             let i = entry.id.0 as usize;
             if i >= self.slots.len() {
-                self.slots.resize(i + 1, None);
+                self.slots.resize(i + 1, NO_ROBOT);
             }
+            self.slots[i] = k as u32;
             self.max_radius = self.max_radius.max(entry.radius);
-            self.slots[i] = Some(entry);
         }
-        self.members.clear();
-        self.members.extend(
-            self.slots
-                .iter()
-                .enumerate()
-                .filter(|(_, s)| s.is_some())
-                .map(|(i, _)| i as u32),
-        );
-        self.dense.clear();
-        self.dense.extend(self.slots.iter().flatten().copied());
-        self.grid
-            .rebuild(self.dense.iter().map(|e| Aabb::around(e.pose.position, 0.0)));
+        self.regrid();
+    }
+
+    fn regrid(&mut self) {
+        self.positions.clear();
+        self.positions.extend(self.dense.iter().map(|e| e.pose.position));
+        self.grid.rebuild_points(&self.positions);
+        self.by_slot.clear();
+        self.by_slot
+            .extend(self.grid.entries().iter().map(|&k| self.dense[k as usize]));
+        self.slot_of_dense.resize(self.dense.len(), 0);
+        for (slot, &k) in self.grid.entries().iter().enumerate() {
+            self.slot_of_dense[k as usize] = slot as u32;
+        }
+    }
+
+    /// The robots in slot order (grid cell by cell): what [`Self::for_each_pair_within`] indexes.
+    pub fn by_slot(&self) -> &[RobotEntry] {
+        &self.by_slot
+    }
+
+    /// A robot's place in [`Self::by_slot`].
+    pub fn slot_of(&self, id: RobotId) -> Option<usize> {
+        match self.slots.get(id.0 as usize) {
+            Some(&k) if k != NO_ROBOT => Some(self.slot_of_dense[k as usize] as usize),
+            _ => None,
+        }
+    }
+
+    /// Calls `f(slot_a, slot_b, squared centre distance)` once for every pair
+    /// of robots whose centres are at most `reach` apart (slots index [`Self::by_slot`]).
+    pub fn for_each_pair_within(&self, reach: f64, f: impl FnMut(usize, usize, f64)) {
+        self.grid.for_each_pair_within(reach, f);
+    }
+
+    /// Puts robots back where the collision response left them, then re-grids.
+    fn move_back(&mut self, moved: &[crate::collision::MovedBack]) {
+        for m in moved {
+            if let Some(&k) = self.slots.get(m.id.0 as usize)
+                && k != NO_ROBOT
+            {
+                let entry = &mut self.dense[k as usize];
+                entry.pose = m.pose;
+                entry.halted |= m.halted;
+            }
+        }
+        self.regrid();
     }
 }
 
@@ -195,15 +252,11 @@ pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &Robot
     }));
 }
 
-/// Rebuilds the robot index when the collision response moved robots back,
+/// Updates the robot index when the collision response moved robots back,
 /// so the next step's behaviours see where robots really are.
-pub fn reindex_after_collisions(
-    moved_back: Res<crate::collision::RobotsMovedBack>,
-    index: ResMut<RobotIndex>,
-    robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>,
-) {
-    if moved_back.0 {
-        index_robots(index, robots);
+pub fn reindex_after_collisions(moved_back: Res<crate::collision::RobotsMovedBack>, mut index: ResMut<RobotIndex>) {
+    if !moved_back.0.is_empty() {
+        index.move_back(&moved_back.0);
     }
 }
 

@@ -28,6 +28,11 @@ pub struct UniformGrid {
     ranges: Vec<[u32; 4]>,
     /// Whether every item sits in a single cell (points), so queries need no de-duplication.
     single_cell_items: bool,
+    /// For grids of points: `entry_points[k]` is the position of item `entries[k]`,
+    /// so a radius query reads positions in cell order, contiguously.
+    entry_points: Vec<DVec2>,
+    /// Scratch for rebuilds: each point's cell, then each cell's fill cursor.
+    scratch: Vec<u32>,
 }
 
 impl UniformGrid {
@@ -55,6 +60,8 @@ impl UniformGrid {
             entries: Vec::new(),
             ranges: Vec::new(),
             single_cell_items: true,
+            entry_points: Vec::new(),
+            scratch: Vec::new(),
         }
     }
 
@@ -104,6 +111,7 @@ impl UniformGrid {
             self.starts[c] += self.starts[c - 1];
         }
         let total = *self.starts.last().unwrap_or(&0) as usize;
+        self.entry_points.clear();
         self.entries.clear();
         self.entries.resize(total, 0);
         // Fill with a moving cursor per cell; items go in ascending order.
@@ -117,6 +125,121 @@ impl UniformGrid {
                 }
             }
         }
+    }
+
+    /// Replaces the contents with points (item `i` at `points[i]`), reusing
+    /// buffers; such a grid also answers [`Self::for_each_slot_within`].
+    pub fn rebuild_points(&mut self, points: &[DVec2]) {
+        let n = points.len();
+        self.ranges.clear();
+        self.single_cell_items = true;
+        let mut cells = std::mem::take(&mut self.scratch);
+        cells.clear();
+        cells.extend(points.iter().map(|p| {
+            let (cx, cy) = self.cell_of(*p);
+            self.ranges.push([cx, cy, cx, cy]);
+            cy * self.nx as u32 + cx
+        }));
+        self.starts.iter_mut().for_each(|s| *s = 0);
+        for &c in &cells {
+            self.starts[c as usize + 1] += 1;
+        }
+        for c in 1..self.starts.len() {
+            self.starts[c] += self.starts[c - 1];
+        }
+        self.entries.resize(n, 0);
+        self.entry_points.resize(n, DVec2::ZERO);
+        // Fill in ascending item order, so each cell lists its items ascending.
+        let mut cursor: Vec<u32> = Vec::with_capacity(self.starts.len());
+        cursor.extend_from_slice(&self.starts[..self.starts.len() - 1]);
+        for (i, &c) in cells.iter().enumerate() {
+            let slot = cursor[c as usize] as usize;
+            self.entries[slot] = i as u32;
+            self.entry_points[slot] = points[i];
+            cursor[c as usize] += 1;
+        }
+        self.scratch = cells;
+    }
+
+    /// Calls `f(slot, squared distance)` for every point item within `reach`
+    /// of `p`, where item `self.entries()[slot]` is the one found: callers that
+    /// keep per-item data in slot order read it contiguously too. Only for
+    /// grids built by [`Self::rebuild_points`].
+    pub fn for_each_slot_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(usize, f64)) {
+        debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
+        let q = self.range_of(&Aabb::around(p, reach));
+        let reach2 = reach * reach;
+        for cy in q[1]..=q[3] {
+            // Cells of one row are contiguous in `entries`.
+            let row = cy as usize * self.nx;
+            let from = self.starts[row + q[0] as usize] as usize;
+            let to = self.starts[row + q[2] as usize + 1] as usize;
+            for (slot, &point) in self.entry_points[from..to].iter().enumerate() {
+                let d2 = (point - p).length_squared();
+                if d2 <= reach2 {
+                    f(from + slot, d2);
+                }
+            }
+        }
+    }
+
+    /// Calls `f(slot_a, slot_b, squared distance)` once for every pair of
+    /// point items at most `reach` apart, sweeping the grid cell by cell so
+    /// each pair is tested once and neighbours are read in runs. The order
+    /// depends only on the items. Only for grids built by [`Self::rebuild_points`].
+    pub fn for_each_pair_within(&self, reach: f64, mut f: impl FnMut(usize, usize, f64)) {
+        debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
+        if !(reach >= 0.0) {
+            return;
+        }
+        let reach2 = reach * reach;
+        // Two points within reach are at most this many cells apart on each axis.
+        let m = ((reach * self.inv_cell).ceil() as usize).min(self.nx.max(self.ny));
+        let points = &self.entry_points;
+        for cy in 0..self.ny {
+            for cx in 0..self.nx {
+                let c = cy * self.nx + cx;
+                let (a0, a1) = (self.starts[c] as usize, self.starts[c + 1] as usize);
+                for i in a0..a1 {
+                    let p = points[i];
+                    // The rest of this cell.
+                    for j in i + 1..a1 {
+                        let d2 = (points[j] - p).length_squared();
+                        if d2 <= reach2 {
+                            f(i, j, d2);
+                        }
+                    }
+                }
+                if a0 == a1 {
+                    continue;
+                }
+                // The forward half of the neighbourhood: the rest of this row, then the rows above.
+                for dy in 0..=m.min(self.ny - 1 - cy) {
+                    let y = cy + dy;
+                    let x0 = if dy == 0 { cx + 1 } else { cx.saturating_sub(m) };
+                    let x1 = (cx + m).min(self.nx - 1);
+                    if x0 > x1 {
+                        continue;
+                    }
+                    let row = y * self.nx;
+                    let (b0, b1) = (self.starts[row + x0] as usize, self.starts[row + x1 + 1] as usize);
+                    for i in a0..a1 {
+                        let p = points[i];
+                        for (j, q) in points[b0..b1].iter().enumerate() {
+                            let d2 = (*q - p).length_squared();
+                            if d2 <= reach2 {
+                                f(i, b0 + j, d2);
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Items in slot order: cell by cell, ascending within a cell.
+    pub fn entries(&self) -> &[u32] {
+        &self.entries
     }
 
     fn cell_items(&self, cx: u32, cy: u32) -> &[u32] {
@@ -245,6 +368,77 @@ mod tests {
                     assert!(found.contains(&(i as u32)), "missed item {i}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn point_radius_query_matches_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        // Some points outside the grid's bounds: they live in its edge cells.
+        let points: Vec<DVec2> = (0..400)
+            .map(|_| DVec2::new(rng.random_range(-3.0..23.0), rng.random_range(-3.0..23.0)))
+            .collect();
+        let mut grid = UniformGrid::new(
+            Aabb {
+                min: DVec2::ZERO,
+                max: DVec2::splat(20.0),
+            },
+            1.1,
+        );
+        grid.rebuild(random_boxes(50, 9)); // a box build first: buffers are reused
+        grid.rebuild_points(&points);
+        for _ in 0..300 {
+            let q = DVec2::new(rng.random_range(-4.0..24.0), rng.random_range(-4.0..24.0));
+            let reach = rng.random_range(0.0..3.0);
+            let mut found = Vec::new();
+            grid.for_each_slot_within(q, reach, |slot, d2| {
+                let i = grid.entries()[slot];
+                assert_eq!(d2, (points[i as usize] - q).length_squared());
+                found.push(i);
+            });
+            found.sort();
+            let want: Vec<u32> = (0..points.len() as u32)
+                .filter(|&i| (points[i as usize] - q).length_squared() <= reach * reach)
+                .collect();
+            assert_eq!(found, want);
+        }
+    }
+
+    #[test]
+    fn pair_sweep_finds_each_close_pair_once() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let points: Vec<DVec2> = (0..300)
+            .map(|_| DVec2::new(rng.random_range(-2.0..12.0), rng.random_range(-2.0..12.0)))
+            .collect();
+        // Cells both smaller and larger than the reach.
+        for (cell, reach) in [(1.0, 0.7), (0.4, 1.3), (3.0, 2.0), (1.0, 1.0)] {
+            let mut grid = UniformGrid::new(
+                Aabb {
+                    min: DVec2::ZERO,
+                    max: DVec2::splat(10.0),
+                },
+                cell,
+            );
+            grid.rebuild_points(&points);
+            let mut found = Vec::new();
+            grid.for_each_pair_within(reach, |a, b, d2| {
+                let (i, j) = (grid.entries()[a], grid.entries()[b]);
+                assert_eq!(d2, (points[i as usize] - points[j as usize]).length_squared());
+                found.push((i.min(j), i.max(j)));
+            });
+            let n = found.len();
+            found.sort();
+            found.dedup();
+            assert_eq!(found.len(), n, "a pair was reported twice");
+            let mut want = Vec::new();
+            for i in 0..points.len() as u32 {
+                for j in i + 1..points.len() as u32 {
+                    if (points[i as usize] - points[j as usize]).length_squared() <= reach * reach {
+                        want.push((i, j));
+                    }
+                }
+            }
+            assert_eq!(found, want, "cell {cell}, reach {reach}");
         }
     }
 
