@@ -195,6 +195,23 @@ pub fn detect_contacts(
     in_contact.0.extend(touching.into_iter().map(|(_, e)| e));
 }
 
+/// The contacts in `current` that are not in `previous` (both sorted).
+fn newly_touched(current: &[ContactWith], previous: &[ContactWith]) -> Vec<ContactWith> {
+    // A robot held against the same things as last step is the common case.
+    if current == previous {
+        return Vec::new();
+    }
+    let mut new = Vec::new();
+    let mut rest = previous.iter().peekable();
+    for with in current {
+        while rest.next_if(|p| *p < with).is_some() {}
+        if rest.peek() != Some(&with) {
+            new.push(*with);
+        }
+    }
+    new
+}
+
 /// Counts new contacts as collisions, reports them, and applies the response.
 /// Only robots in contact are visited, in ascending id.
 pub fn respond_to_collisions(
@@ -218,17 +235,15 @@ pub fn respond_to_collisions(
         let Ok((id, contacts, previous, mut pose, mut twist, mut measures)) = robots.get_mut(entity) else {
             continue;
         };
-        let mut new_contact = false;
-        for with in &contacts.current {
-            if contacts.previous.binary_search(with).is_err() {
-                new_contact = true;
-                measures.collisions += 1;
-                events.push(SimEvent {
-                    step: clock.step,
-                    robot: *id,
-                    kind: EventKind::Collision { with: *with },
-                });
-            }
+        let new = newly_touched(&contacts.current, &contacts.previous);
+        let new_contact = !new.is_empty();
+        measures.collisions += new.len() as u32;
+        for with in new {
+            events.push(SimEvent {
+                step: clock.step,
+                robot: *id,
+                kind: EventKind::Collision { with },
+            });
         }
         let undo = match policy.0 {
             CollisionResponse::Ignore => false,
@@ -248,5 +263,26 @@ pub fn respond_to_collisions(
                 commands.entity(entity).insert(Halted);
             }
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::components::ObstacleId;
+
+    #[test]
+    fn new_contacts_are_those_not_touched_last_step() {
+        let o = |i| ContactWith::Obstacle(ObstacleId(i));
+        let r = |i| ContactWith::Robot(RobotId(i));
+        assert_eq!(newly_touched(&[o(1), r(2)], &[o(1), r(2)]), vec![]);
+        assert_eq!(newly_touched(&[o(1), o(3), r(2)], &[o(2), o(3)]), vec![o(1), r(2)]);
+        assert_eq!(newly_touched(&[o(5)], &[]), vec![o(5)]);
+        assert_eq!(newly_touched(&[], &[o(5)]), vec![]);
+        let mut current = vec![ContactWith::Arena, r(7), o(2), r(1)];
+        current.sort_unstable();
+        let mut want = vec![ContactWith::Arena, r(1)];
+        want.sort_unstable();
+        assert_eq!(newly_touched(&current, &[o(2), r(7)]), want);
     }
 }

@@ -47,17 +47,19 @@ pub fn integrate_unicycles(
     )>,
 ) {
     let dt = clock.dt;
-    let mut items: Vec<_> = robots.iter_mut().collect();
-    for_each_item(&mut items, |(limits, command, twist, pose, previous, halted)| {
-        previous.0 = **pose;
-        if *halted {
-            **twist = Twist::default();
-            return;
-        }
-        let next = limited_twist(limits, **twist, **command, dt);
-        **twist = next;
-        **pose = integrate_pose(**pose, next, dt);
-    });
+    for_each_item(
+        robots.iter_mut(),
+        |(limits, command, mut twist, mut pose, mut previous, halted)| {
+            previous.0 = *pose;
+            if halted {
+                *twist = Twist::default();
+                return;
+            }
+            let next = limited_twist(limits, *twist, *command, dt);
+            *twist = next;
+            *pose = integrate_pose(*pose, next, dt);
+        },
+    );
 }
 
 #[cfg(test)]

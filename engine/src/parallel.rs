@@ -19,11 +19,39 @@ pub fn sequentially<R>(f: impl FnOnce() -> R) -> R {
     result
 }
 
-/// Runs `f` on every item, in parallel when the current pool has several threads.
-pub fn for_each_item<T: Send>(items: &mut [T], f: impl Fn(&mut T) + Sync + Send) {
-    if items.len() < MIN_PARALLEL || SEQUENTIAL.with(|s| s.get()) || rayon::current_num_threads() == 1 {
-        items.iter_mut().for_each(f);
+fn in_parallel() -> bool {
+    !SEQUENTIAL.with(|s| s.get()) && rayon::current_num_threads() > 1
+}
+
+/// Runs `f` on every item (a query's `iter_mut()`, say), in parallel when the
+/// current pool has several threads. On one thread the items are visited as
+/// they come, without being gathered first.
+pub fn for_each_item<T: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) + Sync + Send) {
+    if !in_parallel() {
+        items.into_iter().for_each(f);
+        return;
+    }
+    let items: Vec<T> = items.into_iter().collect();
+    if items.len() < MIN_PARALLEL {
+        items.into_iter().for_each(f);
     } else {
-        items.par_iter_mut().with_min_len(256).for_each(f);
+        items.into_par_iter().with_min_len(256).for_each(f);
+    }
+}
+
+/// Runs `f` on every item like [`for_each_item`] and gathers what it returns,
+/// in item order (so the result is the same on any number of threads).
+pub fn filter_map_items<T: Send, R: Send>(
+    items: impl IntoIterator<Item = T>,
+    f: impl Fn(T) -> Option<R> + Sync + Send,
+) -> Vec<R> {
+    if !in_parallel() {
+        return items.into_iter().filter_map(f).collect();
+    }
+    let items: Vec<T> = items.into_iter().collect();
+    if items.len() < MIN_PARALLEL {
+        items.into_iter().filter_map(f).collect()
+    } else {
+        items.into_par_iter().with_min_len(256).filter_map(f).collect()
     }
 }

@@ -189,7 +189,7 @@ impl UniformGrid {
     /// depends only on the items. Only for grids built by [`Self::rebuild_points`].
     pub fn for_each_pair_within(&self, reach: f64, mut f: impl FnMut(usize, usize, f64)) {
         debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
-        if !(reach >= 0.0) {
+        if reach.is_nan() || reach < 0.0 {
             return;
         }
         let reach2 = reach * reach;
@@ -203,10 +203,10 @@ impl UniformGrid {
                 for i in a0..a1 {
                     let p = points[i];
                     // The rest of this cell.
-                    for j in i + 1..a1 {
-                        let d2 = (points[j] - p).length_squared();
+                    for (j, q) in points[i + 1..a1].iter().enumerate() {
+                        let d2 = (*q - p).length_squared();
                         if d2 <= reach2 {
-                            f(i, j, d2);
+                            f(i, i + 1 + j, d2);
                         }
                     }
                 }

@@ -81,63 +81,65 @@ pub fn disperse<B: Dispersing>(
     let all_sum: DVec2 = all.iter().copied().sum();
     let walls = arena.walls.then_some(arena.bounds);
     let dt = clock.dt;
-    let mut items: Vec<_> = robots.iter_mut().collect();
-    for_each_item(&mut items, |(id, behaviour, pose, body, limits, command, nearest)| {
-        let law = behaviour.law();
-        let radius = body.0.circumradius();
-        let reach = law.sensing_radius.max(law.separation + radius + index.max_radius());
-        let p = pose.position;
-        NEAR.with_borrow_mut(|near| {
-            near.clear();
-            // Squared distances: a square root only for the few that are close.
-            let reach2 = reach * reach;
-            let mut closest2 = reach2;
-            let mut close = Vec::new();
-            index.for_each_near(p, reach, |other| {
-                if other.id == **id {
-                    return;
-                }
-                let d2 = (other.pose.position - p).length_squared();
-                if d2 > reach2 {
-                    return;
-                }
-                closest2 = closest2.min(d2);
-                near.push((other.pose.position, other.radius));
-                let touch = law.separation + radius + other.radius;
-                if d2 < touch * touch && d2 > 0.0 {
-                    close.push((p - other.pose.position) / d2.sqrt());
-                }
+    for_each_item(
+        robots.iter_mut(),
+        |(id, behaviour, pose, body, limits, mut command, mut nearest)| {
+            let law = behaviour.law();
+            let radius = body.0.circumradius();
+            let reach = law.sensing_radius.max(law.separation + radius + index.max_radius());
+            let p = pose.position;
+            NEAR.with_borrow_mut(|near| {
+                near.clear();
+                // Squared distances: a square root only for the few that are close.
+                let reach2 = reach * reach;
+                let mut closest2 = reach2;
+                let mut close = Vec::new();
+                index.for_each_near(p, reach, |other| {
+                    if other.id == *id {
+                        return;
+                    }
+                    let d2 = (other.pose.position - p).length_squared();
+                    if d2 > reach2 {
+                        return;
+                    }
+                    closest2 = closest2.min(d2);
+                    near.push((other.pose.position, other.radius));
+                    let touch = law.separation + radius + other.radius;
+                    if d2 < touch * touch && d2 > 0.0 {
+                        close.push((p - other.pose.position) / d2.sqrt());
+                    }
+                });
+                let closest = closest2.sqrt();
+                let mut obstacle_points = Vec::new();
+                obstacles.for_each_within(p, reach, |_, shape| {
+                    if let Some(q) = shape.nearest_point(p)
+                        && (q - p).length() <= reach
+                    {
+                        obstacle_points.push(q);
+                    }
+                });
+                let nb = Neighbourhood {
+                    position: p,
+                    radius,
+                    all: &all,
+                    all_sum,
+                    near,
+                    obstacle_points: &obstacle_points,
+                    walls,
+                };
+                let delta = step(&law, &nb, limits.v_max * dt);
+                nearest.0 = closest;
+                let u = delta / dt;
+                let mut next = if delta.length() < 1e-6 {
+                    VelocityCommand::default()
+                } else {
+                    command_for_point_velocity(pose, u, behaviour.lookahead(), limits)
+                };
+                hold_off(&mut next, pose, &close);
+                *command = next;
             });
-            let closest = closest2.sqrt();
-            let mut obstacle_points = Vec::new();
-            obstacles.for_each_within(p, reach, |_, shape| {
-                if let Some(q) = shape.nearest_point(p)
-                    && (q - p).length() <= reach
-                {
-                    obstacle_points.push(q);
-                }
-            });
-            let nb = Neighbourhood {
-                position: p,
-                radius,
-                all: &all,
-                all_sum,
-                near,
-                obstacle_points: &obstacle_points,
-                walls,
-            };
-            let delta = step(&law, &nb, limits.v_max * dt);
-            nearest.0 = closest;
-            let u = delta / dt;
-            let mut next = if delta.length() < 1e-6 {
-                VelocityCommand::default()
-            } else {
-                command_for_point_velocity(pose, u, behaviour.lookahead(), limits)
-            };
-            hold_off(&mut next, pose, &close);
-            **command = next;
-        });
-    });
+        },
+    );
 }
 
 thread_local! {

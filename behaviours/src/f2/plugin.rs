@@ -71,16 +71,15 @@ pub fn steer_by_f2(
     )>,
 ) {
     let keep_detail = layers.0;
-    let mut items: Vec<_> = robots.iter_mut().collect();
     for_each_item(
-        &mut items,
-        |(id, f2, pose, twist, body, limits, goal, command, forces)| {
+        robots.iter_mut(),
+        |(id, f2, pose, twist, body, limits, goal, mut command, mut forces)| {
             let Some(own) = fields.by_id.get(id.0 as usize).copied().flatten() else {
                 return;
             };
             let body = &body.0;
             let radius = body.circumradius();
-            let forces = &mut **forces;
+            let forces = &mut *forces;
             forces.repulsions.clear();
             let goal = goal.and_then(|g| goals.get(g.0).ok());
             let to_goal = goal.map_or(DVec2::ZERO, |g| g.position - pose.position);
@@ -112,7 +111,7 @@ pub fn steer_by_f2(
                 pose.position,
                 radius + others.max_radius() + fields.max_reach,
                 |other| {
-                    if other.id == **id {
+                    if other.id == *id {
                         return;
                     }
                     let their_field = fields.by_id.get(other.id.0 as usize).copied().flatten();
@@ -133,7 +132,7 @@ pub fn steer_by_f2(
                 },
             );
             let Some(goal) = goal else {
-                **command = VelocityCommand::default();
+                *command = VelocityCommand::default();
                 return;
             };
             let distance = to_goal.length();
@@ -142,7 +141,7 @@ pub fn steer_by_f2(
             forces.attraction = attraction;
             forces.resultant = resultant;
             if distance <= goal.tolerance {
-                **command = VelocityCommand::default();
+                *command = VelocityCommand::default();
                 return;
             }
             let mut error = wrap_angle(resultant.y.atan2(resultant.x) - pose.heading);
@@ -154,7 +153,7 @@ pub fn steer_by_f2(
             }
             let crowding = f2.q / (f2.q + repulsion.length());
             let approach = (distance / f2.slow_radius).min(1.0);
-            **command = VelocityCommand {
+            *command = VelocityCommand {
                 v: limits.v_max * error.cos().max(0.0) * crowding * approach,
                 omega: f2.k_omega * error,
             };

@@ -236,57 +236,59 @@ pub fn drive_formation(
             .binary_search_by_key(&id, |r| r.0)
             .map_or(0.0, |k| remaining[k].1)
     };
-    let mut items: Vec<_> = robots.iter_mut().collect();
-    for_each_item(&mut items, |(id, params, target, pose, body, limits, command)| {
-        let Some(t) = target.point else {
-            **command = VelocityCommand::default();
-            return;
-        };
-        let mine = (t - pose.position).length();
-        let mut u = if mine > params.tolerance {
-            let q = control_point(pose, params.lookahead);
-            (t - q) * params.gain
-        } else {
-            DVec2::ZERO
-        };
-        let radius = body.0.circumradius();
-        let space = PERSONAL_SPACE * radius;
-        let mut close = Vec::new();
-        index.for_each_near(pose.position, space + index.max_radius(), |other| {
-            if other.id == **id {
+    for_each_item(
+        robots.iter_mut(),
+        |(id, params, target, pose, body, limits, mut command)| {
+            let Some(t) = target.point else {
+                *command = VelocityCommand::default();
                 return;
+            };
+            let mine = (t - pose.position).length();
+            let mut u = if mine > params.tolerance {
+                let q = control_point(pose, params.lookahead);
+                (t - q) * params.gain
+            } else {
+                DVec2::ZERO
+            };
+            let radius = body.0.circumradius();
+            let space = PERSONAL_SPACE * radius;
+            let mut close = Vec::new();
+            index.for_each_near(pose.position, space + index.max_radius(), |other| {
+                if other.id == *id {
+                    return;
+                }
+                let away = pose.position - other.pose.position;
+                let d = away.length();
+                if d - radius - other.radius < radius {
+                    close.push(away / d.max(1e-9));
+                }
+                let reach = space.max(other.radius * PERSONAL_SPACE);
+                if d <= 0.0 || d >= reach {
+                    return;
+                }
+                // Give way to robots with further to go; barely mind the others.
+                let weight = if remaining_of(other.id) > mine { 2.0 } else { 0.25 };
+                let push = away / d * ((reach - d) / reach) * limits.v_max * weight;
+                // A sideways share slides the two past each other instead of deadlocking.
+                u += push + push.perp() * 0.5;
+            });
+            // Never drive into a body that is already close: pushing only jams both.
+            for away in &close {
+                let inward = -u.dot(*away);
+                if inward > 0.0 {
+                    u += *away * inward;
+                }
             }
-            let away = pose.position - other.pose.position;
-            let d = away.length();
-            if d - radius - other.radius < radius {
-                close.push(away / d.max(1e-9));
-            }
-            let reach = space.max(other.radius * PERSONAL_SPACE);
-            if d <= 0.0 || d >= reach {
-                return;
-            }
-            // Give way to robots with further to go; barely mind the others.
-            let weight = if remaining_of(other.id) > mine { 2.0 } else { 0.25 };
-            let push = away / d * ((reach - d) / reach) * limits.v_max * weight;
-            // A sideways share slides the two past each other instead of deadlocking.
-            u += push + push.perp() * 0.5;
-        });
-        // Never drive into a body that is already close: pushing only jams both.
-        for away in &close {
-            let inward = -u.dot(*away);
-            if inward > 0.0 {
-                u += *away * inward;
-            }
-        }
-        let u = cap_length(u, limits.v_max);
-        let mut next = if u.length() < 1e-3 {
-            VelocityCommand::default()
-        } else {
-            command_for_point_velocity(pose, u, params.lookahead, limits)
-        };
-        hold_off(&mut next, pose, &close);
-        **command = next;
-    });
+            let u = cap_length(u, limits.v_max);
+            let mut next = if u.length() < 1e-3 {
+                VelocityCommand::default()
+            } else {
+                command_for_point_velocity(pose, u, params.lookahead, limits)
+            };
+            hold_off(&mut next, pose, &close);
+            *command = next;
+        },
+    );
 }
 
 /// Targets and assignment lines.

@@ -35,9 +35,8 @@ pub fn steer_to_goal(
         &mut VelocityCommand,
     )>,
 ) {
-    let mut items: Vec<_> = robots.iter_mut().collect();
-    for_each_item(&mut items, |(params, limits, pose, goal, command)| {
-        **command = match goal.and_then(|g| goals.get(g.0).ok()) {
+    for_each_item(robots.iter_mut(), |(params, limits, pose, goal, mut command)| {
+        *command = match goal.and_then(|g| goals.get(g.0).ok()) {
             Some(goal) => command_towards(params, limits, pose, goal),
             None => VelocityCommand::default(),
         };

@@ -98,41 +98,43 @@ pub fn steer_by_potential_field(
         &mut VelocityCommand,
     )>,
 ) {
-    let mut items: Vec<_> = robots.iter_mut().collect();
-    for_each_item(&mut items, |(id, params, pose, limits, state, goal, command)| {
-        let Some(goal) = goal.and_then(|g| goals.get(g.0).ok()) else {
-            **command = VelocityCommand::default();
-            return;
-        };
-        let distance = (goal.position - pose.position).length();
-        if distance <= goal.tolerance {
-            **command = VelocityCommand::default();
-            return;
-        }
-        let mut points = Vec::new();
-        let near = swarmsim_engine::geometry::Aabb::around(pose.position, params.influence);
-        obstacles.for_each_near(near, |_, shape| {
-            points.push(shape.nearest_point(pose.position).unwrap_or(pose.position))
-        });
-        others.for_each_near(pose.position, params.influence, |other| {
-            if other.id != **id {
-                points.push(other.pose.position);
+    for_each_item(
+        robots.iter_mut(),
+        |(id, params, pose, limits, state, goal, mut command)| {
+            let Some(goal) = goal.and_then(|g| goals.get(g.0).ok()) else {
+                *command = VelocityCommand::default();
+                return;
+            };
+            let distance = (goal.position - pose.position).length();
+            if distance <= goal.tolerance {
+                *command = VelocityCommand::default();
+                return;
             }
-        });
-        let force = field_force(params, pose.position, goal.position, &points);
-        let (direction, speed_scale) = match state.mode {
-            Mode::Descend => (force, (distance / params.slow_radius).min(1.0)),
-            // Escape: the random heading, still pushed off obstacles.
-            Mode::Escape => (
-                DVec2::from_angle(state.escape_heading) * params.k_a
-                    + (force - (goal.position - pose.position).normalize_or_zero() * params.k_a),
-                0.6,
-            ),
-        };
-        let error = wrap_angle(direction.y.atan2(direction.x) - pose.heading);
-        **command = VelocityCommand {
-            v: limits.v_max * error.cos().max(0.0) * speed_scale,
-            omega: params.k_omega * error,
-        };
-    });
+            let mut points = Vec::new();
+            let near = swarmsim_engine::geometry::Aabb::around(pose.position, params.influence);
+            obstacles.for_each_near(near, |_, shape| {
+                points.push(shape.nearest_point(pose.position).unwrap_or(pose.position))
+            });
+            others.for_each_near(pose.position, params.influence, |other| {
+                if other.id != *id {
+                    points.push(other.pose.position);
+                }
+            });
+            let force = field_force(params, pose.position, goal.position, &points);
+            let (direction, speed_scale) = match state.mode {
+                Mode::Descend => (force, (distance / params.slow_radius).min(1.0)),
+                // Escape: the random heading, still pushed off obstacles.
+                Mode::Escape => (
+                    DVec2::from_angle(state.escape_heading) * params.k_a
+                        + (force - (goal.position - pose.position).normalize_or_zero() * params.k_a),
+                    0.6,
+                ),
+            };
+            let error = wrap_angle(direction.y.atan2(direction.x) - pose.heading);
+            *command = VelocityCommand {
+                v: limits.v_max * error.cos().max(0.0) * speed_scale,
+                omega: params.k_omega * error,
+            };
+        },
+    );
 }

@@ -155,15 +155,14 @@ pub fn read_sonars(
     }
     let circles = &*circles;
     let walls = arena.walls.then_some(arena.bounds);
-    let mut items: Vec<_> = robots.iter_mut().collect();
-    crate::parallel::for_each_item(&mut items, |(id, pose, model, ring, readings, rng)| {
+    crate::parallel::for_each_item(robots.iter_mut(), |(id, pose, model, ring, mut readings, mut rng)| {
         if !(step - 1).is_multiple_of(u64::from(model.period.max(1))) {
             return;
         }
         readings.ranges.resize(ring.mounts.len(), model.max_range);
         readings.step = step;
         let mut cands = Vec::with_capacity(64);
-        gather(&mut cands, **id, pose, model, ring, (&obstacles, circles), &index);
+        gather(&mut cands, *id, pose, model, ring, (&obstacles, circles), &index);
         let heading = pose.heading.sin_cos();
         for k in 0..ring.mounts.len() {
             let range = cast_cone(&cands, pose, heading, ring, k, model, walls.as_ref());
