@@ -104,15 +104,22 @@ impl BenchResult {
     }
 }
 
+/// Which recordings a timed run writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Sinks {
+    pub mcap: bool,
+    pub rerun: bool,
+}
+
 /// Runs `warmup` untimed steps, then times `steps` steps. With `record`, every
-/// step also goes to an MCAP and an .rrd in that folder (the time includes
-/// finalising both files), and their sizes are reported.
+/// step also goes to the chosen recordings in that folder (the time includes
+/// finalising them), and their sizes are reported.
 pub fn measure(
     scene: &BenchScene,
     warmup: u64,
     steps: u64,
     threads: usize,
-    record: Option<&std::path::Path>,
+    record: Option<(&std::path::Path, Sinks)>,
 ) -> Result<BenchResult> {
     let engine = engine();
     let text = scene.scenario_text(warmup + steps);
@@ -126,9 +133,9 @@ pub fn measure(
     for _ in 0..warmup {
         sim.step();
     }
-    let config = record.map(|dir| RecordConfig {
-        mcap: Some(dir.join("bench.mcap")),
-        rerun: Some(RerunTarget::Save(dir.join("bench.rrd"))),
+    let config = record.map(|(dir, sinks)| RecordConfig {
+        mcap: sinks.mcap.then(|| dir.join("bench.mcap")),
+        rerun: sinks.rerun.then(|| RerunTarget::Save(dir.join("bench.rrd"))),
         keyframe_every: DEFAULT_KEYFRAME_EVERY,
         resumed_from: None,
     });

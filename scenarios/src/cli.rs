@@ -138,9 +138,10 @@ pub struct BenchArgs {
     /// Robot preset: disc (no sonar), p3dx (16 sonars x 5 rays) or amigo (8 sonars).
     #[arg(long, default_value = "disc", value_parser = ["disc", "p3dx", "amigo"])]
     pub preset: String,
-    /// Also time each scene with MCAP and Rerun recording on, and report the overhead and sizes.
-    #[arg(long)]
-    pub record: bool,
+    /// Also time each scene with recording on (both files, or only `mcap` or
+    /// `rerun`), and report the overhead and sizes.
+    #[arg(long, num_args = 0..=1, default_missing_value = "both", value_parser = ["both", "mcap", "rerun"])]
+    pub record: Option<String>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -304,7 +305,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
         "{:>8}  {:>6}  {:>9}  {:>14}",
         "robots", "steps", "seconds", "robot-steps/s"
     );
-    if args.record {
+    if args.record.is_some() {
         header += &format!(
             "  {:>11}  {:>9}  {:>12}  {:>12}",
             "rec seconds", "overhead", "mcap B/r-step", "rrd B/r-step"
@@ -335,10 +336,14 @@ fn bench(args: &BenchArgs) -> Result<()> {
                 plain.sonar_rays_per_second()
             );
         }
-        if args.record {
+        if let Some(sinks) = &args.record {
             let dir = std::env::temp_dir().join(format!("swarmsim-bench-{}", std::process::id()));
             std::fs::create_dir_all(&dir).map_err(|e| swarmsim_engine::EngineError::Recording(e.to_string()))?;
-            let recorded = measure(&scene, args.warmup, steps, args.threads as usize, Some(&dir));
+            let sinks = crate::bench::Sinks {
+                mcap: sinks != "rerun",
+                rerun: sinks != "mcap",
+            };
+            let recorded = measure(&scene, args.warmup, steps, args.threads as usize, Some((&dir, sinks)));
             let _ = std::fs::remove_dir_all(&dir);
             let recorded = recorded?;
             let robot_steps = f64::from(robots) * steps as f64;

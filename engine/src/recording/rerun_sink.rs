@@ -38,6 +38,11 @@ pub const MAX_ROBOT_SERIES: usize = 64;
 const TRAIL_EVERY: u64 = 20;
 /// Longest trail kept per robot (older points are thinned out, never dropped at the start).
 const TRAIL_POINTS: usize = 128;
+/// Trail points re-sent per update across the whole swarm: big swarms get
+/// shorter (coarser) trails, so trails cost about as much as the bodies.
+const TRAIL_BUDGET: usize = 32_000;
+/// Shortest trail a robot gets, however big the swarm.
+const MIN_TRAIL_POINTS: usize = 16;
 /// Scalar columns are flushed after this many steps.
 const SERIES_BLOCK: usize = 256;
 
@@ -182,6 +187,8 @@ struct Logger {
     horizon: f64,
     trails: Vec<Vec<Vec2>>,
     trail_stride: Vec<u64>,
+    /// Points per trail before it is thinned.
+    trail_points: usize,
     steps: Vec<i64>,
     times: Vec<f64>,
     /// series[metric][robot] values for the current block.
@@ -198,6 +205,7 @@ impl Logger {
             horizon,
             trails: vec![Vec::new(); n],
             trail_stride: vec![1; n],
+            trail_points: (TRAIL_BUDGET / n.max(1)).clamp(MIN_TRAIL_POINTS, TRAIL_POINTS),
             steps: Vec::new(),
             times: Vec::new(),
             series: vec![vec![Vec::new(); per_robot]; METRICS.len()],
@@ -383,7 +391,7 @@ impl Logger {
             let i = id as usize;
             if frame.step.is_multiple_of(self.trail_stride[i]) {
                 self.trails[i].push(positions[k]);
-                if self.trails[i].len() >= TRAIL_POINTS {
+                if self.trails[i].len() >= self.trail_points {
                     // Thin to every other point and halve the sampling rate from now on.
                     let thinned: Vec<Vec2> = self.trails[i].iter().step_by(2).copied().collect();
                     self.trails[i] = thinned;
