@@ -179,7 +179,9 @@ impl Footprint {
                     DVec2::new(-back, -half_width),
                     DVec2::new(front, -half_width),
                 ];
-                Some(local.map(|c| position + rotate(c, heading)))
+                // One sine and cosine for all four (rotate() would take one each).
+                let (sin, cos) = heading.sin_cos();
+                Some(local.map(|c| position + DVec2::new(cos * c.x - sin * c.y, sin * c.x + cos * c.y)))
             }
         }
     }

@@ -173,7 +173,7 @@ impl RobotIndex {
             .for_each_slot_within(p, reach, |slot, d2| f(&self.by_slot[slot], d2));
     }
 
-    fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
+    pub(crate) fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
         self.dense.clear();
         self.dense.extend(robots);
         // Queries come in spawn order, which is id order unless a test shuffled it.

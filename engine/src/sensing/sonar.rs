@@ -15,6 +15,7 @@ use crate::index::{Arena, ObstacleIndex, RobotIndex};
 use crate::layers::{LayersWanted, VisualLayers};
 use crate::scenario::SonarPose;
 use crate::schedule::SimClock;
+use crate::spatial::UniformGrid;
 
 /// One robot's sonar model (every sonar on its ring shares it).
 #[derive(Component, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -60,6 +61,8 @@ pub struct SonarRing {
     pub reach: f64,
     /// `rays` unit directions per mount, mount after mount, robot frame.
     ray_dirs: Vec<DVec2>,
+    /// Each mount's centre direction, robot frame.
+    mount_dirs: Vec<DVec2>,
     rays: usize,
 }
 
@@ -76,10 +79,12 @@ impl SonarRing {
                 })
             })
             .collect();
+        let mount_dirs = mounts.iter().map(|m| unit(m.heading)).collect();
         Self {
             mounts,
             reach,
             ray_dirs,
+            mount_dirs,
             rays,
         }
     }
@@ -98,24 +103,86 @@ pub struct SonarRng(pub ChaCha8Rng);
 
 /// Something a ray can hit, with what a cone needs to skip it cheaply.
 #[derive(Clone, Copy)]
-struct Candidate<'a> {
-    bearing: f64,
-    /// Angular half-width seen from the robot (pi when it is close).
-    half: f64,
+struct Candidate {
+    /// Unit vector from the robot's centre towards it.
+    dir: DVec2,
+    /// A cone whose centre direction `w` has `dir . w` below this cannot see
+    /// it: the cosine of its angular radius plus the half cone (-2 when close).
+    cull_cos: f64,
     /// A lower bound on the distance from any mount to its surface.
     lower: f64,
     /// A circle round it: rays that miss the circle skip the exact test.
     centre: DVec2,
     radius: f64,
-    target: Target<'a>,
+    target: Target,
 }
 
 #[derive(Clone, Copy)]
-enum Target<'a> {
-    Obstacle(&'a ObstacleShape),
+enum Target {
+    /// Obstacle by id.
+    Obstacle(u32),
     Disc(DVec2, f64),
-    /// A box body (corners worked out only if a cone reaches it).
-    Box(Footprint, DVec2, f64),
+    /// A box body, by its corners.
+    Box([DVec2; 4]),
+}
+
+/// Obstacles' bounding circles, worked out once per run (obstacles never
+/// move): small ones in a grid of their centres, large ones (long walls) in a
+/// list every sonar checks.
+#[derive(Default)]
+pub struct ObstacleCircles {
+    circles: Vec<(DVec2, f64)>,
+    centres: Option<UniformGrid>,
+    /// The obstacle id in each slot of the centre grid.
+    slot_ids: Vec<u32>,
+    /// Largest radius in the grid.
+    max_small: f64,
+    large: Vec<u32>,
+}
+
+/// Circles wider than this stay out of the centre grid, m.
+const LARGE_CIRCLE: f64 = 2.0;
+
+impl ObstacleCircles {
+    fn build(obstacles: &ObstacleIndex) -> Self {
+        let circles: Vec<(DVec2, f64)> = obstacles.shapes.iter().map(bounding_circle).collect();
+        let (small, large): (Vec<u32>, Vec<u32>) =
+            (0..circles.len() as u32).partition(|&i| circles[i as usize].1 <= LARGE_CIRCLE);
+        let max_small = small.iter().map(|&i| circles[i as usize].1).fold(0.0, f64::max);
+        let centres = (!small.is_empty()).then(|| {
+            let points: Vec<DVec2> = small.iter().map(|&i| circles[i as usize].0).collect();
+            let bounds = Aabb::of_points(&points).expanded(1.0);
+            let area = bounds.size().x * bounds.size().y;
+            let mut grid = UniformGrid::new(bounds, (4.0 * area / points.len() as f64).sqrt().clamp(0.5, 4.0));
+            grid.rebuild_points(&points);
+            (grid, small)
+        });
+        let slot_ids = centres.as_ref().map_or_else(Vec::new, |(grid, small)| {
+            grid.entries().iter().map(|&k| small[k as usize]).collect()
+        });
+        Self {
+            circles,
+            centres: centres.map(|(grid, _)| grid),
+            slot_ids,
+            max_small,
+            large,
+        }
+    }
+
+    /// Calls `f(id, centre, radius)` for every obstacle whose circle may come within `reach` of `p`.
+    fn for_each_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(u32, DVec2, f64)) {
+        if let Some(grid) = &self.centres {
+            grid.for_each_slot_within(p, reach + self.max_small, |slot, _| {
+                let id = self.slot_ids[slot];
+                let (c, r) = self.circles[id as usize];
+                f(id, c, r);
+            });
+        }
+        for &id in &self.large {
+            let (c, r) = self.circles[id as usize];
+            f(id, c, r);
+        }
+    }
 }
 
 /// A circle around the shape (centre, radius).
@@ -134,7 +201,7 @@ fn bounding_circle(shape: &ObstacleShape) -> (DVec2, f64) {
 
 /// Reads every ring whose period is due this step.
 pub fn read_sonars(
-    mut circles: Local<Vec<(DVec2, f64)>>,
+    mut circles: Local<ObstacleCircles>,
     clock: Res<SimClock>,
     arena: Res<Arena>,
     obstacles: Res<ObstacleIndex>,
@@ -150,8 +217,8 @@ pub fn read_sonars(
 ) {
     let step = clock.step;
     // Obstacles never move: their bounding circles are worked out once per run.
-    if circles.len() != obstacles.shapes.len() {
-        *circles = obstacles.shapes.iter().map(bounding_circle).collect();
+    if circles.circles.len() != obstacles.shapes.len() {
+        *circles = ObstacleCircles::build(&obstacles);
     }
     let circles = &*circles;
     let walls = arena.walls.then_some(arena.bounds);
@@ -161,13 +228,37 @@ pub fn read_sonars(
         }
         readings.ranges.resize(ring.mounts.len(), model.max_range);
         readings.step = step;
-        let mut cands = Vec::with_capacity(64);
-        gather(&mut cands, *id, pose, model, ring, (&obstacles, circles), &index);
-        let heading = pose.heading.sin_cos();
-        for k in 0..ring.mounts.len() {
-            let range = cast_cone(&cands, pose, heading, ring, k, model, walls.as_ref());
-            readings.ranges[k] = perturb(range, model, &mut rng.0);
-        }
+        SCRATCH.with_borrow_mut(|scratch| {
+            gather(
+                &mut scratch.cands,
+                &mut scratch.sorted,
+                *id,
+                pose,
+                model,
+                ring,
+                circles,
+                &index,
+            );
+            let heading = pose.heading.sin_cos();
+            scratch.ray_dirs.clear();
+            scratch
+                .ray_dirs
+                .extend(ring.ray_dirs.iter().map(|v| rotate_by(*v, heading)));
+            for k in 0..ring.mounts.len() {
+                let range = cast_cone(
+                    &scratch.sorted,
+                    &scratch.ray_dirs,
+                    &obstacles.shapes,
+                    pose,
+                    heading,
+                    ring,
+                    k,
+                    model,
+                    walls.as_ref(),
+                );
+                readings.ranges[k] = perturb(range, model, &mut rng.0);
+            }
+        });
     });
 }
 
@@ -180,58 +271,86 @@ fn band(lower: f64) -> usize {
     ((lower.max(0.0) / BAND) as usize).min(BANDS - 1)
 }
 
+thread_local! {
+    /// Per-thread candidate buffers (gathered, then sorted), reused robot after robot.
+    static SCRATCH: std::cell::RefCell<Scratch> = const {
+        std::cell::RefCell::new(Scratch {
+            cands: Vec::new(),
+            sorted: Vec::new(),
+            ray_dirs: Vec::new(),
+        })
+    };
+}
+
+/// What one robot's reading needs, kept between robots.
+struct Scratch {
+    cands: Vec<Candidate>,
+    sorted: Vec<Candidate>,
+    /// Every ray's direction in the world this step, mount after mount.
+    ray_dirs: Vec<DVec2>,
+}
+
 /// Everything within reach of the ring (obstacles with their bounding
-/// circles, and other robots), nearest band first.
-fn gather<'a>(
-    cands: &mut Vec<Candidate<'a>>,
+/// circles, and other robots), nearest band first, into `sorted`.
+#[allow(clippy::too_many_arguments)]
+fn gather(
+    cands: &mut Vec<Candidate>,
+    sorted: &mut Vec<Candidate>,
     me: RobotId,
     pose: &Pose,
     model: &SonarModel,
     ring: &SonarRing,
-    (obstacles, circles): (&'a ObstacleIndex, &[(DVec2, f64)]),
+    circles: &ObstacleCircles,
     index: &RobotIndex,
 ) {
+    cands.clear();
+    sorted.clear();
     let p = pose.position;
     let reach = model.max_range + ring.reach;
-    let mut push = |centre: DVec2, radius: f64, target: Target<'a>| {
+    let half_cone = (model.cone / 2.0).max(0.0);
+    let (sin_hc, cos_hc) = half_cone.sin_cos();
+    let mut push = |centre: DVec2, radius: f64, target: Target| {
         let to = centre - p;
         let d = to.length();
         let lower = d - radius - ring.reach;
         if lower >= model.max_range {
             return;
         }
-        // asin(x) <= x + x^3 / 4 for x <= 0.7: a cheap half-width that is never too narrow.
+        // Seen from the centre, the circle grown by the mounts' reach spans
+        // asin(x) either side; a cone sees it only within that plus its half
+        // width: cos(asin(x) + half cone), less a hair for rounding.
         let x = (radius + ring.reach) / d;
-        let half = if x > 0.7 {
-            std::f64::consts::PI
+        let cull_cos = if x < 1.0 && half_cone < std::f64::consts::FRAC_PI_2 {
+            (1.0 - x * x).sqrt() * cos_hc - x * sin_hc - 1e-9
         } else {
-            x * (1.0 + 0.25 * x * x)
+            -2.0
         };
         cands.push(Candidate {
-            bearing: to.y.atan2(to.x),
-            half,
+            dir: if d > 0.0 { to / d } else { DVec2::X },
+            cull_cos,
             lower,
             centre,
             radius,
             target,
         });
     };
-    obstacles.for_each_near(Aabb::around(p, reach), |id, _| {
-        let shape = &obstacles.shapes[id.0 as usize];
-        let (c, r) = circles[id.0 as usize];
-        push(c, r, Target::Obstacle(shape));
+    circles.for_each_near(p, reach, |id, c, r| {
+        push(c, r, Target::Obstacle(id));
     });
-    index.for_each_near(p, reach + index.max_radius(), |other| {
+    index.for_each_within(p, reach + index.max_radius(), |other, _| {
         if other.id != me {
             let target = match other.body {
                 Footprint::Disc { radius } => Target::Disc(other.pose.position, radius),
-                body => Target::Box(body, other.pose.position, other.pose.heading),
+                body => match body.corners(other.pose.position, other.pose.heading) {
+                    Some(corners) => Target::Box(corners),
+                    None => Target::Disc(other.pose.position, other.radius),
+                },
             };
             push(other.pose.position, other.radius, target);
         }
     });
     // Nearest first, by a counting sort into distance bands (stable, so equal
-    // bands keep the index's deterministic order): O(n), where a comparison
+    // bands keep the gathering's deterministic order): O(n), where a comparison
     // sort was a tenth of a sonar step.
     let Some(&filler) = cands.first() else { return };
     let mut counts = [0usize; BANDS + 1];
@@ -241,19 +360,20 @@ fn gather<'a>(
     for b in 1..=BANDS {
         counts[b] += counts[b - 1];
     }
-    let mut sorted = vec![filler; cands.len()];
+    sorted.resize(cands.len(), filler);
     for c in cands.iter() {
         let slot = &mut counts[band(c.lower)];
         sorted[*slot] = *c;
         *slot += 1;
     }
-    *cands = sorted;
 }
 
 /// The nearest echo over mount `k`'s rays, clamped to the sonar's range.
 #[allow(clippy::too_many_arguments)]
 fn cast_cone(
     cands: &[Candidate],
+    world_dirs: &[DVec2],
+    shapes: &[ObstacleShape],
     pose: &Pose,
     (sin, cos): (f64, f64),
     ring: &SonarRing,
@@ -261,22 +381,16 @@ fn cast_cone(
     model: &SonarModel,
     walls: Option<&Aabb>,
 ) -> f64 {
-    let turn = |v: DVec2| DVec2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y);
+    let turn = |v: DVec2| rotate_by(v, (sin, cos));
     let origin = pose.position + turn(ring.mounts[k].offset);
-    let mut dirs = [DVec2::ZERO; 64];
-    let rays = ring.rays.min(64);
-    for (dir, local) in dirs.iter_mut().zip(&ring.ray_dirs[k * ring.rays..k * ring.rays + rays]) {
-        *dir = turn(*local);
-    }
-    let dirs = &dirs[..rays];
+    let dirs = &world_dirs[k * ring.rays..(k + 1) * ring.rays];
     let mut best = model.max_range;
     if let Some(bounds) = walls {
         for dir in dirs {
             best = best.min(ray_box_exit(origin, *dir, bounds));
         }
     }
-    let half_cone = model.cone / 2.0;
-    let centre = crate::geometry::wrap_angle(pose.heading + ring.mounts[k].heading);
+    let centre = turn(ring.mount_dirs[k]);
     for c in cands {
         if band_floor(c.lower) >= best {
             break; // nearest band first: nothing further can be nearer
@@ -284,26 +398,22 @@ fn cast_cone(
         if c.lower >= best {
             continue;
         }
-        if angle_between(c.bearing, centre) > c.half + half_cone {
+        if c.dir.dot(centre) < c.cull_cos {
             continue;
         }
         let to = c.centre - origin;
         if to.length() - c.radius >= best {
             continue;
         }
-        let mut corners = None;
         for dir in dirs {
             // Cheap reject: the ray passes the bounding circle by, or it lies behind.
             if (dir.x * to.y - dir.y * to.x).abs() > c.radius || dir.dot(to) < -c.radius {
                 continue;
             }
-            if let (Target::Box(body, position, heading), None) = (c.target, corners) {
-                corners = body.corners(position, heading);
-            }
             let hit = match c.target {
-                Target::Obstacle(shape) => ray_obstacle(origin, *dir, shape),
+                Target::Obstacle(id) => ray_obstacle(origin, *dir, &shapes[id as usize]),
                 Target::Disc(centre, radius) => ray_disc(origin, *dir, centre, radius),
-                Target::Box(..) => corners.as_ref().and_then(|corners| ray_edges(origin, *dir, corners)),
+                Target::Box(corners) => ray_edges(origin, *dir, &corners),
             };
             if let Some(t) = hit {
                 best = best.min(t);
@@ -313,19 +423,14 @@ fn cast_cone(
     best.clamp(model.min_range, model.max_range)
 }
 
+/// `v` turned by the angle whose (sine, cosine) is given.
+fn rotate_by(v: DVec2, (sin, cos): (f64, f64)) -> DVec2 {
+    DVec2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y)
+}
+
 /// The nearest distance any candidate in `lower`'s band can have.
 fn band_floor(lower: f64) -> f64 {
     band(lower) as f64 * BAND
-}
-
-/// |a - b| wrapped into [0, pi], for angles in (-pi, pi] (no fmod).
-fn angle_between(a: f64, b: f64) -> f64 {
-    let d = (a - b).abs();
-    if d > std::f64::consts::PI {
-        std::f64::consts::TAU - d
-    } else {
-        d
-    }
 }
 
 /// Dropout and Gaussian noise (Box-Muller), drawn from the robot's stream.
@@ -369,5 +474,155 @@ pub fn draw_sonars(
                 colour,
             );
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::index::RobotEntry;
+    use rand::SeedableRng;
+
+    /// Every ray of every cone against every body, with no index, bands or culling.
+    fn brute_force(
+        me: &RobotEntry,
+        robots: &[RobotEntry],
+        shapes: &[ObstacleShape],
+        ring: &SonarRing,
+        model: &SonarModel,
+        walls: &Aabb,
+    ) -> Vec<f64> {
+        let heading = me.pose.heading.sin_cos();
+        (0..ring.mounts.len())
+            .map(|k| {
+                let origin = me.pose.position + rotate_by(ring.mounts[k].offset, heading);
+                let mut best = model.max_range;
+                for local in &ring.ray_dirs[k * ring.rays..(k + 1) * ring.rays] {
+                    let dir = rotate_by(*local, heading);
+                    best = best.min(ray_box_exit(origin, dir, walls));
+                    for shape in shapes {
+                        best = best.min(ray_obstacle(origin, dir, shape).unwrap_or(f64::INFINITY));
+                    }
+                    for other in robots.iter().filter(|o| o.id != me.id) {
+                        let hit = match other.body.corners(other.pose.position, other.pose.heading) {
+                            Some(corners) => ray_edges(origin, dir, &corners),
+                            None => ray_disc(origin, dir, other.pose.position, other.radius),
+                        };
+                        best = best.min(hit.unwrap_or(f64::INFINITY));
+                    }
+                }
+                best.clamp(model.min_range, model.max_range)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn culled_cones_read_exactly_what_every_ray_against_everything_reads() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        let arena = Aabb {
+            min: DVec2::ZERO,
+            max: DVec2::splat(24.0),
+        };
+        let mut at = |rng: &mut ChaCha8Rng| DVec2::new(rng.random_range(0.0..24.0), rng.random_range(0.0..24.0));
+        let mut shapes = Vec::new();
+        for i in 0..160 {
+            let c = at(&mut rng);
+            shapes.push(match i % 4 {
+                0 => ObstacleShape::Point(c),
+                1 => ObstacleShape::Disc {
+                    centre: c,
+                    radius: rng.random_range(0.05..0.8),
+                },
+                2 => ObstacleShape::Segment(c, c + DVec2::from_angle(rng.random_range(-3.0..3.0)) * 1.5),
+                _ => ObstacleShape::Polygon(vec![c, c + DVec2::new(0.6, 0.1), c + DVec2::new(0.2, 0.7)]),
+            });
+        }
+        // Long walls: their circles are too big for the centre grid.
+        shapes.push(ObstacleShape::Polygon(vec![
+            DVec2::new(2.0, 11.0),
+            DVec2::new(20.0, 11.0),
+            DVec2::new(20.0, 11.3),
+            DVec2::new(2.0, 11.3),
+        ]));
+        shapes.push(ObstacleShape::Segment(DVec2::new(5.0, 3.0), DVec2::new(9.0, 21.0)));
+        let robots: Vec<RobotEntry> = (0..80u32)
+            .map(|i| {
+                let body = if i % 2 == 0 {
+                    Footprint::Disc { radius: 0.2 }
+                } else {
+                    Footprint::Rect {
+                        front: 0.2,
+                        back: 0.25,
+                        half_width: 0.19,
+                    }
+                };
+                RobotEntry {
+                    entity: Entity::from_raw_u32(i + 1).expect("a valid index"),
+                    id: RobotId(i),
+                    pose: Pose {
+                        position: at(&mut rng),
+                        heading: rng.random_range(-3.1..3.1),
+                    },
+                    body,
+                    radius: body.circumradius(),
+                    halted: false,
+                }
+            })
+            .collect();
+        let mut index = RobotIndex::new(&arena, robots.len(), 0.32);
+        index.rebuild(robots.iter().copied());
+        let obstacles = ObstacleIndex::new(&arena, shapes.clone());
+        let circles = ObstacleCircles::build(&obstacles);
+        assert!(!circles.large.is_empty(), "the test covers large circles");
+        let model = SonarModel {
+            cone: 25f64.to_radians(),
+            rays: 7,
+            ..SonarModel::default()
+        };
+        let mounts: Vec<SonarPose> = (0..12)
+            .map(|k| {
+                let a = std::f64::consts::TAU * f64::from(k) / 12.0;
+                SonarPose {
+                    offset: DVec2::from_angle(a) * 0.18,
+                    heading: a,
+                }
+            })
+            .collect();
+        let ring = SonarRing::new(mounts, &model);
+        let (mut cands, mut sorted) = (Vec::new(), Vec::new());
+        let mut compared = 0;
+        for me in &robots {
+            gather(
+                &mut cands,
+                &mut sorted,
+                me.id,
+                &me.pose,
+                &model,
+                &ring,
+                &circles,
+                &index,
+            );
+            let heading = me.pose.heading.sin_cos();
+            let dirs: Vec<DVec2> = ring.ray_dirs.iter().map(|v| rotate_by(*v, heading)).collect();
+            let got: Vec<f64> = (0..ring.mounts.len())
+                .map(|k| {
+                    cast_cone(
+                        &sorted,
+                        &dirs,
+                        &shapes,
+                        &me.pose,
+                        heading,
+                        &ring,
+                        k,
+                        &model,
+                        Some(&arena),
+                    )
+                })
+                .collect();
+            let want = brute_force(me, &robots, &shapes, &ring, &model, &arena);
+            assert_eq!(got, want, "robot {}", me.id.0);
+            compared += got.iter().filter(|r| **r < model.max_range).count();
+        }
+        assert!(compared > 300, "most cones should see something ({compared})");
     }
 }
