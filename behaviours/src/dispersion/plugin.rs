@@ -94,12 +94,8 @@ pub fn disperse<B: Dispersing>(
                 let reach2 = reach * reach;
                 let mut closest2 = reach2;
                 let mut close = Vec::new();
-                index.for_each_near(p, reach, |other| {
+                index.for_each_within(p, reach, |other, d2| {
                     if other.id == *id {
-                        return;
-                    }
-                    let d2 = (other.pose.position - p).length_squared();
-                    if d2 > reach2 {
                         return;
                     }
                     closest2 = closest2.min(d2);
