@@ -107,10 +107,10 @@ pub fn steer_by_f2(
                 },
             );
             // Other robots: the stronger of the robot's own field seeing them and their field pushing it.
-            others.for_each_near(
+            others.for_each_within(
                 pose.position,
                 radius + others.max_radius() + fields.max_reach,
-                |other| {
+                |other, _| {
                     if other.id == *id {
                         return;
                     }
