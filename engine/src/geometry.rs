@@ -8,7 +8,20 @@ use serde::{Deserialize, Serialize};
 
 /// Wraps an angle to (-pi, pi].
 pub fn wrap_angle(a: f64) -> f64 {
-    let two_pi = std::f64::consts::TAU;
+    use std::f64::consts::{PI, TAU};
+    // Headings are wrapped every step, so angles are nearly always in range
+    // or one turn out: those skip fmod (a call) and give the same bits, since
+    // a - TAU is exact for a in [TAU / 2, 2 TAU] (Sterbenz), as fmod is.
+    if a > -PI && a <= PI {
+        return a;
+    }
+    if a > PI && a < 2.0 * TAU && a - TAU <= PI {
+        return a - TAU;
+    }
+    if a > -TAU && a <= -PI {
+        return a + TAU;
+    }
+    let two_pi = TAU;
     let mut r = a % two_pi;
     if r <= -std::f64::consts::PI {
         r += two_pi;
@@ -349,6 +362,33 @@ impl ObstacleShape {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The fmod-free paths must give exactly what the general one gives.
+    fn wrap_by_fmod(a: f64) -> f64 {
+        let two_pi = std::f64::consts::TAU;
+        let mut r = a % two_pi;
+        if r <= -std::f64::consts::PI {
+            r += two_pi;
+        } else if r > std::f64::consts::PI {
+            r -= two_pi;
+        }
+        r
+    }
+
+    #[test]
+    fn wrap_angle_shortcuts_match_fmod_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let tau = std::f64::consts::TAU;
+        let mut cases: Vec<f64> = (0..20_000).map(|_| rng.random_range(-15.0..15.0)).collect();
+        for k in -4..=4 {
+            let edge = f64::from(k) * std::f64::consts::PI;
+            cases.extend([edge, edge.next_up(), edge.next_down(), f64::from(k) * tau]);
+        }
+        for a in cases {
+            assert_eq!(wrap_angle(a).to_bits(), wrap_by_fmod(a).to_bits(), "{a}");
+        }
+    }
 
     #[test]
     fn wrap_angle_stays_in_range() {
