@@ -37,10 +37,6 @@ impl Default for Proximity {
     }
 }
 
-/// Robots touching something after the last move, ascending by id.
-#[derive(Resource, Clone, Debug, Default, PartialEq)]
-pub struct InContact(pub Vec<Entity>);
-
 /// A robot the collision response put back this step: where it now is, and whether it was halted.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MovedBack {
@@ -145,18 +141,16 @@ pub fn detect_contacts(
     horizon: Res<ProximityHorizon>,
     obstacles: Res<ObstacleIndex>,
     robots_index: Res<RobotIndex>,
-    mut in_contact: ResMut<InContact>,
     mut pairs: Local<PairScratch>,
-    mut robots: Query<(Entity, &RobotId, &Pose, &Body, &mut Contacts, &mut Proximity)>,
+    mut robots: Query<(&RobotId, &Pose, &Body, &mut Contacts, &mut Proximity)>,
 ) {
     let horizon = horizon.0;
     pairs.measure(&robots_index, horizon);
     let pairs = &*pairs;
-    let mut items: Vec<_> = robots.iter_mut().collect();
-    for_each_item(&mut items, |(_, id, pose, body, contacts, proximity)| {
+    for_each_item(robots.iter_mut(), |(id, pose, body, mut contacts, mut proximity)| {
         let body = &body.0;
         let radius = body.circumradius();
-        let contacts = &mut **contacts;
+        let contacts = &mut *contacts;
         std::mem::swap(&mut contacts.previous, &mut contacts.current);
         contacts.current.clear();
         let mut clearance = f64::INFINITY;
@@ -168,7 +162,7 @@ pub fn detect_contacts(
             clearance = clearance.min(d);
         });
         // The index describes the poses this system sees, so every robot has a slot.
-        let slot = robots_index.slot_of(**id);
+        let slot = robots_index.slot_of(*id);
         let separation = slot.map_or(f64::INFINITY, |s| pairs.separation[s]);
         if let Some(slot) = slot {
             contacts
@@ -180,19 +174,11 @@ pub fn detect_contacts(
         }
         contacts.current.sort_unstable();
         let within = |d: f64| if d <= horizon { d } else { f64::INFINITY };
-        **proximity = Proximity {
+        *proximity = Proximity {
             clearance: within(clearance),
             separation: within(separation),
         };
     });
-    let mut touching: Vec<(RobotId, Entity)> = items
-        .iter()
-        .filter(|item| !item.4.current.is_empty())
-        .map(|item| (*item.1, item.0))
-        .collect();
-    touching.sort_unstable();
-    in_contact.0.clear();
-    in_contact.0.extend(touching.into_iter().map(|(_, e)| e));
 }
 
 /// The contacts in `current` that are not in `previous` (both sorted).
@@ -213,15 +199,17 @@ fn newly_touched(current: &[ContactWith], previous: &[ContactWith]) -> Vec<Conta
 }
 
 /// Counts new contacts as collisions, reports them, and applies the response.
-/// Only robots in contact are visited, in ascending id.
+/// Robots are visited in storage order: in a jam most robots touch something,
+/// and one pass over all of them beats looking each one up (events are sorted
+/// before anything reads them, and each robot's response is its own).
 pub fn respond_to_collisions(
     mut commands: Commands,
     clock: Res<SimClock>,
     policy: Res<CollisionPolicy>,
     mut events: ResMut<StepEvents>,
-    in_contact: Res<InContact>,
     mut moved_back: ResMut<RobotsMovedBack>,
     mut robots: Query<(
+        Entity,
         &RobotId,
         &Contacts,
         &PreviousPose,
@@ -231,10 +219,10 @@ pub fn respond_to_collisions(
     )>,
 ) {
     moved_back.0.clear();
-    for &entity in &in_contact.0 {
-        let Ok((id, contacts, previous, mut pose, mut twist, mut measures)) = robots.get_mut(entity) else {
+    for (entity, id, contacts, previous, mut pose, mut twist, mut measures) in &mut robots {
+        if contacts.current.is_empty() {
             continue;
-        };
+        }
         let new = newly_touched(&contacts.current, &contacts.previous);
         let new_contact = !new.is_empty();
         measures.collisions += new.len() as u32;

@@ -6,8 +6,7 @@ use bevy_ecs::prelude::*;
 use rand::seq::SliceRandom;
 
 use crate::collision::{
-    CollisionPolicy, Contacts, InContact, Proximity, ProximityHorizon, RobotsMovedBack, detect_contacts,
-    respond_to_collisions,
+    CollisionPolicy, Contacts, Proximity, ProximityHorizon, RobotsMovedBack, detect_contacts, respond_to_collisions,
 };
 use crate::components::*;
 use crate::error::{EngineError, Result, ScenarioIssues};
@@ -191,7 +190,6 @@ impl Simulation {
         ));
         world.insert_resource(CollisionPolicy(scenario.collision_response));
         world.insert_resource(ProximityHorizon(scenario.proximity_horizon));
-        world.insert_resource(InContact::default());
         world.insert_resource(RobotsMovedBack::default());
         world.insert_resource(StepEvents::default());
         world.insert_resource(StateHash::default());
