@@ -48,10 +48,15 @@ impl Field {
 
     /// Repulsion magnitude on an object at body distance `d` whose reference point is `point`.
     pub fn push_on(&self, d: f64, point: DVec2) -> f64 {
+        self.push_at(d, self.cos_bearing_of(point))
+    }
+
+    /// [`Self::push_on`] for a reference point whose bearing's cosine is known.
+    pub fn push_at(&self, d: f64, cos_bearing: f64) -> f64 {
         if d >= self.reach() {
             return 0.0;
         }
-        let dmax = self.dmax_cos(self.cos_bearing_of(point));
+        let dmax = self.dmax_cos(cos_bearing);
         repulsion(d, dmax, self.rho0 * dmax, self.p, self.fmax)
     }
 }

@@ -84,8 +84,8 @@ pub fn steer_by_f2(
             let goal = goal.and_then(|g| goals.get(g.0).ok());
             let to_goal = goal.map_or(DVec2::ZERO, |g| g.position - pose.position);
             let mut repulsion = DVec2::ZERO;
-            let mut push = |from: DVec2, magnitude: f64, swirl: f64, forces: &mut F2Forces| {
-                let away = (pose.position - from).normalize_or_zero();
+            // `away` is the unit vector from `from` to the robot (zero when they coincide).
+            let mut push = |from: DVec2, away: DVec2, magnitude: f64, swirl: f64, forces: &mut F2Forces| {
                 if magnitude > 0.0 && away != DVec2::ZERO {
                     // The sideways part turns towards the goal's side of the obstacle.
                     let side = if away.perp_dot(to_goal) < 0.0 { -1.0 } else { 1.0 };
@@ -103,32 +103,41 @@ pub fn steer_by_f2(
                 |_, shape| {
                     let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
                     let d = body.distance_to_point(pose.position, pose.heading, point);
-                    push(point, own.push_on(d, point), f2.swirl, forces);
+                    let away = (pose.position - point).normalize_or_zero();
+                    push(point, away, own.push_on(d, point), f2.swirl, forces);
                 },
             );
             // Other robots: the stronger of the robot's own field seeing them and their field pushing it.
             others.for_each_within(
                 pose.position,
                 radius + others.max_radius() + fields.max_reach,
-                |other, _| {
+                |other, d2| {
                     if other.id == *id {
                         return;
                     }
-                    let their_field = fields.by_id.get(other.id.0 as usize).copied().flatten();
+                    let their_field = fields.by_id.get(other.id.0 as usize).and_then(Option::as_ref);
                     let reach = own.reach().max(their_field.map_or(0.0, |f| f.reach()));
                     // Centre distance less both radii never exceeds the body distance:
                     // skip robots outside both fields without the exact test.
-                    if other.distance_bound(body, pose) >= reach {
+                    let centres = d2.sqrt();
+                    let bound = centres - other.radius - radius;
+                    if bound >= reach || centres == 0.0 {
                         return;
                     }
-                    let d = other.distance_to(body, pose);
+                    // Between two discs the bound is the distance.
+                    let d = match (body, &other.body) {
+                        (Footprint::Disc { .. }, Footprint::Disc { .. }) => bound.max(0.0),
+                        _ => other.distance_to(body, pose),
+                    };
+                    // One square root serves both fields' bearings and the push's direction.
+                    let away = (pose.position - other.pose.position) / centres;
                     // A robot's own field sees lower-priority robots only in proportion to
                     // their priority, so it keeps its line and they give way.
                     let their_priority = their_field.map_or(own.priority, |f| f.priority);
-                    let mine = own.push_on(d, other.pose.position) * (their_priority / own.priority).min(1.0);
-                    let theirs = their_field.map_or(0.0, |f| f.push_on(d, pose.position));
+                    let mine = own.push_at(d, -away.dot(own.direction)) * (their_priority / own.priority).min(1.0);
+                    let theirs = their_field.map_or(0.0, |f| f.push_at(d, away.dot(f.direction)));
                     // Robots move, so they get no swirl: priorities settle who gives way.
-                    push(other.pose.position, mine.max(theirs), 0.0, forces);
+                    push(other.pose.position, away, mine.max(theirs), 0.0, forces);
                 },
             );
             let Some(goal) = goal else {
