@@ -402,7 +402,9 @@ fn cast_cone(
             continue;
         }
         let to = c.centre - origin;
-        if to.length() - c.radius >= best {
+        // |to| - radius >= best, without the square root.
+        let beyond = best + c.radius;
+        if to.length_squared() >= beyond * beyond {
             continue;
         }
         for dir in dirs {
