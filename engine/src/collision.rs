@@ -11,6 +11,7 @@ use crate::measures::RobotMeasures;
 use crate::parallel::for_each_item;
 use crate::scenario::CollisionResponse;
 use crate::schedule::SimClock;
+use crate::spatial::counting_sort;
 
 /// What each robot is touching now, sorted; a collision is a contact that was not there last step.
 #[derive(Component, Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -76,8 +77,9 @@ pub struct ProximityHorizon(pub f64);
 pub struct PairScratch {
     /// Smallest distance to another robot, by index slot (infinite when none is close).
     separation: Vec<f64>,
-    /// Touching pairs as found: (slot, the robot it touches), both ways round.
-    pairs: Vec<(u32, RobotId)>,
+    /// Touching pairs as found, both ways round: a slot, and the robot it touches.
+    pair_slots: Vec<u32>,
+    pair_others: Vec<RobotId>,
     /// `touching[starts[s]..starts[s + 1]]`: the robots slot `s` touches.
     starts: Vec<u32>,
     touching: Vec<RobotId>,
@@ -90,7 +92,8 @@ impl PairScratch {
         let robots = index.by_slot();
         self.separation.clear();
         self.separation.resize(robots.len(), f64::INFINITY);
-        self.pairs.clear();
+        self.pair_slots.clear();
+        self.pair_others.clear();
         let reach = horizon + 2.0 * index.max_radius();
         index.for_each_pair_within(reach, |a, b, d2| {
             let (ra, rb) = (&robots[a], &robots[b]);
@@ -104,29 +107,16 @@ impl PairScratch {
             self.separation[a] = self.separation[a].min(d);
             self.separation[b] = self.separation[b].min(d);
             if d <= 0.0 {
-                self.pairs.push((a as u32, rb.id));
-                self.pairs.push((b as u32, ra.id));
+                self.pair_slots.extend([a as u32, b as u32]);
+                self.pair_others.extend([rb.id, ra.id]);
             }
         });
-        // Group by slot with a counting sort.
-        self.starts.clear();
-        self.starts.resize(robots.len() + 1, 0);
-        for &(slot, _) in &self.pairs {
-            self.starts[slot as usize + 1] += 1;
-        }
-        for s in 1..self.starts.len() {
-            self.starts[s] += self.starts[s - 1];
-        }
         self.touching.clear();
-        self.touching.resize(self.pairs.len(), RobotId(0));
-        for &(slot, other) in &self.pairs {
-            let at = &mut self.starts[slot as usize];
-            self.touching[*at as usize] = other;
-            *at += 1;
-        }
-        // Each start moved up to the next slot's: shift back.
-        self.starts.rotate_right(1);
-        self.starts[0] = 0;
+        self.touching.resize(self.pair_others.len(), RobotId(0));
+        let (touching, others) = (&mut self.touching, &self.pair_others);
+        counting_sort(&self.pair_slots, robots.len(), &mut self.starts, |i, at| {
+            touching[at] = others[i];
+        });
     }
 
     fn touching(&self, slot: usize) -> &[RobotId] {

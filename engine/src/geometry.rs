@@ -39,8 +39,13 @@ pub fn unit(heading: f64) -> DVec2 {
 
 /// Rotates `v` by `heading` radians.
 pub fn rotate(v: DVec2, heading: f64) -> DVec2 {
-    let (s, c) = heading.sin_cos();
-    DVec2::new(c * v.x - s * v.y, s * v.x + c * v.y)
+    rotate_by(v, heading.sin_cos())
+}
+
+/// Rotates `v` by the angle whose (sine, cosine) is given: for turning many
+/// vectors by one heading with one `sin_cos`.
+pub fn rotate_by(v: DVec2, (sin, cos): (f64, f64)) -> DVec2 {
+    DVec2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y)
 }
 
 /// Distance from point `p` to segment `a..b`.
@@ -193,8 +198,8 @@ impl Footprint {
                     DVec2::new(front, -half_width),
                 ];
                 // One sine and cosine for all four (rotate() would take one each).
-                let (sin, cos) = heading.sin_cos();
-                Some(local.map(|c| position + DVec2::new(cos * c.x - sin * c.y, sin * c.x + cos * c.y)))
+                let turn = heading.sin_cos();
+                Some(local.map(|c| position + rotate_by(c, turn)))
             }
         }
     }

@@ -85,12 +85,6 @@ pub struct RobotEntry {
 }
 
 impl RobotEntry {
-    /// A lower bound on the distance between this robot's body and `body` at `pose`:
-    /// centre distance less both circumradii (never more than the true distance).
-    pub fn distance_bound(&self, body: &Footprint, pose: &Pose) -> f64 {
-        (self.pose.position - pose.position).length() - self.radius - body.circumradius()
-    }
-
     /// The exact distance between this robot's body and `body` at `pose` (0 on contact).
     pub fn distance_to(&self, body: &Footprint, pose: &Pose) -> f64 {
         body.distance_to_body(

@@ -40,7 +40,7 @@ pub mod prelude {
     pub use crate::index::{Arena, ObstacleIndex, RobotIndex};
     pub use crate::layers::{LayersWanted, VisualLayers};
     pub use crate::measures::RobotMeasures;
-    pub use crate::parallel::{filter_map_items, for_each_item};
+    pub use crate::parallel::for_each_item;
     pub use crate::plugin::{Behaviour, ParamError, SimBuilder, SimPlugin};
     pub use crate::rng::{EntityRng, SimSeed};
     pub use crate::schedule::{Phase, SimClock};

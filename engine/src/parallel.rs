@@ -38,20 +38,3 @@ pub fn for_each_item<T: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) 
         items.into_par_iter().with_min_len(256).for_each(f);
     }
 }
-
-/// Runs `f` on every item like [`for_each_item`] and gathers what it returns,
-/// in item order (so the result is the same on any number of threads).
-pub fn filter_map_items<T: Send, R: Send>(
-    items: impl IntoIterator<Item = T>,
-    f: impl Fn(T) -> Option<R> + Sync + Send,
-) -> Vec<R> {
-    if !in_parallel() {
-        return items.into_iter().filter_map(f).collect();
-    }
-    let items: Vec<T> = items.into_iter().collect();
-    if items.len() < MIN_PARALLEL {
-        items.into_iter().filter_map(f).collect()
-    } else {
-        items.into_par_iter().with_min_len(256).filter_map(f).collect()
-    }
-}

@@ -31,7 +31,7 @@ pub struct UniformGrid {
     /// For grids of points: `entry_points[k]` is the position of item `entries[k]`,
     /// so a radius query reads positions in cell order, contiguously.
     entry_points: Vec<DVec2>,
-    /// Scratch for rebuilds: each point's cell, then each cell's fill cursor.
+    /// Scratch for point rebuilds: each point's cell.
     scratch: Vec<u32>,
 }
 
@@ -140,24 +140,13 @@ impl UniformGrid {
             self.ranges.push([cx, cy, cx, cy]);
             cy * self.nx as u32 + cx
         }));
-        self.starts.iter_mut().for_each(|s| *s = 0);
-        for &c in &cells {
-            self.starts[c as usize + 1] += 1;
-        }
-        for c in 1..self.starts.len() {
-            self.starts[c] += self.starts[c - 1];
-        }
         self.entries.resize(n, 0);
         self.entry_points.resize(n, DVec2::ZERO);
-        // Fill in ascending item order, so each cell lists its items ascending.
-        let mut cursor: Vec<u32> = Vec::with_capacity(self.starts.len());
-        cursor.extend_from_slice(&self.starts[..self.starts.len() - 1]);
-        for (i, &c) in cells.iter().enumerate() {
-            let slot = cursor[c as usize] as usize;
-            self.entries[slot] = i as u32;
-            self.entry_points[slot] = points[i];
-            cursor[c as usize] += 1;
-        }
+        let (entries, entry_points) = (&mut self.entries, &mut self.entry_points);
+        counting_sort(&cells, self.nx * self.ny, &mut self.starts, |i, slot| {
+            entries[slot] = i as u32;
+            entry_points[slot] = points[i];
+        });
         self.scratch = cells;
     }
 
@@ -326,6 +315,28 @@ impl UniformGrid {
     }
 }
 
+/// Groups items by key with a counting sort: `place(item, slot)` is called
+/// once per item, items ascending within a key, and afterwards
+/// `starts[k]..starts[k + 1]` are key `k`'s slots. `starts` is reused.
+pub fn counting_sort(keys: &[u32], buckets: usize, starts: &mut Vec<u32>, mut place: impl FnMut(usize, usize)) {
+    starts.clear();
+    starts.resize(buckets + 1, 0);
+    for &k in keys {
+        starts[k as usize + 1] += 1;
+    }
+    for b in 1..starts.len() {
+        starts[b] += starts[b - 1];
+    }
+    // Each key's start is its fill cursor; once full it is the next key's start, so shift back.
+    for (item, &k) in keys.iter().enumerate() {
+        let at = &mut starts[k as usize];
+        place(item, *at as usize);
+        *at += 1;
+    }
+    starts.rotate_right(1);
+    starts[0] = 0;
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -341,6 +352,17 @@ mod tests {
             .collect()
     }
 
+    /// A grid over [0, side]^2.
+    fn square_grid(side: f64, cell: f64) -> UniformGrid {
+        UniformGrid::new(
+            Aabb {
+                min: DVec2::ZERO,
+                max: DVec2::splat(side),
+            },
+            cell,
+        )
+    }
+
     fn overlaps(a: &Aabb, b: &Aabb) -> bool {
         a.min.x <= b.max.x && b.min.x <= a.max.x && a.min.y <= b.max.y && b.min.y <= a.max.y
     }
@@ -348,13 +370,7 @@ mod tests {
     #[test]
     fn box_query_finds_each_overlapping_item_once() {
         let items = random_boxes(500, 1);
-        let mut grid = UniformGrid::new(
-            Aabb {
-                min: DVec2::ZERO,
-                max: DVec2::splat(20.0),
-            },
-            1.3,
-        );
+        let mut grid = square_grid(20.0, 1.3);
         grid.rebuild(items.iter().copied());
         for q in random_boxes(200, 2) {
             let mut found = Vec::new();
@@ -378,13 +394,7 @@ mod tests {
         let points: Vec<DVec2> = (0..400)
             .map(|_| DVec2::new(rng.random_range(-3.0..23.0), rng.random_range(-3.0..23.0)))
             .collect();
-        let mut grid = UniformGrid::new(
-            Aabb {
-                min: DVec2::ZERO,
-                max: DVec2::splat(20.0),
-            },
-            1.1,
-        );
+        let mut grid = square_grid(20.0, 1.1);
         grid.rebuild(random_boxes(50, 9)); // a box build first: buffers are reused
         grid.rebuild_points(&points);
         for _ in 0..300 {
@@ -412,13 +422,7 @@ mod tests {
             .collect();
         // Cells both smaller and larger than the reach.
         for (cell, reach) in [(1.0, 0.7), (0.4, 1.3), (3.0, 2.0), (1.0, 1.0)] {
-            let mut grid = UniformGrid::new(
-                Aabb {
-                    min: DVec2::ZERO,
-                    max: DVec2::splat(10.0),
-                },
-                cell,
-            );
+            let mut grid = square_grid(10.0, cell);
             grid.rebuild_points(&points);
             let mut found = Vec::new();
             grid.for_each_pair_within(reach, |a, b, d2| {
@@ -448,13 +452,7 @@ mod tests {
         let points: Vec<DVec2> = (0..300)
             .map(|_| DVec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)))
             .collect();
-        let mut grid = UniformGrid::new(
-            Aabb {
-                min: DVec2::ZERO,
-                max: DVec2::splat(20.0),
-            },
-            0.7,
-        );
+        let mut grid = square_grid(20.0, 0.7);
         grid.rebuild(points.iter().map(|p| Aabb::around(*p, 0.0)));
         for _ in 0..200 {
             let q = DVec2::new(rng.random_range(-2.0..22.0), rng.random_range(-2.0..22.0));

@@ -10,7 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use super::raycast::{POINT_ECHO_RADIUS, mount_ray, ray_box_exit, ray_disc, ray_edges, ray_obstacle};
 use crate::components::{Pose, RobotId};
-use crate::geometry::{Aabb, Footprint, ObstacleShape, unit};
+use crate::geometry::{Aabb, Footprint, ObstacleShape, rotate_by, unit};
 use crate::index::{Arena, ObstacleIndex, RobotIndex};
 use crate::layers::{LayersWanted, VisualLayers};
 use crate::scenario::SonarPose;
@@ -423,11 +423,6 @@ fn cast_cone(
         }
     }
     best.clamp(model.min_range, model.max_range)
-}
-
-/// `v` turned by the angle whose (sine, cosine) is given.
-fn rotate_by(v: DVec2, (sin, cos): (f64, f64)) -> DVec2 {
-    DVec2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y)
 }
 
 /// The nearest distance any candidate in `lower`'s band can have.
