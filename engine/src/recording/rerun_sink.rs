@@ -194,11 +194,6 @@ struct Logger {
     /// series[metric][robot] values for the current block.
     series: Vec<Vec<Vec<f64>>>,
     aggregates: Vec<(String, Vec<f64>)>,
-    /// What was last logged of the parts of the bodies that rarely change
-    /// (sizes, colours): they are re-logged only when they do, and the
-    /// viewer's latest-at query joins them with each step's positions.
-    last_discs: (Vec<Vec2>, Vec<[u8; 4]>),
-    last_arrow_colors: Vec<[u8; 4]>,
 }
 
 impl Logger {
@@ -223,8 +218,6 @@ impl Logger {
             .iter()
             .map(|n| (n.to_string(), Vec::new()))
             .collect(),
-            last_discs: (Vec::new(), Vec::new()),
-            last_arrow_colors: Vec::new(),
             scene,
         }
     }
@@ -307,7 +300,7 @@ impl Logger {
     }
 
     fn log_frame(&mut self, frame: &StepFrame) -> Result<()> {
-        let rec = self.rec.clone();
+        let rec = &self.rec;
         rec.set_time_sequence("step", frame.step as i64);
         rec.set_duration_secs("sim_time", frame.time);
         let r = &frame.robots;
@@ -339,15 +332,13 @@ impl Logger {
                 * 1.3));
             colors.push(color);
         }
-        let mut ellipses = rerun::Ellipses2D::update_fields().with_centers(discs.0);
-        if (&discs.1, &discs.2) != (&self.last_discs.0, &self.last_discs.1) {
-            ellipses = ellipses
-                .with_half_sizes(discs.1.iter().copied())
-                .with_colors(discs.2.iter().copied())
-                .with_line_radii([0.02]);
-            self.last_discs = (discs.1, discs.2);
-        }
-        rec.log("world/robots/discs", &ellipses).map_err(rerun_error)?;
+        rec.log(
+            "world/robots/discs",
+            &rerun::Ellipses2D::from_centers_and_half_sizes(discs.0, discs.1)
+                .with_colors(discs.2)
+                .with_line_radii([0.02]),
+        )
+        .map_err(rerun_error)?;
         rec.log(
             "world/robots/bodies",
             &rerun::LineStrips2D::new(outlines.0)
@@ -355,14 +346,13 @@ impl Logger {
                 .with_radii([0.02]),
         )
         .map_err(rerun_error)?;
-        let mut arrows = rerun::Arrows2D::update_fields()
-            .with_vectors(vectors)
-            .with_origins(origins.clone());
-        if colors != self.last_arrow_colors {
-            arrows = arrows.with_colors(colors.iter().copied());
-            self.last_arrow_colors = colors;
-        }
-        rec.log("world/robots/headings", &arrows).map_err(rerun_error)?;
+        rec.log(
+            "world/robots/headings",
+            &rerun::Arrows2D::from_vectors(vectors)
+                .with_origins(origins.clone())
+                .with_colors(colors),
+        )
+        .map_err(rerun_error)?;
         if n <= 20 {
             let labels = r.id.iter().map(|&id| self.scene.robots[id as usize].name.clone());
             rec.log(
