@@ -98,6 +98,62 @@ pub fn visual(x: f64) -> f64 {
     (finite(x) * 1e4).round() / 1e4
 }
 
+/// Serialises a Foxglove message as JSON with numbers in fixed point.
+pub fn to_json(value: &impl Serialize) -> Vec<u8> {
+    let mut out = Vec::with_capacity(256);
+    let mut serializer = serde_json::Serializer::with_formatter(&mut out, FixedPoint);
+    // Foxglove messages are plain structs of numbers and strings: writing them to memory cannot fail.
+    value
+        .serialize(&mut serializer)
+        .expect("Foxglove messages serialise to JSON");
+    out
+}
+
+/// Writes numbers with at most four decimals, the precision [`visual`] keeps:
+/// integer digits are several times quicker to write than the shortest
+/// round-trip form, and a big swarm's scene is mostly numbers.
+struct FixedPoint;
+
+/// Past this many ten-thousandths an `i64` could overflow; such numbers use the general form.
+const FIXED_POINT_LIMIT: f64 = 9.0e15;
+
+impl serde_json::ser::Formatter for FixedPoint {
+    fn write_f64<W: ?Sized + std::io::Write>(&mut self, writer: &mut W, value: f64) -> std::io::Result<()> {
+        // serde_json writes non-finite numbers as null before it gets here.
+        let scaled = (value * 1e4).round();
+        if scaled.abs() >= FIXED_POINT_LIMIT {
+            return serde_json::ser::CompactFormatter.write_f64(writer, value);
+        }
+        let n = scaled as i64;
+        if n < 0 {
+            writer.write_all(b"-")?;
+        }
+        let (whole, frac) = (n.unsigned_abs() / 10_000, n.unsigned_abs() % 10_000);
+        writer.write_all(itoa::Buffer::new().format(whole).as_bytes())?;
+        if frac != 0 {
+            let digits = [
+                b'.',
+                digit(frac / 1000),
+                digit(frac / 100),
+                digit(frac / 10),
+                digit(frac),
+            ];
+            // Trailing zero digits (at most three: `frac` is not zero).
+            let zeros = usize::from(frac % 1000 == 0) + usize::from(frac % 100 == 0) + usize::from(frac % 10 == 0);
+            writer.write_all(&digits[..5 - zeros])?;
+        }
+        Ok(())
+    }
+
+    fn write_f32<W: ?Sized + std::io::Write>(&mut self, writer: &mut W, value: f32) -> std::io::Result<()> {
+        self.write_f64(writer, f64::from(value))
+    }
+}
+
+fn digit(n: u64) -> u8 {
+    b'0' + (n % 10) as u8
+}
+
 #[derive(Serialize, Clone, Copy, Debug, PartialEq)]
 pub struct Color {
     pub r: f64,
@@ -432,6 +488,26 @@ mod tests {
         ] {
             let v: serde_json::Value = serde_json::from_str(schema).expect("schema is JSON");
             assert_eq!(v["title"], title);
+        }
+    }
+
+    #[test]
+    fn numbers_are_written_in_fixed_point_to_four_decimals() {
+        let json = |x: f64| String::from_utf8(to_json(&x)).unwrap();
+        assert_eq!(json(0.0), "0");
+        assert_eq!(json(-0.0), "0");
+        assert_eq!(json(12.0), "12");
+        assert_eq!(json(1.5), "1.5");
+        assert_eq!(json(-1.2345), "-1.2345");
+        assert_eq!(json(-0.0005), "-0.0005");
+        assert_eq!(json(0.10004), "0.1");
+        assert_eq!(json(3.14159), "3.1416");
+        assert_eq!(json(f64::NAN), "null");
+        assert_eq!(json(1e300), "1e+300");
+        // Whatever is written reads back within half a ten-thousandth.
+        for x in [0.00005, 123.45678, -98765.4321, 0.999_96, 1e12 + 0.5] {
+            let back: f64 = serde_json::from_slice(&to_json(&x)).unwrap();
+            assert!((back - x).abs() <= 0.5e-4 + x.abs() * 1e-15, "{x} -> {back}");
         }
     }
 

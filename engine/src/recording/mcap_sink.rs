@@ -26,7 +26,7 @@ use std::thread::JoinHandle;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions, Writer};
 
-use super::foxglove::{self as fg, FRAME_TRANSFORMS_SCHEMA, LOG_SCHEMA, SCENE_UPDATE_SCHEMA};
+use super::foxglove::{self as fg, FRAME_TRANSFORMS_SCHEMA, LOG_SCHEMA, SCENE_UPDATE_SCHEMA, to_json};
 use super::frame::StepFrame;
 use super::keyframe::Keyframe;
 use super::scene::SceneInfo;
@@ -231,11 +231,6 @@ impl Channels {
             events: w.add_channel(log_schema, EVENTS_TOPIC, "json", &none)?,
         })
     }
-}
-
-/// Foxglove messages are plain structs of numbers and strings: serialising cannot fail.
-fn to_json(value: &impl serde::Serialize) -> Vec<u8> {
-    serde_json::to_vec(value).expect("Foxglove messages serialise to JSON")
 }
 
 fn write_loop(

@@ -45,6 +45,10 @@ const TRAIL_BUDGET: usize = 32_000;
 const MIN_TRAIL_POINTS: usize = 16;
 /// Scalar columns are flushed after this many steps.
 const SERIES_BLOCK: usize = 256;
+/// Robot bodies are sent as columns of about this many instances (a few
+/// steps of a big swarm, more of a small one), at most [`MAX_BODY_STEPS`] steps.
+const BODY_BLOCK_INSTANCES: usize = 65_536;
+const MAX_BODY_STEPS: usize = 64;
 
 const METRICS: [&str; 4] = ["distance_travelled", "clearance", "danger_index", "speed"];
 
@@ -189,12 +193,152 @@ struct Logger {
     trail_stride: Vec<u64>,
     /// Points per trail before it is thinned.
     trail_points: usize,
-    steps: Vec<i64>,
-    times: Vec<f64>,
+    /// Steps of the buffered scalar series.
+    series_times: Timeline,
     /// series[metric][robot] values for the current block.
     series: Vec<Vec<Vec<f64>>>,
     aggregates: Vec<(String, Vec<f64>)>,
+    bodies: BodyBlock,
+    /// Steps per body block.
+    body_steps: usize,
+    /// Robot colours as last sent (they change only when a robot arrives or halts).
+    colours_sent: Option<Vec<[u8; 4]>>,
 }
+
+/// The steps of a block of buffered rows, as Rerun time columns.
+#[derive(Default)]
+struct Timeline {
+    steps: Vec<i64>,
+    times: Vec<f64>,
+}
+
+impl Timeline {
+    fn push(&mut self, frame: &StepFrame) {
+        self.steps.push(frame.step as i64);
+        self.times.push(frame.time);
+    }
+
+    fn len(&self) -> usize {
+        self.steps.len()
+    }
+
+    fn columns(&self) -> [TimeColumn; 2] {
+        [
+            TimeColumn::new_sequence("step", self.steps.iter().copied()),
+            TimeColumn::new_duration_secs("sim_time", self.times.iter().copied()),
+        ]
+    }
+
+    fn clear(&mut self) {
+        self.steps.clear();
+        self.times.clear();
+    }
+}
+
+/// One component's instances, row after row, with each row's length.
+struct Rows<T> {
+    lengths: Vec<usize>,
+    values: Vec<T>,
+}
+
+impl<T> Default for Rows<T> {
+    fn default() -> Self {
+        Self {
+            lengths: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+}
+
+impl<T> Rows<T> {
+    fn push_row(&mut self, row: impl IntoIterator<Item = T>) {
+        let before = self.values.len();
+        self.values.extend(row);
+        self.lengths.push(self.values.len() - before);
+    }
+
+    /// The buffered values and their row lengths, leaving the buffer empty.
+    fn take(&mut self) -> (Vec<T>, Vec<usize>) {
+        (std::mem::take(&mut self.values), std::mem::take(&mut self.lengths))
+    }
+}
+
+/// Robot bodies and headings of the last few steps, sent together as one
+/// chunk per entity: no batcher row per step, and the colour column only at
+/// the steps where a colour changed (sizes never change: they are static).
+#[derive(Default)]
+struct BodyBlock {
+    steps: Timeline,
+    disc_centres: Rows<Vec2>,
+    outlines: Rows<Vec<Vec2>>,
+    heading_origins: Rows<Vec2>,
+    heading_vectors: Rows<Vec2>,
+    colour_steps: Timeline,
+    disc_colours: Rows<[u8; 4]>,
+    outline_colours: Rows<[u8; 4]>,
+    heading_colours: Rows<[u8; 4]>,
+}
+
+impl BodyBlock {
+    fn send(&mut self, rec: &RecordingStream) -> Result<()> {
+        if self.steps.len() > 0 {
+            let times = self.steps.columns();
+            let (centres, lengths) = self.disc_centres.take();
+            if !centres.is_empty() {
+                let columns = rerun::Ellipses2D::update_fields()
+                    .with_centers(centres)
+                    .columns(lengths);
+                rec.send_columns(DISCS, times.clone(), columns.map_err(rerun_error)?)
+                    .map_err(rerun_error)?;
+            }
+            let (strips, lengths) = self.outlines.take();
+            if !strips.is_empty() {
+                let columns = rerun::LineStrips2D::update_fields()
+                    .with_strips(strips)
+                    .columns(lengths);
+                rec.send_columns(BODIES, times.clone(), columns.map_err(rerun_error)?)
+                    .map_err(rerun_error)?;
+            }
+            let (origins, lengths) = self.heading_origins.take();
+            let (vectors, _) = self.heading_vectors.take();
+            let columns = rerun::Arrows2D::update_fields()
+                .with_origins(origins)
+                .with_vectors(vectors)
+                .columns(lengths);
+            rec.send_columns(HEADINGS, times, columns.map_err(rerun_error)?)
+                .map_err(rerun_error)?;
+            self.steps.clear();
+        }
+        if self.colour_steps.len() > 0 {
+            let times = self.colour_steps.columns();
+            // Each archetype's own colour component, so its visualiser finds it.
+            let (colours, lengths) = self.disc_colours.take();
+            if !colours.is_empty() {
+                let columns = rerun::Ellipses2D::update_fields().with_colors(colours).columns(lengths);
+                rec.send_columns(DISCS, times.clone(), columns.map_err(rerun_error)?)
+                    .map_err(rerun_error)?;
+            }
+            let (colours, lengths) = self.outline_colours.take();
+            if !colours.is_empty() {
+                let columns = rerun::LineStrips2D::update_fields()
+                    .with_colors(colours)
+                    .columns(lengths);
+                rec.send_columns(BODIES, times.clone(), columns.map_err(rerun_error)?)
+                    .map_err(rerun_error)?;
+            }
+            let (colours, lengths) = self.heading_colours.take();
+            let columns = rerun::Arrows2D::update_fields().with_colors(colours).columns(lengths);
+            rec.send_columns(HEADINGS, times, columns.map_err(rerun_error)?)
+                .map_err(rerun_error)?;
+            self.colour_steps.clear();
+        }
+        Ok(())
+    }
+}
+
+const DISCS: &str = "world/robots/discs";
+const BODIES: &str = "world/robots/bodies";
+const HEADINGS: &str = "world/robots/headings";
 
 impl Logger {
     fn new(rec: RecordingStream, scene: Arc<SceneInfo>, horizon: f64) -> Self {
@@ -206,8 +350,7 @@ impl Logger {
             trails: vec![Vec::new(); n],
             trail_stride: vec![1; n],
             trail_points: (TRAIL_BUDGET / n.max(1)).clamp(MIN_TRAIL_POINTS, TRAIL_POINTS),
-            steps: Vec::new(),
-            times: Vec::new(),
+            series_times: Timeline::default(),
             series: vec![vec![Vec::new(); per_robot]; METRICS.len()],
             aggregates: [
                 "swarm/mean_speed",
@@ -218,6 +361,9 @@ impl Logger {
             .iter()
             .map(|n| (n.to_string(), Vec::new()))
             .collect(),
+            bodies: BodyBlock::default(),
+            body_steps: (BODY_BLOCK_INSTANCES / n.max(1)).clamp(1, MAX_BODY_STEPS),
+            colours_sent: None,
             scene,
         }
     }
@@ -230,6 +376,7 @@ impl Logger {
                 Message::Finish => break,
             }
         }
+        self.bodies.send(&self.rec)?;
         self.flush_series()?;
         self.rec.flush_blocking().map_err(rerun_error)
     }
@@ -296,6 +443,21 @@ impl Logger {
             rec.log_static(format!("metrics/{name}"), &rerun::SeriesLines::new())
                 .map_err(rerun_error)?;
         }
+        // Body sizes and line widths never change: static, so no step repeats them.
+        let half_sizes: Vec<Vec2> = (self.scene.robots.iter())
+            .filter_map(|r| match r.footprint {
+                crate::components::Footprint::Disc { radius } => Some(Vec2::splat(radius as f32)),
+                _ => None,
+            })
+            .collect();
+        if !half_sizes.is_empty() {
+            let sizes = rerun::Ellipses2D::update_fields()
+                .with_half_sizes(half_sizes)
+                .with_line_radii([0.02]);
+            rec.log_static(DISCS, &sizes).map_err(rerun_error)?;
+        }
+        rec.log_static(BODIES, &rerun::LineStrips2D::update_fields().with_radii([0.02]))
+            .map_err(rerun_error)?;
         Ok(())
     }
 
@@ -305,54 +467,36 @@ impl Logger {
         rec.set_duration_secs("sim_time", frame.time);
         let r = &frame.robots;
         let n = r.len();
-        // Discs as ellipses (centre and size), rectangles as closed outlines.
-        let mut discs = (Vec::new(), Vec::new(), Vec::new());
-        let mut outlines = (Vec::new(), Vec::new());
-        let mut origins = Vec::with_capacity(n);
-        let mut vectors = Vec::with_capacity(n);
-        let mut colors = Vec::with_capacity(n);
-        for k in 0..n {
-            let info = &self.scene.robots[r.id[k] as usize];
-            let p = DVec2::new(r.x[k], r.y[k]);
-            let color = SceneInfo::robot_color(frame, k);
-            match info.footprint {
-                crate::components::Footprint::Disc { radius } => {
-                    discs.0.push(v2(p));
-                    discs.1.push(Vec2::splat(radius as f32));
-                    discs.2.push(color);
-                }
-                footprint => {
-                    outlines.0.push(ring(&scene::outline(&footprint, p, r.heading[k])));
-                    outlines.1.push(color);
-                }
-            }
-            origins.push(v2(p));
-            vectors.push(v2(DVec2::from_angle(r.heading[k])
-                * info.footprint.circumradius()
-                * 1.3));
-            colors.push(color);
+        let footprint = |k: usize| self.scene.robots[r.id[k] as usize].footprint;
+        let is_disc = |k: usize| matches!(footprint(k), crate::components::Footprint::Disc { .. });
+        let position = |k: usize| DVec2::new(r.x[k], r.y[k]);
+        let origins: Vec<Vec2> = (0..n).map(|k| v2(position(k))).collect();
+        // Discs as ellipses (centre; the sizes are static), rectangles as closed outlines.
+        let b = &mut self.bodies;
+        b.steps.push(frame);
+        b.disc_centres
+            .push_row((0..n).filter(|&k| is_disc(k)).map(|k| origins[k]));
+        b.outlines.push_row(
+            (0..n)
+                .filter(|&k| !is_disc(k))
+                .map(|k| ring(&scene::outline(&footprint(k), position(k), r.heading[k]))),
+        );
+        b.heading_origins.push_row(origins.iter().copied());
+        b.heading_vectors
+            .push_row((0..n).map(|k| v2(DVec2::from_angle(r.heading[k]) * footprint(k).circumradius() * 1.3)));
+        let colours: Vec<[u8; 4]> = (0..n).map(|k| SceneInfo::robot_color(frame, k)).collect();
+        if self.colours_sent.as_ref() != Some(&colours) {
+            b.colour_steps.push(frame);
+            b.disc_colours
+                .push_row((0..n).filter(|&k| is_disc(k)).map(|k| colours[k]));
+            b.outline_colours
+                .push_row((0..n).filter(|&k| !is_disc(k)).map(|k| colours[k]));
+            b.heading_colours.push_row(colours.iter().copied());
+            self.colours_sent = Some(colours);
         }
-        rec.log(
-            "world/robots/discs",
-            &rerun::Ellipses2D::from_centers_and_half_sizes(discs.0, discs.1)
-                .with_colors(discs.2)
-                .with_line_radii([0.02]),
-        )
-        .map_err(rerun_error)?;
-        rec.log(
-            "world/robots/bodies",
-            &rerun::LineStrips2D::new(outlines.0)
-                .with_colors(outlines.1)
-                .with_radii([0.02]),
-        )
-        .map_err(rerun_error)?;
-        rec.log(
-            "world/robots/headings",
-            &rerun::Arrows2D::from_vectors(vectors)
-                .with_origins(origins.clone())
-                .with_colors(colors),
-        )
-        .map_err(rerun_error)?;
+        if b.steps.len() >= self.body_steps {
+            b.send(rec)?;
+        }
         if n <= 20 {
             let labels = r.id.iter().map(|&id| self.scene.robots[id as usize].name.clone());
             rec.log(
@@ -460,8 +604,7 @@ impl Logger {
 
     fn buffer_series(&mut self, frame: &StepFrame) -> Result<()> {
         let r = &frame.robots;
-        self.steps.push(frame.step as i64);
-        self.times.push(frame.time);
+        self.series_times.push(frame);
         let clamp = |c: f64| if c.is_finite() { c } else { self.horizon };
         for k in 0..r.len().min(MAX_ROBOT_SERIES) {
             let values = [
@@ -488,22 +631,17 @@ impl Logger {
         for (slot, value) in self.aggregates.iter_mut().zip(aggregates) {
             slot.1.push(value);
         }
-        if self.steps.len() >= SERIES_BLOCK {
+        if self.series_times.len() >= SERIES_BLOCK {
             self.flush_series()?;
         }
         Ok(())
     }
 
     fn flush_series(&mut self) -> Result<()> {
-        if self.steps.is_empty() {
+        if self.series_times.len() == 0 {
             return Ok(());
         }
-        let time_columns = || {
-            [
-                TimeColumn::new_sequence("step", self.steps.iter().copied()),
-                TimeColumn::new_duration_secs("sim_time", self.times.iter().copied()),
-            ]
-        };
+        let time_columns = || self.series_times.columns();
         for (m, metric) in METRICS.iter().enumerate() {
             for (k, values) in self.series[m].iter_mut().enumerate() {
                 let path = format!("metrics/{metric}/{}", self.scene.robots[k].name);
@@ -523,8 +661,7 @@ impl Logger {
                 .send_columns(format!("metrics/{name}"), time_columns(), columns)
                 .map_err(rerun_error)?;
         }
-        self.steps.clear();
-        self.times.clear();
+        self.series_times.clear();
         Ok(())
     }
 }
