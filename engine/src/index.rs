@@ -58,6 +58,10 @@ impl ObstacleIndex {
 
     /// Calls `f(id, shape)` for each obstacle whose box may lie within `reach` of `p`.
     pub fn for_each_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(ObstacleId, &ObstacleShape)) {
+        // An open arena is common (swarm scenes): skip the cell walk entirely.
+        if self.shapes.is_empty() {
+            return;
+        }
         match &self.reach_grid {
             Some((grid, prepared)) if reach <= *prepared => {
                 grid.for_each_at(p, |i| f(ObstacleId(i), &self.shapes[i as usize]));

@@ -69,8 +69,16 @@ pub fn step(law: &Law, nb: &Neighbourhood, max_step: f64) -> DVec2 {
     };
     let mut delta = cap_length(pull * (law.gain * law.w), max_step);
     // Never step into a body, obstacle or wall closer than the separation; back off from one inside it.
-    let mut keep_clear = |towards: DVec2, gap: f64| {
-        let len = towards.length();
+    // A squared test first (with a margin, so it never skips a body the exact
+    // test would keep) spares the square root for the many bodies further away.
+    let mut keep_clear = |towards: DVec2, other_radius: f64| {
+        let d2 = towards.length_squared();
+        let reach = law.separation + nb.radius + other_radius;
+        if d2 > reach * reach * (1.0 + 1e-9) {
+            return;
+        }
+        let len = d2.sqrt();
+        let gap = len - nb.radius - other_radius;
         if len == 0.0 || gap >= law.separation {
             return;
         }
@@ -82,10 +90,10 @@ pub fn step(law: &Law, nb: &Neighbourhood, max_step: f64) -> DVec2 {
         delta -= normal * ((law.separation - gap) * 0.5).min(max_step);
     };
     for (q, r) in nb.near {
-        keep_clear(*q - p, (*q - p).length() - nb.radius - r);
+        keep_clear(*q - p, *r);
     }
     for q in surface_points(nb) {
-        keep_clear(q - p, (q - p).length() - nb.radius);
+        keep_clear(q - p, 0.0);
     }
     cap_length(delta, max_step)
 }

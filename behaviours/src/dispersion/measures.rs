@@ -67,21 +67,21 @@ impl CoverageGrid {
         let inv_cell = 1.0 / self.cell;
         let reach = self.radius * inv_cell;
         let reach2 = reach * reach;
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
         for p in positions {
             // Cell centres within the radius, row by row: each row's span is
             // solved for directly, so no cell outside the disc is visited.
             let local = (p - self.origin) * inv_cell - DVec2::splat(0.5);
-            let (Some(y_lo), Some(y_hi)) = (ceil_index(local.y - reach), floor_index(local.y + reach, self.ny)) else {
-                continue;
-            };
+            let y_lo = ceil_i64(local.y - reach).max(0);
+            let y_hi = floor_i64(local.y + reach).min(ny - 1);
             for y in y_lo..=y_hi {
                 let dy = y as f64 - local.y;
                 let half = (reach2 - dy * dy).max(0.0).sqrt();
-                if let (Some(x_lo), Some(x_hi)) = (ceil_index(local.x - half), floor_index(local.x + half, self.nx))
-                    && x_lo <= x_hi
-                {
-                    let row = y * self.nx;
-                    set_bits(&mut self.covered, row + x_lo, row + x_hi);
+                let x_lo = ceil_i64(local.x - half).max(0);
+                let x_hi = floor_i64(local.x + half).min(nx - 1);
+                if x_lo <= x_hi {
+                    let row = (y * nx) as usize;
+                    set_bits(&mut self.covered, row + x_lo as usize, row + x_hi as usize);
                 }
             }
         }
@@ -115,37 +115,30 @@ impl CoverageGrid {
     }
 }
 
-/// The first index at or after `x` (0 for negative `x`); integer casts, as
-/// libm's floor and ceil are calls without SSE4.1.
-fn ceil_index(x: f64) -> Option<usize> {
-    if x.is_nan() || x <= 0.0 {
-        return Some(0);
-    }
-    let t = x as usize;
-    Some(if (t as f64) < x { t + 1 } else { t })
+/// `ceil(x)` by integer casts (libm's ceil and floor are calls without
+/// SSE4.1, and signed casts are one instruction each way).
+fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t + i64::from((t as f64) < x)
 }
 
-/// The last index at or before `x`, below `len`; `None` when `x < 0`.
-fn floor_index(x: f64, len: usize) -> Option<usize> {
-    if x < 0.0 || len == 0 {
-        return None;
-    }
-    Some((x as usize).min(len - 1))
+/// `floor(x)` by integer casts.
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    t - i64::from((t as f64) > x)
 }
 
-/// Sets bits `first..=last`, a word at a time.
+/// Sets bits `first..=last` (`first <= last`).
 fn set_bits(words: &mut [u64], first: usize, last: usize) {
-    let mut c = first;
-    while c <= last {
-        let (word, bit) = (c / 64, c % 64);
-        let span = (last - c + 1).min(64 - bit);
-        let mask = if span == 64 {
-            u64::MAX
-        } else {
-            ((1u64 << span) - 1) << bit
-        };
-        words[word] |= mask;
-        c += span;
+    let (w0, w1) = (first / 64, last / 64);
+    let low = u64::MAX << (first % 64);
+    let high = u64::MAX >> (63 - last % 64);
+    if w0 == w1 {
+        words[w0] |= low & high;
+    } else {
+        words[w0] |= low;
+        words[w0 + 1..w1].fill(u64::MAX);
+        words[w1] |= high;
     }
 }
 

@@ -79,3 +79,47 @@ fn one_robot_covers_a_disc_of_the_sensing_radius() {
     // The same robot twice covers nothing more.
     assert_eq!(grid.covered_fraction([DVec2::splat(10.0); 2].into_iter()), fraction);
 }
+
+#[test]
+fn covered_cells_are_exactly_the_cell_centres_within_the_radius() {
+    use rand::{Rng, SeedableRng};
+    let arena = Aabb {
+        min: DVec2::new(-3.0, 1.0),
+        max: DVec2::new(14.0, 9.5),
+    };
+    let obstacles = ObstacleIndex::new(&arena, Vec::new());
+    let mut rng = rand::rngs::StdRng::seed_from_u64(3);
+    for radius in [0.3, 1.0, 2.7] {
+        let mut grid = CoverageGrid::new(&arena, &obstacles, radius);
+        // Robots inside, on and beyond the edges.
+        let robots: Vec<DVec2> = (0..40)
+            .map(|_| DVec2::new(rng.random_range(-6.0..17.0), rng.random_range(-2.0..12.5)))
+            .collect();
+        let fraction = grid.covered_fraction(robots.iter().copied());
+        let uncovered: Vec<DVec2> = grid.uncovered_cells().collect();
+        let cell = grid.cell();
+        let (nx, ny) = ((17.0 / cell).ceil() as usize, (8.5 / cell).ceil() as usize);
+        let mut covered = 0;
+        for c in 0..nx * ny {
+            let centre = arena.min + DVec2::new((c % nx) as f64 + 0.5, (c / nx) as f64 + 0.5) * cell;
+            if !arena.contains(centre) {
+                continue;
+            }
+            let near = robots.iter().any(|p| (*p - centre).length() <= radius);
+            let listed = uncovered.iter().any(|u| (*u - centre).length() < 1e-9);
+            assert_eq!(near, !listed, "radius {radius}, cell centre {centre}");
+            covered += usize::from(near);
+        }
+        let free = nx * ny
+            - (0..nx * ny)
+                .filter(|c| {
+                    let centre = arena.min + DVec2::new((c % nx) as f64 + 0.5, (c / nx) as f64 + 0.5) * cell;
+                    !arena.contains(centre)
+                })
+                .count();
+        assert!(
+            (fraction - covered as f64 / free as f64).abs() < 1e-12,
+            "radius {radius}"
+        );
+    }
+}
