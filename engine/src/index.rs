@@ -113,6 +113,8 @@ pub struct RobotIndex {
     by_slot: Vec<RobotEntry>,
     /// `slot_of_dense[k]` is `dense[k]`'s place in `by_slot`.
     slot_of_dense: Vec<u32>,
+    /// Scratch: the entries in the order the rebuild received them.
+    arrived: Vec<RobotEntry>,
     /// Scratch: `dense[k]`'s position, for the grid rebuild.
     positions: Vec<DVec2>,
     grid: UniformGrid,
@@ -136,6 +138,27 @@ impl RobotIndex {
             Some(&k) if k != NO_ROBOT => Some(&self.dense[k as usize]),
             _ => None,
         }
+    }
+
+    /// `rows` (at most one per robot, in any order) in ascending robot id,
+    /// in O(robots) rather than a sort: the index knows every robot's rank.
+    /// Rows the index cannot place (a robot it has not seen, or twice) fall back to a sort.
+    pub fn order_by_id<T>(&self, mut rows: Vec<(RobotId, T)>) -> Vec<T> {
+        let mut placed: Vec<Option<T>> = std::iter::repeat_with(|| None).take(self.dense.len()).collect();
+        let mut rest = Vec::new();
+        for (id, value) in rows.drain(..) {
+            match self.slots.get(id.0 as usize) {
+                Some(&k) if k != NO_ROBOT && placed[k as usize].is_none() => placed[k as usize] = Some(value),
+                _ => rest.push((id, value)),
+            }
+        }
+        if rest.is_empty() {
+            return placed.into_iter().flatten().collect();
+        }
+        rows.extend(self.dense.iter().zip(placed).filter_map(|(e, v)| v.map(|v| (e.id, v))));
+        rows.extend(rest);
+        rows.sort_by_key(|r| r.0);
+        rows.into_iter().map(|r| r.1).collect()
     }
 
     /// Robots in ascending id order.
@@ -172,21 +195,26 @@ impl RobotIndex {
     }
 
     pub(crate) fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
-        self.dense.clear();
-        self.dense.extend(robots);
-        // Queries come in spawn order, which is id order unless a test shuffled it.
-        if !self.dense.is_sorted_by_key(|e| e.id) {
-            self.dense.sort_unstable_by_key(|e| e.id);
-        }
+        // Queries come in storage order, which need not be id order (robots
+        // are spawned in spatial order). Ids are unique and dense, so the
+        // entries are put in id order by one pass over the ids, not a sort.
+        self.arrived.clear();
+        self.arrived.extend(robots);
         self.slots.iter_mut().for_each(|s| *s = NO_ROBOT);
-        self.max_radius = 0.0;
-        for (k, entry) in self.dense.iter().enumerate() {
+        for (k, entry) in self.arrived.iter().enumerate() {
             let i = entry.id.0 as usize;
             if i >= self.slots.len() {
                 self.slots.resize(i + 1, NO_ROBOT);
             }
             self.slots[i] = k as u32;
+        }
+        self.dense.clear();
+        self.max_radius = 0.0;
+        for slot in self.slots.iter_mut().filter(|s| **s != NO_ROBOT) {
+            let entry = self.arrived[*slot as usize];
             self.max_radius = self.max_radius.max(entry.radius);
+            *slot = self.dense.len() as u32;
+            self.dense.push(entry);
         }
         self.regrid();
     }
@@ -261,7 +289,48 @@ pub fn reindex_after_collisions(moved_back: Res<crate::collision::RobotsMovedBac
 #[cfg(test)]
 mod tests {
     use super::*;
+    use rand::seq::SliceRandom;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn rows_come_back_in_id_order_whatever_order_they_arrive_in() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let arena = Aabb {
+            min: DVec2::ZERO,
+            max: DVec2::splat(20.0),
+        };
+        // Ids with gaps, handed to the index in a shuffled order.
+        let mut ids: Vec<u32> = (0..60).filter(|i| i % 7 != 3).collect();
+        ids.shuffle(&mut rng);
+        let mut index = RobotIndex::new(&arena, ids.len(), 0.2);
+        index.rebuild(ids.iter().map(|&i| RobotEntry {
+            entity: Entity::from_raw_u32(i + 1).unwrap(),
+            id: RobotId(i),
+            pose: Pose {
+                position: DVec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)),
+                heading: 0.0,
+            },
+            body: Footprint::Disc { radius: 0.2 },
+            radius: 0.2,
+            halted: false,
+        }));
+        let sorted = |rows: &[(RobotId, u32)]| {
+            let mut rows = rows.to_vec();
+            rows.sort_by_key(|r| r.0);
+            rows.into_iter().map(|r| r.1).collect::<Vec<_>>()
+        };
+        // All robots, a subset, and rows the index cannot place (an unknown id, a repeat).
+        let mut all: Vec<(RobotId, u32)> = ids.iter().map(|&i| (RobotId(i), i * 10)).collect();
+        all.shuffle(&mut rng);
+        let subset: Vec<(RobotId, u32)> = all.iter().copied().filter(|r| r.0.0 % 3 == 0).collect();
+        let mut odd = subset.clone();
+        odd.push((RobotId(3), 1)); // not in the index
+        odd.push((RobotId(500), 2));
+        odd.push(subset[0]); // twice
+        for rows in [all, subset, odd] {
+            assert_eq!(index.order_by_id(rows.clone()), sorted(&rows));
+        }
+    }
 
     #[test]
     fn one_cell_reach_queries_find_everything_within_reach() {

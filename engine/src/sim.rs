@@ -11,6 +11,7 @@ use crate::collision::{
 use crate::components::*;
 use crate::error::{EngineError, Result, ScenarioIssues};
 use crate::events::{StepEvents, sort_step_events};
+use crate::geometry::Aabb;
 use crate::index::{Arena, ObstacleIndex, RobotIndex, index_robots, reindex_after_collisions};
 use crate::kinematics::integrate_unicycles;
 use crate::layers::{LayersWanted, VisualLayers};
@@ -208,7 +209,7 @@ impl Simulation {
         }
         let mut order: Vec<&RobotSetup> = scenario.robots.iter().collect();
         match options.spawn_order {
-            SpawnOrder::Scenario => {}
+            SpawnOrder::Scenario => order.sort_by_key(|r| spatial_spawn_key(r, &scenario.arena)),
             SpawnOrder::Reversed => order.reverse(),
             SpawnOrder::Shuffled(seed) => order.shuffle(&mut derive_stream(seed, 0, "spawn_order")),
         }
@@ -337,6 +338,20 @@ pub struct RobotSummary {
     pub measures: RobotMeasures,
     pub time_to_goal: Option<f64>,
     pub halted: bool,
+}
+
+/// Side of the cells that set the spawn order, m.
+const SPAWN_CELL: f64 = 4.0;
+
+/// Robots are spawned cell by cell (rows of [`SPAWN_CELL`] squares over the
+/// start positions), so storage order follows space: consecutive robots' neighbour
+/// queries read the same cells, which keeps big swarms' neighbour data in cache.
+/// Results never depend on the order (a test spawns in other orders); ties keep
+/// scenario order, as the sort is stable.
+fn spatial_spawn_key(robot: &RobotSetup, arena: &Aabb) -> (u64, u64) {
+    let cell = (robot.start.position - arena.min) / SPAWN_CELL;
+    // Saturating casts: a start outside the arena (already refused) cannot panic here.
+    (cell.y.max(0.0) as u64, cell.x.max(0.0) as u64)
 }
 
 fn spawn_robot(world: &mut World, registry: &BehaviourRegistry, robot: &RobotSetup, seed: u64) -> Result<()> {

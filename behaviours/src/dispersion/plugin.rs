@@ -71,13 +71,11 @@ pub fn disperse<B: Dispersing>(
         let law = b.law();
         law.phi != super::Phi::InverseSquare || law.rendezvous.is_some()
     });
-    let mut members: Vec<(RobotId, DVec2)> = match global {
-        true => robots.iter().map(|(id, _, pose, ..)| (*id, pose.position)).collect(),
+    // Sums in id order, so the result does not depend on spawn order.
+    let all: Vec<DVec2> = match global {
+        true => index.order_by_id(robots.iter().map(|(id, _, pose, ..)| (*id, pose.position)).collect()),
         false => Vec::new(),
     };
-    // Sums in id order, so the result does not depend on spawn order.
-    members.sort_unstable_by_key(|m| m.0);
-    let all: Vec<DVec2> = members.iter().map(|m| m.1).collect();
     let all_sum: DVec2 = all.iter().copied().sum();
     let walls = arena.walls.then_some(arena.bounds);
     let dt = clock.dt;
@@ -143,12 +141,6 @@ thread_local! {
     static NEAR: std::cell::RefCell<Vec<(DVec2, f64)>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
-/// Sorted by robot id so sums do not depend on spawn order.
-fn by_id<T: Copy>(mut rows: Vec<(RobotId, T)>) -> Vec<T> {
-    rows.sort_unstable_by_key(|r| r.0);
-    rows.into_iter().map(|r| r.1).collect()
-}
-
 /// Grids with more cells than this are not drawn (the picture would cost more than the step).
 const MAX_DRAWN_CELLS: usize = 20_000;
 
@@ -163,9 +155,11 @@ pub fn measure_coverage(
     mut layers: ResMut<VisualLayers>,
     arena: Res<Arena>,
     obstacles: Res<ObstacleIndex>,
+    index: Res<RobotIndex>,
     robots: Query<(&RobotId, &Coverage, &Pose, &NearestNeighbour)>,
 ) {
-    let rows = by_id(
+    // In id order, so sums do not depend on spawn order.
+    let rows = index.order_by_id(
         robots
             .iter()
             .map(|(id, c, p, nn)| (*id, (c.sensing_radius, p.position, nn.0)))
@@ -199,9 +193,11 @@ pub fn measure_convergence(
     mut metrics: ResMut<SwarmMetrics>,
     wanted: Res<LayersWanted>,
     mut layers: ResMut<VisualLayers>,
+    index: Res<RobotIndex>,
     robots: Query<(&RobotId, &Convergence, &Pose, &NearestNeighbour)>,
 ) {
-    let rows = by_id(
+    // In id order, so sums do not depend on spawn order.
+    let rows = index.order_by_id(
         robots
             .iter()
             .map(|(id, c, p, nn)| (*id, (c.rendezvous, p.position, nn.0)))

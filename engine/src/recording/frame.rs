@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::collision::Proximity;
 use crate::components::{Halted, Pose, RobotId, Twist, VelocityCommand};
 use crate::events::{EventKind, SimEvent, StepEvents};
+use crate::index::RobotIndex;
 use crate::layers::VisualLayers;
 use crate::measures::RobotMeasures;
 use crate::schedule::SimClock;
@@ -225,26 +226,30 @@ type FrameQuery = (
 /// Reads frames out of a world; keeps its query state between steps.
 pub struct FrameCapture {
     query: QueryState<FrameQuery>,
-    order: Vec<usize>,
 }
 
 impl FrameCapture {
     pub fn new(world: &mut World) -> Self {
         Self {
             query: world.query::<FrameQuery>(),
-            order: Vec::new(),
         }
     }
 
     pub fn capture(&mut self, world: &World) -> StepFrame {
         let clock = world.resource::<SimClock>();
-        let rows: Vec<_> = self.query.iter(world).collect();
-        self.order.clear();
-        self.order.extend(0..rows.len());
-        self.order.sort_unstable_by_key(|&i| rows[i].0);
+        let rows: Vec<_> = self.query.iter(world).map(|row| (*row.0, row)).collect();
+        // Storage order follows space, not ids: the index puts rows back in id order.
+        let rows = match world.get_resource::<RobotIndex>() {
+            Some(index) => index.order_by_id(rows),
+            None => {
+                let mut rows = rows;
+                rows.sort_unstable_by_key(|r| r.0);
+                rows.into_iter().map(|r| r.1).collect()
+            }
+        };
         let mut r = RobotColumns::default();
-        for &i in &self.order {
-            let (id, pose, twist, command, m, proximity, halted, sonar) = rows[i];
+        for row in rows {
+            let (id, pose, twist, command, m, proximity, halted, sonar) = row;
             r.id.push(id.0);
             r.x.push(pose.position.x);
             r.y.push(pose.position.y);
