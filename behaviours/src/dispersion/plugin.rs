@@ -148,6 +148,7 @@ const CENTROID_COLOUR: [u8; 4] = [250, 200, 60, 255];
 
 /// Covered fraction, its best possible value, and the nearest-neighbour
 /// spread; draws the uncovered cells and the centroid.
+#[allow(clippy::too_many_arguments)]
 pub fn measure_coverage(
     mut grid: Local<Option<CoverageGrid>>,
     mut metrics: ResMut<SwarmMetrics>,
