@@ -39,6 +39,11 @@ pub struct Neighbourhood<'a> {
 /// The displacement this step, at most `max_step` long.
 pub fn step(law: &Law, nb: &Neighbourhood, max_step: f64) -> DVec2 {
     let p = nb.position;
+    // A wall pushes within half the sensing radius (its mirror image is twice
+    // as far) and is kept clear of within the separation; the margin keeps
+    // every wall either test could use.
+    let wall_reach = (0.5 * law.sensing_radius).max(law.separation + nb.radius) * (1.0 + 1e-9);
+    let walls = NearWalls::within(nb, wall_reach);
     let n = nb.all.len() as f64;
     let pull = match (law.rendezvous, law.phi) {
         (Some(r), _) => (r - p) * (n - 1.0).max(1.0),
@@ -56,7 +61,7 @@ pub fn step(law: &Law, nb: &Neighbourhood, max_step: f64) -> DVec2 {
             }
             if law.walls_push {
                 // A wall or obstacle at distance s acts as a robot mirrored behind it, at 2 s.
-                for q in surface_points(nb) {
+                for q in surface_points(nb, &walls) {
                     let d = (q - p) * 2.0;
                     let d2 = d.length_squared();
                     if d2 > 0.0 && d2 < r2 {
@@ -92,22 +97,49 @@ pub fn step(law: &Law, nb: &Neighbourhood, max_step: f64) -> DVec2 {
     for (q, r) in nb.near {
         keep_clear(*q - p, *r);
     }
-    for q in surface_points(nb) {
+    for q in surface_points(nb, &walls) {
         keep_clear(q - p, 0.0);
     }
     cap_length(delta, max_step)
 }
 
-/// Nearest obstacle points, then the nearest point of each wall within the sensing reach.
-fn surface_points<'a>(nb: &'a Neighbourhood) -> impl Iterator<Item = DVec2> + 'a {
-    let p = nb.position;
-    let walls = nb.walls.into_iter().flat_map(move |b| {
-        [
-            DVec2::new(b.min.x, p.y),
-            DVec2::new(b.max.x, p.y),
-            DVec2::new(p.x, b.min.y),
-            DVec2::new(p.x, b.max.y),
-        ]
-    });
-    nb.obstacle_points.iter().copied().chain(walls)
+/// Nearest obstacle points, then the nearest point of each wall within `reach`.
+fn surface_points<'a>(nb: &'a Neighbourhood, walls: &'a NearWalls) -> impl Iterator<Item = DVec2> + 'a {
+    nb.obstacle_points
+        .iter()
+        .copied()
+        .chain(walls.points[..walls.count].iter().copied())
+}
+
+/// The nearest points of the walls within some distance of a robot (at most four).
+struct NearWalls {
+    points: [DVec2; 4],
+    count: usize,
+}
+
+impl NearWalls {
+    /// Walls further than `reach` neither push (their mirror image is out of
+    /// sensing range) nor need keeping clear of, so they are left out before
+    /// any vector work; the order of those kept is unchanged.
+    fn within(nb: &Neighbourhood, reach: f64) -> Self {
+        let mut walls = Self {
+            points: [DVec2::ZERO; 4],
+            count: 0,
+        };
+        if let Some(b) = nb.walls {
+            let p = nb.position;
+            for (q, distance) in [
+                (DVec2::new(b.min.x, p.y), p.x - b.min.x),
+                (DVec2::new(b.max.x, p.y), b.max.x - p.x),
+                (DVec2::new(p.x, b.min.y), p.y - b.min.y),
+                (DVec2::new(p.x, b.max.y), b.max.y - p.y),
+            ] {
+                if distance.abs() <= reach {
+                    walls.points[walls.count] = q;
+                    walls.count += 1;
+                }
+            }
+        }
+        walls
+    }
 }
