@@ -285,9 +285,11 @@ impl BodyBlock {
             let times = self.steps.columns();
             let (centres, lengths) = self.disc_centres.take();
             if !centres.is_empty() {
-                let columns = rerun::Ellipses2D::update_fields()
-                    .with_centers(centres)
-                    .columns(lengths);
+                let columns = rerun::Ellipses2D {
+                    centers: Some(vec2_batch(&centres, rerun::Ellipses2D::descriptor_centers())),
+                    ..rerun::Ellipses2D::update_fields()
+                }
+                .columns(lengths);
                 rec.send_columns(DISCS, times.clone(), columns.map_err(rerun_error)?)
                     .map_err(rerun_error)?;
             }
@@ -301,10 +303,12 @@ impl BodyBlock {
             }
             let (origins, lengths) = self.heading_origins.take();
             let (vectors, _) = self.heading_vectors.take();
-            let columns = rerun::Arrows2D::update_fields()
-                .with_origins(origins)
-                .with_vectors(vectors)
-                .columns(lengths);
+            let columns = rerun::Arrows2D {
+                origins: Some(vec2_batch(&origins, rerun::Arrows2D::descriptor_origins())),
+                vectors: Some(vec2_batch(&vectors, rerun::Arrows2D::descriptor_vectors())),
+                ..rerun::Arrows2D::update_fields()
+            }
+            .columns(lengths);
             rec.send_columns(HEADINGS, times, columns.map_err(rerun_error)?)
                 .map_err(rerun_error)?;
             self.steps.clear();
@@ -334,6 +338,20 @@ impl BodyBlock {
         }
         Ok(())
     }
+}
+
+/// `points` as a Rerun 2D-vector component, built straight from the floats
+/// (Rerun's own conversion goes point by point through options, which is most
+/// of the cost of logging a big swarm's bodies).
+fn vec2_batch(points: &[Vec2], descriptor: rerun::ComponentDescriptor) -> rerun::SerializedComponentBatch {
+    use rerun::external::arrow::array::{FixedSizeListArray, Float32Array};
+    use rerun::external::arrow::datatypes::DataType;
+    let DataType::FixedSizeList(field, 2) = <rerun::components::Position2D as rerun::Loggable>::arrow_datatype() else {
+        unreachable!("Rerun's 2D vectors are fixed-size lists of two floats");
+    };
+    let values = Float32Array::from_iter_values(points.iter().flat_map(|p| [p.x, p.y]));
+    let array = FixedSizeListArray::new(field, 2, Arc::new(values), None);
+    rerun::SerializedComponentBatch::new(Arc::new(array), descriptor)
 }
 
 const DISCS: &str = "world/robots/discs";
@@ -376,9 +394,22 @@ impl Logger {
                 Message::Finish => break,
             }
         }
-        self.bodies.send(&self.rec)?;
-        self.flush_series()?;
+        self.send_columns(true)?;
         self.rec.flush_blocking().map_err(rerun_error)
+    }
+
+    /// Sends the buffered columns (bodies; series too when their block is
+    /// full or at the end). Rows logged so far are flushed to the sink first:
+    /// columns go straight to the sink while rows pass through Rerun's
+    /// batcher thread, so without the flush the two would interleave in the
+    /// file by thread timing, and two runs of one seed would differ in order.
+    fn send_columns(&mut self, at_end: bool) -> Result<()> {
+        self.rec.flush_blocking().map_err(rerun_error)?;
+        self.bodies.send(&self.rec)?;
+        if at_end || self.series_times.len() >= SERIES_BLOCK {
+            self.flush_series()?;
+        }
+        Ok(())
     }
 
     fn log_static(&self) -> Result<()> {
@@ -494,9 +525,6 @@ impl Logger {
             b.heading_colours.push_row(colours.iter().copied());
             self.colours_sent = Some(colours);
         }
-        if b.steps.len() >= self.body_steps {
-            b.send(rec)?;
-        }
         if n <= 20 {
             let labels = r.id.iter().map(|&id| self.scene.robots[id as usize].name.clone());
             rec.log(
@@ -526,7 +554,10 @@ impl Logger {
                 .log("events", &rerun::TextLog::new(event.text.clone()).with_level(level))
                 .map_err(rerun_error)?;
         }
-        self.buffer_series(frame)?;
+        self.buffer_series(frame);
+        if self.bodies.steps.len() >= self.body_steps {
+            self.send_columns(false)?;
+        }
         Ok(())
     }
 
@@ -602,7 +633,7 @@ impl Logger {
         Ok(())
     }
 
-    fn buffer_series(&mut self, frame: &StepFrame) -> Result<()> {
+    fn buffer_series(&mut self, frame: &StepFrame) {
         let r = &frame.robots;
         self.series_times.push(frame);
         let clamp = |c: f64| if c.is_finite() { c } else { self.horizon };
@@ -631,10 +662,6 @@ impl Logger {
         for (slot, value) in self.aggregates.iter_mut().zip(aggregates) {
             slot.1.push(value);
         }
-        if self.series_times.len() >= SERIES_BLOCK {
-            self.flush_series()?;
-        }
-        Ok(())
     }
 
     fn flush_series(&mut self) -> Result<()> {

@@ -9,6 +9,11 @@ use crate::components::Footprint;
 use crate::geometry::{Aabb, ObstacleShape, rotate};
 use crate::scenario::Scenario;
 
+/// Robots that get a frame of their own on `/tf` (the first by id, as Rerun's
+/// per-robot series): a frame per robot of a big swarm would be most of the
+/// Foxglove data, and nobody follows a thousand frames.
+pub const MAX_ROBOT_FRAMES: usize = 64;
+
 /// One robot's fixed facts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RobotInfo {
@@ -232,10 +237,11 @@ impl SceneInfo {
     }
 
     /// `world` -> `robot_<id>` for every robot.
+    /// `world` -> `robot_<id>` for the first [`MAX_ROBOT_FRAMES`] robots by id.
     pub fn transforms(&self, frame: &StepFrame, time: fg::Time) -> fg::FrameTransforms {
         let r = &frame.robots;
         fg::FrameTransforms {
-            transforms: (0..r.len())
+            transforms: (0..r.len().min(MAX_ROBOT_FRAMES))
                 .map(|k| {
                     let pose = fg::Pose::planar(r.x[k], r.y[k], 0.0, r.heading[k]);
                     fg::FrameTransform {
