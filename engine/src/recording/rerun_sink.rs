@@ -285,32 +285,25 @@ impl BodyBlock {
             let times = self.steps.columns();
             let (centres, lengths) = self.disc_centres.take();
             if !centres.is_empty() {
-                let columns = rerun::Ellipses2D {
+                let discs = rerun::Ellipses2D {
                     centers: Some(vec2_batch(&centres, rerun::Ellipses2D::descriptor_centers())),
                     ..rerun::Ellipses2D::update_fields()
-                }
-                .columns(lengths);
-                rec.send_columns(DISCS, times.clone(), columns.map_err(rerun_error)?)
-                    .map_err(rerun_error)?;
+                };
+                send_block(rec, DISCS, &times, discs.columns(lengths))?;
             }
             let (strips, lengths) = self.outlines.take();
             if !strips.is_empty() {
-                let columns = rerun::LineStrips2D::update_fields()
-                    .with_strips(strips)
-                    .columns(lengths);
-                rec.send_columns(BODIES, times.clone(), columns.map_err(rerun_error)?)
-                    .map_err(rerun_error)?;
+                let outlines = rerun::LineStrips2D::update_fields().with_strips(strips);
+                send_block(rec, BODIES, &times, outlines.columns(lengths))?;
             }
             let (origins, lengths) = self.heading_origins.take();
             let (vectors, _) = self.heading_vectors.take();
-            let columns = rerun::Arrows2D {
+            let headings = rerun::Arrows2D {
                 origins: Some(vec2_batch(&origins, rerun::Arrows2D::descriptor_origins())),
                 vectors: Some(vec2_batch(&vectors, rerun::Arrows2D::descriptor_vectors())),
                 ..rerun::Arrows2D::update_fields()
-            }
-            .columns(lengths);
-            rec.send_columns(HEADINGS, times, columns.map_err(rerun_error)?)
-                .map_err(rerun_error)?;
+            };
+            send_block(rec, HEADINGS, &times, headings.columns(lengths))?;
             self.steps.clear();
         }
         if self.colour_steps.len() > 0 {
@@ -318,26 +311,32 @@ impl BodyBlock {
             // Each archetype's own colour component, so its visualiser finds it.
             let (colours, lengths) = self.disc_colours.take();
             if !colours.is_empty() {
-                let columns = rerun::Ellipses2D::update_fields().with_colors(colours).columns(lengths);
-                rec.send_columns(DISCS, times.clone(), columns.map_err(rerun_error)?)
-                    .map_err(rerun_error)?;
+                let discs = rerun::Ellipses2D::update_fields().with_colors(colours);
+                send_block(rec, DISCS, &times, discs.columns(lengths))?;
             }
             let (colours, lengths) = self.outline_colours.take();
             if !colours.is_empty() {
-                let columns = rerun::LineStrips2D::update_fields()
-                    .with_colors(colours)
-                    .columns(lengths);
-                rec.send_columns(BODIES, times.clone(), columns.map_err(rerun_error)?)
-                    .map_err(rerun_error)?;
+                let outlines = rerun::LineStrips2D::update_fields().with_colors(colours);
+                send_block(rec, BODIES, &times, outlines.columns(lengths))?;
             }
             let (colours, lengths) = self.heading_colours.take();
-            let columns = rerun::Arrows2D::update_fields().with_colors(colours).columns(lengths);
-            rec.send_columns(HEADINGS, times, columns.map_err(rerun_error)?)
-                .map_err(rerun_error)?;
+            let headings = rerun::Arrows2D::update_fields().with_colors(colours);
+            send_block(rec, HEADINGS, &times, headings.columns(lengths))?;
             self.colour_steps.clear();
         }
         Ok(())
     }
+}
+
+/// Sends one block of columns for `path`, rows at `times`.
+fn send_block(
+    rec: &RecordingStream,
+    path: &str,
+    times: &[TimeColumn; 2],
+    columns: rerun::SerializationResult<impl Iterator<Item = rerun::SerializedComponentColumn>>,
+) -> Result<()> {
+    rec.send_columns(path, times.clone(), columns.map_err(rerun_error)?)
+        .map_err(rerun_error)
 }
 
 /// `points` as a Rerun 2D-vector component, built straight from the floats
