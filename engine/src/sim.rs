@@ -126,9 +126,12 @@ impl Engine {
 /// other orders to prove that.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub enum SpawnOrder {
+    /// The default: the scenario's robots in spatial order ([`spatial_spawn_key`]).
     #[default]
     Scenario,
+    /// The scenario's robots in reverse file order.
     Reversed,
+    /// The scenario's robots shuffled by this seed.
     Shuffled(u64),
 }
 
