@@ -21,12 +21,11 @@ pub fn wrap_angle(a: f64) -> f64 {
     if a > -TAU && a <= -PI {
         return a + TAU;
     }
-    let two_pi = TAU;
-    let mut r = a % two_pi;
-    if r <= -std::f64::consts::PI {
-        r += two_pi;
-    } else if r > std::f64::consts::PI {
-        r -= two_pi;
+    let mut r = a % TAU;
+    if r <= -PI {
+        r += TAU;
+    } else if r > PI {
+        r -= TAU;
     }
     r
 }

@@ -295,10 +295,7 @@ mod tests {
     #[test]
     fn rows_come_back_in_id_order_whatever_order_they_arrive_in() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
-        let arena = Aabb {
-            min: DVec2::ZERO,
-            max: DVec2::splat(20.0),
-        };
+        let arena = Aabb::around(DVec2::splat(10.0), 10.0); // [0, 20]^2
         // Ids with gaps, handed to the index in a shuffled order.
         let mut ids: Vec<u32> = (0..60).filter(|i| i % 7 != 3).collect();
         ids.shuffle(&mut rng);
@@ -335,10 +332,7 @@ mod tests {
     #[test]
     fn one_cell_reach_queries_find_everything_within_reach() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
-        let arena = Aabb {
-            min: DVec2::ZERO,
-            max: DVec2::splat(30.0),
-        };
+        let arena = Aabb::around(DVec2::splat(15.0), 15.0); // [0, 30]^2
         let shapes: Vec<ObstacleShape> = (0..300)
             .map(|_| ObstacleShape::Disc {
                 centre: DVec2::new(rng.random_range(0.0..30.0), rng.random_range(0.0..30.0)),

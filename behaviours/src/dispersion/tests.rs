@@ -99,24 +99,18 @@ fn covered_cells_are_exactly_the_cell_centres_within_the_radius() {
         let uncovered: Vec<DVec2> = grid.uncovered_cells().collect();
         let cell = grid.cell();
         let (nx, ny) = ((17.0 / cell).ceil() as usize, (8.5 / cell).ceil() as usize);
-        let mut covered = 0;
+        let (mut covered, mut free) = (0, 0);
         for c in 0..nx * ny {
             let centre = arena.min + DVec2::new((c % nx) as f64 + 0.5, (c / nx) as f64 + 0.5) * cell;
             if !arena.contains(centre) {
                 continue;
             }
+            free += 1;
             let near = robots.iter().any(|p| (*p - centre).length() <= radius);
             let listed = uncovered.iter().any(|u| (*u - centre).length() < 1e-9);
             assert_eq!(near, !listed, "radius {radius}, cell centre {centre}");
             covered += usize::from(near);
         }
-        let free = nx * ny
-            - (0..nx * ny)
-                .filter(|c| {
-                    let centre = arena.min + DVec2::new((c % nx) as f64 + 0.5, (c / nx) as f64 + 0.5) * cell;
-                    !arena.contains(centre)
-                })
-                .count();
         assert!(
             (fraction - covered as f64 / free as f64).abs() < 1e-12,
             "radius {radius}"

@@ -97,9 +97,9 @@ pub fn steer_by_f2(
                 }
             };
             // Obstacles inside the robot's own field.
-            let reach = own.reach();
+            let own_reach = own.reach();
             obstacles.for_each_near(
-                swarmsim_engine::geometry::Aabb::around(pose.position, radius + reach),
+                swarmsim_engine::geometry::Aabb::around(pose.position, radius + own_reach),
                 |_, shape| {
                     let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
                     let d = body.distance_to_point(pose.position, pose.heading, point);
@@ -116,7 +116,7 @@ pub fn steer_by_f2(
                         return;
                     }
                     let their_field = fields.by_id.get(other.id.0 as usize).and_then(Option::as_ref);
-                    let reach = own.reach().max(their_field.map_or(0.0, |f| f.reach()));
+                    let reach = own_reach.max(their_field.map_or(0.0, |f| f.reach()));
                     // Centre distance less both radii never exceeds the body distance:
                     // skip robots outside both fields without the exact test.
                     let centres = d2.sqrt();

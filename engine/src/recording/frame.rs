@@ -238,15 +238,13 @@ impl FrameCapture {
     pub fn capture(&mut self, world: &World) -> StepFrame {
         let clock = world.resource::<SimClock>();
         let rows: Vec<_> = self.query.iter(world).map(|row| (*row.0, row)).collect();
-        // Storage order follows space, not ids: the index puts rows back in id order.
-        let rows = match world.get_resource::<RobotIndex>() {
-            Some(index) => index.order_by_id(rows),
-            None => {
-                let mut rows = rows;
-                rows.sort_unstable_by_key(|r| r.0);
-                rows.into_iter().map(|r| r.1).collect()
-            }
-        };
+        // Storage order follows space, not ids: the index puts rows back in id
+        // order (an empty one, in a world without it, sorts them).
+        let no_index = RobotIndex::default();
+        let rows = world
+            .get_resource::<RobotIndex>()
+            .unwrap_or(&no_index)
+            .order_by_id(rows);
         let mut r = RobotColumns::default();
         for row in rows {
             let (id, pose, twist, command, m, proximity, halted, sonar) = row;

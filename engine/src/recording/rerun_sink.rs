@@ -203,6 +203,8 @@ struct Logger {
     body_steps: usize,
     /// Robot colours as last sent (they change only when a robot arrives or halts).
     colours_sent: Option<Vec<[u8; 4]>>,
+    /// By robot id: drawn as a disc (else as an outline). Footprints never change.
+    is_disc: Vec<bool>,
 }
 
 /// The steps of a block of buffered rows, as Rerun time columns.
@@ -381,6 +383,9 @@ impl Logger {
             bodies: BodyBlock::default(),
             body_steps: (BODY_BLOCK_INSTANCES / n.max(1)).clamp(1, MAX_BODY_STEPS),
             colours_sent: None,
+            is_disc: (scene.robots.iter())
+                .map(|r| matches!(r.footprint, crate::components::Footprint::Disc { .. }))
+                .collect(),
             scene,
         }
     }
@@ -498,7 +503,7 @@ impl Logger {
         let r = &frame.robots;
         let n = r.len();
         let footprint = |k: usize| self.scene.robots[r.id[k] as usize].footprint;
-        let is_disc = |k: usize| matches!(footprint(k), crate::components::Footprint::Disc { .. });
+        let is_disc = |k: usize| self.is_disc[r.id[k] as usize];
         let position = |k: usize| DVec2::new(r.x[k], r.y[k]);
         let origins: Vec<Vec2> = (0..n).map(|k| v2(position(k))).collect();
         // Discs as ellipses (centre; the sizes are static), rectangles as closed outlines.

@@ -236,7 +236,6 @@ impl SceneInfo {
         }
     }
 
-    /// `world` -> `robot_<id>` for every robot.
     /// `world` -> `robot_<id>` for the first [`MAX_ROBOT_FRAMES`] robots by id.
     pub fn transforms(&self, frame: &StepFrame, time: fg::Time) -> fg::FrameTransforms {
         let r = &frame.robots;
