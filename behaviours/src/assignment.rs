@@ -840,6 +840,7 @@ fn locate(dist: &[f64], lowest: f64, row4col: &[usize]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use swarmsim_engine::math;
 
     /// SplitMix64: tiny, deterministic, good enough for test data.
     struct Rng(u64);
@@ -871,7 +872,7 @@ mod tests {
     }
 
     fn dist(a: (f64, f64), b: (f64, f64)) -> f64 {
-        (a.0 - b.0).hypot(a.1 - b.1)
+        math::hypot(a.0 - b.0, a.1 - b.1)
     }
 
     fn euclidean(robots: &[(f64, f64)], targets: &[(f64, f64)]) -> CostMatrix {

@@ -16,7 +16,7 @@ pub fn control_point(pose: &Pose, lookahead: f64) -> DVec2 {
 
 /// The command that gives the look-ahead point velocity `u`, within the robot's limits.
 pub fn command_for_point_velocity(pose: &Pose, u: DVec2, lookahead: f64, limits: &KinematicLimits) -> VelocityCommand {
-    let (s, c) = pose.heading.sin_cos();
+    let (s, c) = math::sin_cos(pose.heading);
     let v = c * u.x + s * u.y;
     let omega = (-s * u.x + c * u.y) / lookahead.max(1e-3);
     let v_min = if limits.reverse { -limits.v_max } else { 0.0 };

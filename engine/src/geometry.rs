@@ -3,6 +3,7 @@
 //! every thread count; no crate dependency because the shapes here are four
 //! primitives whose distance functions are a few lines each (see README).
 
+use crate::math;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
@@ -32,13 +33,13 @@ pub fn wrap_angle(a: f64) -> f64 {
 
 /// Unit vector at `heading` radians.
 pub fn unit(heading: f64) -> DVec2 {
-    let (s, c) = heading.sin_cos();
+    let (s, c) = math::sin_cos(heading);
     DVec2::new(c, s)
 }
 
 /// Rotates `v` by `heading` radians.
 pub fn rotate(v: DVec2, heading: f64) -> DVec2 {
-    rotate_by(v, heading.sin_cos())
+    rotate_by(v, math::sin_cos(heading))
 }
 
 /// Rotates `v` by the angle whose (sine, cosine) is given: for turning many
@@ -176,7 +177,7 @@ impl Footprint {
                 front,
                 back,
                 half_width,
-            } => front.max(back).hypot(half_width),
+            } => math::hypot(front.max(back), half_width),
         }
     }
 
@@ -197,7 +198,7 @@ impl Footprint {
                     DVec2::new(front, -half_width),
                 ];
                 // One sine and cosine for all four (rotate() would take one each).
-                let turn = heading.sin_cos();
+                let turn = math::sin_cos(heading);
                 Some(local.map(|c| position + rotate_by(c, turn)))
             }
         }
@@ -417,7 +418,7 @@ mod tests {
         assert!(body.distance_to_point(DVec2::ZERO, 0.0, DVec2::new(0.0, 0.1)) < 0.0);
         // Diagonal from the front-left corner.
         let d = body.distance_to_point(DVec2::ZERO, 0.0, DVec2::new(0.5, 0.6));
-        assert!((d - (0.3f64).hypot(0.4)).abs() < 1e-12);
+        assert!((d - math::hypot(0.3f64, 0.4)).abs() < 1e-12);
     }
 
     #[test]

@@ -18,6 +18,7 @@ pub mod hashing;
 pub mod index;
 pub mod kinematics;
 pub mod layers;
+pub mod math;
 pub mod measures;
 pub mod optimise;
 pub mod parallel;
@@ -39,6 +40,7 @@ pub mod prelude {
     pub use crate::geometry::{rotate, unit, wrap_angle};
     pub use crate::index::{Arena, ObstacleIndex, RobotIndex};
     pub use crate::layers::{LayersWanted, VisualLayers};
+    pub use crate::math;
     pub use crate::measures::RobotMeasures;
     pub use crate::parallel::for_each_item;
     pub use crate::plugin::{Behaviour, ParamError, SimBuilder, SimPlugin};

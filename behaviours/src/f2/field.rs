@@ -1,6 +1,7 @@
 //! The F2 field's shape and force profile, as pure functions.
 
 use glam::DVec2;
+use swarmsim_engine::math;
 
 /// A robot's field at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -23,7 +24,7 @@ pub struct Field {
 impl Field {
     /// Dmax for a point at `bearing` radians from the direction of motion.
     pub fn dmax(&self, bearing: f64) -> f64 {
-        self.dmax_cos(bearing.cos())
+        self.dmax_cos(math::cos(bearing))
     }
 
     /// Dmax from the bearing's cosine (what the formula uses; no trig needed).

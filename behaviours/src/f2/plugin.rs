@@ -153,7 +153,7 @@ pub fn steer_by_f2(
                 *command = VelocityCommand::default();
                 return;
             }
-            let mut error = wrap_angle(resultant.y.atan2(resultant.x) - pose.heading);
+            let mut error = wrap_angle(math::atan2(resultant.y, resultant.x) - pose.heading);
             // With the target almost dead behind, keep turning the way the robot
             // already turns: otherwise the error flips sign at +-pi every step and
             // the robot spins in place.
@@ -163,7 +163,7 @@ pub fn steer_by_f2(
             let crowding = f2.q / (f2.q + repulsion.length());
             let approach = (distance / f2.slow_radius).min(1.0);
             *command = VelocityCommand {
-                v: limits.v_max * error.cos().max(0.0) * crowding * approach,
+                v: limits.v_max * math::cos(error).max(0.0) * crowding * approach,
                 omega: f2.k_omega * error,
             };
         },

@@ -17,9 +17,9 @@ pub fn command_towards(params: &GoToGoal, limits: &KinematicLimits, pose: &Pose,
     if distance <= goal.tolerance {
         return VelocityCommand::default();
     }
-    let error = wrap_angle(to_goal.y.atan2(to_goal.x) - pose.heading);
+    let error = wrap_angle(math::atan2(to_goal.y, to_goal.x) - pose.heading);
     VelocityCommand {
-        v: (params.k_v * distance).min(limits.v_max) * error.cos().max(0.0),
+        v: (params.k_v * distance).min(limits.v_max) * math::cos(error).max(0.0),
         omega: params.k_omega * error,
     }
 }

@@ -127,11 +127,11 @@ pub fn drive_leaders(
                     pursuit_target(&route, params.closed, state.segment, pose.position, params.pursuit);
                 state.segment = segment;
                 let to = target - pose.position;
-                let alpha = wrap_angle(to.y.atan2(to.x) - pose.heading);
+                let alpha = wrap_angle(math::atan2(to.y, to.x) - pose.heading);
                 let v = params.cruise.min(limits.v_max);
                 VelocityCommand {
-                    v: v * alpha.cos().max(0.0),
-                    omega: (2.0 * v * alpha.sin() / params.pursuit).clamp(-limits.omega_max, limits.omega_max),
+                    v: v * math::cos(alpha).max(0.0),
+                    omega: (2.0 * v * math::sin(alpha) / params.pursuit).clamp(-limits.omega_max, limits.omega_max),
                 }
             }
             None => match goal.and_then(|g| goals.get(g.0).ok()) {

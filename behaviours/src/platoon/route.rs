@@ -50,7 +50,7 @@ pub fn pursuit_target(route: &[DVec2], closed: bool, segment: usize, p: DVec2, a
 /// about `centre`, joined by two straights crossing at the centre; `per_arc`
 /// points on each loop.
 pub fn figure_eight(centre: DVec2, a: f64, r: f64, per_arc: usize) -> Vec<DVec2> {
-    let phi = (r / a).asin();
+    let phi = math::asin(r / a);
     // Tangent lines through the centre touch the right circle at angles
     // +-(pi/2 + phi); the loop runs clockwise round its far side between them.
     let first = std::f64::consts::FRAC_PI_2 + phi;

@@ -66,7 +66,7 @@ pub fn watch_for_local_minima(
                 let off = rng.random_range(100f64.to_radians()..160f64.to_radians());
                 let side = if rng.random_bool(0.5) { 1.0 } else { -1.0 };
                 let to_goal = goal.position - pose.position;
-                state.escape_heading = wrap_angle(to_goal.y.atan2(to_goal.x) + side * off);
+                state.escape_heading = wrap_angle(math::atan2(to_goal.y, to_goal.x) + side * off);
             }
             events.push(SimEvent {
                 step: clock.step,
@@ -130,9 +130,9 @@ pub fn steer_by_potential_field(
                     0.6,
                 ),
             };
-            let error = wrap_angle(direction.y.atan2(direction.x) - pose.heading);
+            let error = wrap_angle(math::atan2(direction.y, direction.x) - pose.heading);
             *command = VelocityCommand {
-                v: limits.v_max * error.cos().max(0.0) * speed_scale,
+                v: limits.v_max * math::cos(error).max(0.0) * speed_scale,
                 omega: params.k_omega * error,
             };
         },

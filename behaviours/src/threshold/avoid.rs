@@ -87,8 +87,8 @@ pub fn avoid_command(
                 // Sensitive out to twice the threshold: farther echoes are not its business.
                 let activation = (1.0 - range / (2.0 * gains.threshold)).clamp(0.0, 1.0);
                 // Left obstacles (sin > 0) speed the left wheel: the robot turns right.
-                turn -= activation * heading.sin();
-                ahead = ahead.max(activation * heading.cos().max(0.0));
+                turn -= activation * math::sin(heading);
+                ahead = ahead.max(activation * math::cos(heading).max(0.0));
             }
             VelocityCommand {
                 v: gains.speed * (1.0 - ahead).max(0.0) * slow.max(0.2),

@@ -14,6 +14,7 @@
 //! - a full repository drops members from its most crowded hypercube (here
 //!   the one nearest a neighbour, not one at random).
 
+use crate::math;
 use std::collections::BTreeMap;
 
 use rand::Rng;
@@ -261,11 +262,11 @@ fn polynomial_mutation(x: &mut [f64], bounds: &Bounds, eta: f64, rng: &mut ChaCh
         let u: f64 = rng.random();
         let power = 1.0 / (eta + 1.0);
         let dq = if u < 0.5 {
-            let base = 2.0 * u + (1.0 - 2.0 * u) * (1.0 - delta1).powf(eta + 1.0);
-            base.powf(power) - 1.0
+            let base = 2.0 * u + (1.0 - 2.0 * u) * math::powf(1.0 - delta1, eta + 1.0);
+            math::powf(base, power) - 1.0
         } else {
-            let base = 2.0 * (1.0 - u) + 2.0 * (u - 0.5) * (1.0 - delta2).powf(eta + 1.0);
-            1.0 - base.powf(power)
+            let base = 2.0 * (1.0 - u) + 2.0 * (u - 0.5) * math::powf(1.0 - delta2, eta + 1.0);
+            1.0 - math::powf(base, power)
         };
         *value = (y + dq * (hi - lo)).clamp(lo, hi);
     }
@@ -278,7 +279,7 @@ fn mutation_strength(t: usize, total: usize, rate: f64) -> f64 {
         return 0.0;
     }
     let left = 1.0 - t as f64 / span;
-    if left <= 0.0 { 0.0 } else { left.powf(1.5) }
+    if left <= 0.0 { 0.0 } else { math::powf(left, 1.5) }
 }
 
 /// Re-draws one variable uniformly within `strength` of its range around its value.

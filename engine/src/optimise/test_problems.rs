@@ -2,6 +2,7 @@
 //! Thiele 2000) for MOPSO, and the sphere and Rastrigin functions for PSO.
 
 use super::{Bounds, Problem, hypervolume_2d};
+use crate::math;
 
 /// One of ZDT1, 2, 3, 4, 6.
 #[derive(Clone, Debug)]
@@ -63,7 +64,7 @@ impl Zdt {
         match self.number {
             1 | 4 => 1.0 - r.sqrt(),
             2 | 6 => 1.0 - r * r,
-            _ => 1.0 - r.sqrt() - r * (10.0 * std::f64::consts::PI * f1).sin(),
+            _ => 1.0 - r.sqrt() - r * math::sin(10.0 * std::f64::consts::PI * f1),
         }
     }
 }
@@ -86,12 +87,12 @@ impl Problem for Zdt {
                 1.0 + 10.0 * (n - 1.0)
                     + rest
                         .iter()
-                        .map(|v| v * v - 10.0 * (4.0 * std::f64::consts::PI * v).cos())
+                        .map(|v| v * v - 10.0 * math::cos(4.0 * std::f64::consts::PI * v))
                         .sum::<f64>(),
             ),
             6 => (
-                1.0 - (-4.0 * x[0]).exp() * (6.0 * std::f64::consts::PI * x[0]).sin().powi(6),
-                1.0 + 9.0 * (rest.iter().sum::<f64>() / (n - 1.0)).powf(0.25),
+                1.0 - math::exp(-4.0 * x[0]) * math::sin(6.0 * std::f64::consts::PI * x[0]).powi(6),
+                1.0 + 9.0 * math::powf(rest.iter().sum::<f64>() / (n - 1.0), 0.25),
             ),
             _ => (x[0], 1.0 + 9.0 * rest.iter().sum::<f64>() / (n - 1.0)),
         };
@@ -139,7 +140,7 @@ impl Problem for Rastrigin {
     }
     fn evaluate(&self, x: &[f64]) -> Vec<f64> {
         let tau = std::f64::consts::TAU;
-        vec![10.0 * x.len() as f64 + x.iter().map(|v| v * v - 10.0 * (tau * v).cos()).sum::<f64>()]
+        vec![10.0 * x.len() as f64 + x.iter().map(|v| v * v - 10.0 * math::cos(tau * v)).sum::<f64>()]
     }
 }
 

@@ -2,6 +2,7 @@
 //! pictures in Foxglove. Only the fields swarmsim draws are modelled; every
 //! field of a primitive is always written, as Foxglove expects.
 
+use crate::math;
 use serde::Serialize;
 
 #[derive(Serialize, Clone, Copy, Debug, PartialEq)]
@@ -46,7 +47,7 @@ pub struct Quaternion {
 impl Quaternion {
     /// Rotation by `heading` about +z.
     pub fn yaw(heading: f64) -> Self {
-        let (s, c) = (heading / 2.0).sin_cos();
+        let (s, c) = math::sin_cos(heading / 2.0);
         Self {
             x: 0.0,
             y: 0.0,
@@ -64,7 +65,7 @@ pub struct Pose {
 
 impl Pose {
     pub fn planar(x: f64, y: f64, z: f64, heading: f64) -> Self {
-        let (s, c) = (finite(heading) / 2.0).sin_cos();
+        let (s, c) = math::sin_cos(finite(heading) / 2.0);
         Self {
             position: Vector3::planar(x, y, z),
             orientation: Quaternion {
@@ -501,7 +502,7 @@ mod tests {
         assert_eq!(json(-1.2345), "-1.2345");
         assert_eq!(json(-0.0005), "-0.0005");
         assert_eq!(json(0.10004), "0.1");
-        assert_eq!(json(3.14159), "3.1416");
+        assert_eq!(json(1.23456), "1.2346");
         assert_eq!(json(f64::NAN), "null");
         assert_eq!(json(1e300), "1e+300");
         // Whatever is written reads back within half a ten-thousandth.

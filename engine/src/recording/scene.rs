@@ -1,6 +1,7 @@
 //! What the recorders draw that does not change during a run (arena, obstacles,
 //! goals, bodies), and the shapes both recorders use.
 
+use crate::math;
 use glam::DVec2;
 
 use super::foxglove as fg;
@@ -204,7 +205,7 @@ impl SceneInfo {
                 let length = vector.length();
                 if length > 0.0 && length.is_finite() {
                     e.arrows.push(fg::Arrow {
-                        pose: fg::Pose::planar(origin.x, origin.y, 0.25, vector.y.atan2(vector.x)),
+                        pose: fg::Pose::planar(origin.x, origin.y, 0.25, math::atan2(vector.y, vector.x)),
                         shaft_length: 0.8 * length,
                         shaft_diameter: 0.02,
                         head_length: 0.2 * length,

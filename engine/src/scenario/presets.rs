@@ -1,5 +1,6 @@
 //! Robot model presets (../shared/SPEC.md, "Robot models").
 
+use crate::math;
 use glam::DVec2;
 
 use crate::components::{Footprint, RobotModel};
@@ -99,7 +100,7 @@ pub fn preset(model: RobotModel) -> Preset {
 
 /// Where a ray from the centre of a centred `2 hx x 2 hy` rectangle at `heading` leaves it.
 fn rect_exit_point(hx: f64, hy: f64, heading: f64) -> DVec2 {
-    let d = DVec2::new(heading.cos(), heading.sin());
+    let d = DVec2::new(math::cos(heading), math::sin(heading));
     let tx = if d.x.abs() > 1e-12 {
         hx / d.x.abs()
     } else {

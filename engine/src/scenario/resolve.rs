@@ -2,6 +2,7 @@
 //! presets, expand groups, and check every rule, collecting all problems with
 //! the line of the field at fault.
 
+use crate::math;
 use glam::DVec2;
 use rand::Rng;
 
@@ -747,7 +748,7 @@ impl Checker<'_> {
                 let starts = (0..n)
                     .map(|k| {
                         let a = std::f64::consts::TAU * k as f64 / n as f64;
-                        let p = c + DVec2::new(a.cos(), a.sin()) * *radius;
+                        let p = c + DVec2::new(math::cos(a), math::sin(a)) * *radius;
                         (p, wrap_angle(a + std::f64::consts::PI))
                     })
                     .collect();

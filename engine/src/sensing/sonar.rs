@@ -2,6 +2,7 @@
 //! bodies and the arena walls (never the robot's own body), with seeded
 //! Gaussian noise and dropout, refreshed every `period` steps.
 
+use crate::math;
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 use rand::Rng;
@@ -239,7 +240,7 @@ pub fn read_sonars(
                 circles,
                 &index,
             );
-            let heading = pose.heading.sin_cos();
+            let heading = math::sin_cos(pose.heading);
             scratch.ray_dirs.clear();
             scratch
                 .ray_dirs
@@ -308,7 +309,7 @@ fn gather(
     let p = pose.position;
     let reach = model.max_range + ring.reach;
     let half_cone = (model.cone / 2.0).max(0.0);
-    let (sin_hc, cos_hc) = half_cone.sin_cos();
+    let (sin_hc, cos_hc) = math::sin_cos(half_cone);
     let mut push = |centre: DVec2, radius: f64, target: Target| {
         let to = centre - p;
         let d = to.length();
@@ -437,7 +438,7 @@ fn perturb(range: f64, model: &SonarModel, rng: &mut ChaCha8Rng) -> f64 {
     }
     if model.noise > 0.0 && range < model.max_range {
         let (u1, u2): (f64, f64) = (rng.random::<f64>().max(f64::MIN_POSITIVE), rng.random());
-        let gauss = (-2.0 * u1.ln()).sqrt() * (std::f64::consts::TAU * u2).cos();
+        let gauss = (-2.0 * math::ln(u1)).sqrt() * math::cos(std::f64::consts::TAU * u2);
         return (range + model.noise * gauss).clamp(model.min_range, model.max_range);
     }
     range
@@ -489,7 +490,7 @@ mod tests {
         model: &SonarModel,
         walls: &Aabb,
     ) -> Vec<f64> {
-        let heading = me.pose.heading.sin_cos();
+        let heading = math::sin_cos(me.pose.heading);
         (0..ring.mounts.len())
             .map(|k| {
                 let origin = me.pose.position + rotate_by(ring.mounts[k].offset, heading);
@@ -520,7 +521,7 @@ mod tests {
             min: DVec2::ZERO,
             max: DVec2::splat(24.0),
         };
-        let mut at = |rng: &mut ChaCha8Rng| DVec2::new(rng.random_range(0.0..24.0), rng.random_range(0.0..24.0));
+        let at = |rng: &mut ChaCha8Rng| DVec2::new(rng.random_range(0.0..24.0), rng.random_range(0.0..24.0));
         let mut shapes = Vec::new();
         for i in 0..160 {
             let c = at(&mut rng);
@@ -599,7 +600,7 @@ mod tests {
                 &circles,
                 &index,
             );
-            let heading = me.pose.heading.sin_cos();
+            let heading = math::sin_cos(me.pose.heading);
             let dirs: Vec<DVec2> = ring.ray_dirs.iter().map(|v| rotate_by(*v, heading)).collect();
             let got: Vec<f64> = (0..ring.mounts.len())
                 .map(|k| {
