@@ -5,7 +5,7 @@ use bevy_ecs::prelude::*;
 
 use crate::components::{Body, Halted, Pose, PreviousPose, RobotId, Twist};
 use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
-use crate::geometry::Aabb;
+use crate::geometry::{Aabb, PlacedBody};
 use crate::index::{Arena, ObstacleIndex, RobotIndex};
 use crate::measures::RobotMeasures;
 use crate::parallel::for_each_item;
@@ -54,15 +54,15 @@ pub struct RobotsMovedBack(pub Vec<MovedBack>);
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
 pub struct CollisionPolicy(pub CollisionResponse);
 
-fn outside_arena(arena: &Arena, body: &crate::components::Footprint, pose: &Pose) -> bool {
+fn outside_arena(arena: &Arena, body: &PlacedBody) -> bool {
     let inner = &arena.bounds;
-    match body.corners(pose.position, pose.heading) {
+    match body.corners() {
         Some(corners) => corners.iter().any(|c| !inner.contains(*c)),
         None => !Aabb {
-            min: inner.min + glam::DVec2::splat(body.circumradius()),
-            max: inner.max - glam::DVec2::splat(body.circumradius()),
+            min: inner.min + glam::DVec2::splat(body.body.circumradius()),
+            max: inner.max - glam::DVec2::splat(body.body.circumradius()),
         }
-        .contains(pose.position),
+        .contains(body.position),
     }
 }
 
@@ -103,7 +103,7 @@ impl PairScratch {
             if bound > horizon || (bound > 0.0 && bound >= self.separation[a] && bound >= self.separation[b]) {
                 return;
             }
-            let d = rb.distance_to(&ra.body, &ra.pose);
+            let d = rb.distance_to(&ra.placed());
             self.separation[a] = self.separation[a].min(d);
             self.separation[b] = self.separation[b].min(d);
             if d <= 0.0 {
@@ -144,8 +144,9 @@ pub fn detect_contacts(
         std::mem::swap(&mut contacts.previous, &mut contacts.current);
         contacts.current.clear();
         let mut clearance = f64::INFINITY;
+        let placed = PlacedBody::new(*body, pose.position, pose.heading);
         obstacles.for_each_within(pose.position, radius + horizon, |obstacle, shape| {
-            let d = shape.distance_to_body(body, pose.position, pose.heading);
+            let d = shape.distance_to_placed(&placed);
             if d <= 0.0 {
                 contacts.current.push(ContactWith::Obstacle(obstacle));
             }
@@ -159,7 +160,7 @@ pub fn detect_contacts(
                 .current
                 .extend(pairs.touching(slot).iter().map(|&other| ContactWith::Robot(other)));
         }
-        if arena.walls && outside_arena(&arena, body, pose) {
+        if arena.walls && outside_arena(&arena, &placed) {
             contacts.current.push(ContactWith::Arena);
         }
         contacts.current.sort_unstable();

@@ -184,7 +184,60 @@ impl Footprint {
     /// Corners in the world for a body at `position` facing `heading`
     /// (counter-clockwise from front-left); `None` for a disc.
     pub fn corners(&self, position: DVec2, heading: f64) -> Option<[DVec2; 4]> {
-        match *self {
+        PlacedBody::new(*self, position, heading).corners()
+    }
+
+    /// Signed distance from world point `p` to the body's perimeter (negative inside).
+    pub fn distance_to_point(&self, position: DVec2, heading: f64, p: DVec2) -> f64 {
+        PlacedBody::new(*self, position, heading).distance_to_point(p)
+    }
+
+    /// Distance from segment `a..b` to the body (0 when they touch or overlap).
+    pub fn distance_to_segment(&self, position: DVec2, heading: f64, a: DVec2, b: DVec2) -> f64 {
+        PlacedBody::new(*self, position, heading).distance_to_segment(a, b)
+    }
+
+    /// Distance between two bodies (0 when they touch or overlap).
+    pub fn distance_to_body(
+        &self,
+        position: DVec2,
+        heading: f64,
+        other: &Footprint,
+        other_position: DVec2,
+        other_heading: f64,
+    ) -> f64 {
+        PlacedBody::new(*self, position, heading).distance_to_body(&PlacedBody::new(
+            *other,
+            other_position,
+            other_heading,
+        ))
+    }
+}
+
+/// A body placed in the world, with its heading's sine and cosine worked out
+/// once: a box body's distance tests turn points and corners many times over,
+/// and one `sin_cos` per placement (not per turn) was a tenth of a sonar step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlacedBody {
+    pub body: Footprint,
+    pub position: DVec2,
+    /// (sin, cos) of the heading. A disc looks the same whichever way it
+    /// faces, so it is left unturned, (0, 1), and costs no `sin_cos`.
+    pub turn: (f64, f64),
+}
+
+impl PlacedBody {
+    pub fn new(body: Footprint, position: DVec2, heading: f64) -> Self {
+        let turn = match body {
+            Footprint::Disc { .. } => (0.0, 1.0),
+            Footprint::Rect { .. } => math::sin_cos(heading),
+        };
+        Self { body, position, turn }
+    }
+
+    /// Corners in the world, counter-clockwise from front-left; `None` for a disc.
+    pub fn corners(&self) -> Option<[DVec2; 4]> {
+        match self.body {
             Footprint::Disc { .. } => None,
             Footprint::Rect {
                 front,
@@ -197,23 +250,22 @@ impl Footprint {
                     DVec2::new(-back, -half_width),
                     DVec2::new(front, -half_width),
                 ];
-                // One sine and cosine for all four (rotate() would take one each).
-                let turn = math::sin_cos(heading);
-                Some(local.map(|c| position + rotate_by(c, turn)))
+                Some(local.map(|c| self.position + rotate_by(c, self.turn)))
             }
         }
     }
 
-    /// Signed distance from world point `p` to the body's perimeter (negative inside).
-    pub fn distance_to_point(&self, position: DVec2, heading: f64, p: DVec2) -> f64 {
-        match *self {
-            Footprint::Disc { radius } => (p - position).length() - radius,
+    /// Signed distance from world point `p` to the perimeter (negative inside).
+    pub fn distance_to_point(&self, p: DVec2) -> f64 {
+        match self.body {
+            Footprint::Disc { radius } => (p - self.position).length() - radius,
             Footprint::Rect {
                 front,
                 back,
                 half_width,
             } => {
-                let local = rotate(p - position, -heading);
+                let (sin, cos) = self.turn;
+                let local = rotate_by(p - self.position, (-sin, cos));
                 // Box centred at ((front - back) / 2, 0) with half extents.
                 let hx = 0.5 * (front + back);
                 let cx = 0.5 * (front - back);
@@ -226,16 +278,11 @@ impl Footprint {
     }
 
     /// Distance from segment `a..b` to the body (0 when they touch or overlap).
-    pub fn distance_to_segment(&self, position: DVec2, heading: f64, a: DVec2, b: DVec2) -> f64 {
-        match self.corners(position, heading) {
-            None => {
-                let Footprint::Disc { radius } = *self else {
-                    unreachable!()
-                };
-                (point_segment_distance(position, a, b) - radius).max(0.0)
-            }
-            Some(c) => {
-                if self.distance_to_point(position, heading, a) <= 0.0 {
+    pub fn distance_to_segment(&self, a: DVec2, b: DVec2) -> f64 {
+        match (self.body, self.corners()) {
+            (Footprint::Disc { radius }, _) => (point_segment_distance(self.position, a, b) - radius).max(0.0),
+            (_, Some(c)) => {
+                if self.distance_to_point(a) <= 0.0 {
                     return 0.0;
                 }
                 let mut d = f64::INFINITY;
@@ -244,34 +291,26 @@ impl Footprint {
                 }
                 d
             }
+            (Footprint::Rect { .. }, None) => unreachable!("a box always has corners"),
         }
     }
 
     /// Distance between two bodies (0 when they touch or overlap).
-    pub fn distance_to_body(
-        &self,
-        position: DVec2,
-        heading: f64,
-        other: &Footprint,
-        other_position: DVec2,
-        other_heading: f64,
-    ) -> f64 {
-        match (self.corners(position, heading), other) {
-            (_, Footprint::Disc { radius }) => {
-                (self.distance_to_point(position, heading, other_position) - radius).max(0.0)
-            }
-            (None, _) => other.distance_to_body(other_position, other_heading, self, position, heading),
+    pub fn distance_to_body(&self, other: &PlacedBody) -> f64 {
+        match (self.corners(), other.body) {
+            (_, Footprint::Disc { radius }) => (self.distance_to_point(other.position) - radius).max(0.0),
+            (None, _) => other.distance_to_body(self),
             (Some(c), _) => {
                 // A body wholly inside the other touches none of its edges: check corners both ways.
                 let inside = other
-                    .corners(other_position, other_heading)
-                    .is_some_and(|oc| oc.iter().any(|p| self.distance_to_point(position, heading, *p) <= 0.0));
+                    .corners()
+                    .is_some_and(|oc| oc.iter().any(|p| self.distance_to_point(*p) <= 0.0));
                 if inside {
                     return 0.0;
                 }
                 let mut d = f64::INFINITY;
                 for i in 0..4 {
-                    d = d.min(other.distance_to_segment(other_position, other_heading, c[i], c[(i + 1) % 4]));
+                    d = d.min(other.distance_to_segment(c[i], c[(i + 1) % 4]));
                 }
                 d
             }
@@ -344,19 +383,22 @@ impl ObstacleShape {
 
     /// Distance from the obstacle to a robot body (0 when they touch or overlap).
     pub fn distance_to_body(&self, body: &Footprint, position: DVec2, heading: f64) -> f64 {
+        self.distance_to_placed(&PlacedBody::new(*body, position, heading))
+    }
+
+    /// Distance from the obstacle to a placed body (0 when they touch or overlap).
+    pub fn distance_to_placed(&self, body: &PlacedBody) -> f64 {
         match self {
-            ObstacleShape::Point(q) => body.distance_to_point(position, heading, *q).max(0.0),
-            ObstacleShape::Disc { centre, radius } => {
-                (body.distance_to_point(position, heading, *centre) - radius).max(0.0)
-            }
-            ObstacleShape::Segment(a, b) => body.distance_to_segment(position, heading, *a, *b),
+            ObstacleShape::Point(q) => body.distance_to_point(*q).max(0.0),
+            ObstacleShape::Disc { centre, radius } => (body.distance_to_point(*centre) - radius).max(0.0),
+            ObstacleShape::Segment(a, b) => body.distance_to_segment(*a, *b),
             ObstacleShape::Polygon(ring) => {
-                if point_in_polygon(position, ring) {
+                if point_in_polygon(body.position, ring) {
                     return 0.0;
                 }
                 let mut d = f64::INFINITY;
                 for i in 0..ring.len() {
-                    d = d.min(body.distance_to_segment(position, heading, ring[i], ring[(i + 1) % ring.len()]));
+                    d = d.min(body.distance_to_segment(ring[i], ring[(i + 1) % ring.len()]));
                 }
                 d
             }

@@ -6,7 +6,7 @@ use bevy_ecs::prelude::*;
 use glam::DVec2;
 
 use crate::components::{Body, Footprint, Halted, ObstacleId, ObstacleShape, Pose, RobotId};
-use crate::geometry::Aabb;
+use crate::geometry::{Aabb, PlacedBody};
 use crate::spatial::UniformGrid;
 
 /// The arena: its bounds, and whether its edges are walls.
@@ -86,18 +86,39 @@ pub struct RobotEntry {
     pub body: Footprint,
     pub radius: f64,
     pub halted: bool,
+    /// The body's turn at `pose`, worked out once per rebuild ([`PlacedBody::turn`]).
+    turn: (f64, f64),
 }
 
 impl RobotEntry {
-    /// The exact distance between this robot's body and `body` at `pose` (0 on contact).
-    pub fn distance_to(&self, body: &Footprint, pose: &Pose) -> f64 {
-        body.distance_to_body(
-            pose.position,
-            pose.heading,
-            &self.body,
-            self.pose.position,
-            self.pose.heading,
-        )
+    pub fn new(entity: Entity, id: RobotId, pose: Pose, body: Footprint, halted: bool) -> Self {
+        Self {
+            entity,
+            id,
+            pose,
+            body,
+            radius: body.circumradius(),
+            halted,
+            turn: PlacedBody::new(body, pose.position, pose.heading).turn,
+        }
+    }
+
+    /// The body where the index saw it.
+    pub fn placed(&self) -> PlacedBody {
+        PlacedBody {
+            body: self.body,
+            position: self.pose.position,
+            turn: self.turn,
+        }
+    }
+
+    fn set_pose(&mut self, pose: Pose) {
+        *self = Self::new(self.entity, self.id, pose, self.body, self.halted);
+    }
+
+    /// The exact distance between this robot's body and `other` (0 on contact).
+    pub fn distance_to(&self, other: &PlacedBody) -> f64 {
+        self.placed().distance_to_body(other)
     }
 }
 
@@ -258,7 +279,7 @@ impl RobotIndex {
                 && k != NO_ROBOT
             {
                 let entry = &mut self.dense[k as usize];
-                entry.pose = m.pose;
+                entry.set_pose(m.pose);
                 entry.halted |= m.halted;
             }
         }
@@ -268,14 +289,11 @@ impl RobotIndex {
 
 /// Rebuilds the robot index from the current poses.
 pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>) {
-    index.rebuild(robots.iter().map(|(entity, id, pose, body, halted)| RobotEntry {
-        entity,
-        id: *id,
-        pose: *pose,
-        body: body.0,
-        radius: body.0.circumradius(),
-        halted,
-    }));
+    index.rebuild(
+        robots
+            .iter()
+            .map(|(entity, id, pose, body, halted)| RobotEntry::new(entity, *id, *pose, body.0, halted)),
+    );
 }
 
 /// Updates the robot index when the collision response moved robots back,
@@ -300,16 +318,18 @@ mod tests {
         let mut ids: Vec<u32> = (0..60).filter(|i| i % 7 != 3).collect();
         ids.shuffle(&mut rng);
         let mut index = RobotIndex::new(&arena, ids.len(), 0.2);
-        index.rebuild(ids.iter().map(|&i| RobotEntry {
-            entity: Entity::from_raw_u32(i + 1).unwrap(),
-            id: RobotId(i),
-            pose: Pose {
+        index.rebuild(ids.iter().map(|&i| {
+            let pose = Pose {
                 position: DVec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)),
                 heading: 0.0,
-            },
-            body: Footprint::Disc { radius: 0.2 },
-            radius: 0.2,
-            halted: false,
+            };
+            RobotEntry::new(
+                Entity::from_raw_u32(i + 1).unwrap(),
+                RobotId(i),
+                pose,
+                Footprint::Disc { radius: 0.2 },
+                false,
+            )
         }));
         let sorted = |rows: &[(RobotId, u32)]| {
             let mut rows = rows.to_vec();

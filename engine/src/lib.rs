@@ -37,7 +37,7 @@ pub mod swarm_metrics;
 pub mod prelude {
     pub use crate::components::*;
     pub use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
-    pub use crate::geometry::{rotate, unit, wrap_angle};
+    pub use crate::geometry::{PlacedBody, rotate, unit, wrap_angle};
     pub use crate::index::{Arena, ObstacleIndex, RobotIndex};
     pub use crate::layers::{LayersWanted, VisualLayers};
     pub use crate::math;

@@ -79,6 +79,7 @@ pub fn steer_by_f2(
             };
             let body = &body.0;
             let radius = body.circumradius();
+            let placed = PlacedBody::new(*body, pose.position, pose.heading);
             let forces = &mut *forces;
             forces.repulsions.clear();
             let goal = goal.and_then(|g| goals.get(g.0).ok());
@@ -102,7 +103,7 @@ pub fn steer_by_f2(
                 swarmsim_engine::geometry::Aabb::around(pose.position, radius + own_reach),
                 |_, shape| {
                     let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
-                    let d = body.distance_to_point(pose.position, pose.heading, point);
+                    let d = placed.distance_to_point(point);
                     let away = (pose.position - point).normalize_or_zero();
                     push(point, away, own.push_on(d, point), f2.swirl, forces);
                 },
@@ -127,7 +128,7 @@ pub fn steer_by_f2(
                     // Between two discs the bound is the distance.
                     let d = match (body, &other.body) {
                         (Footprint::Disc { .. }, Footprint::Disc { .. }) => bound.max(0.0),
-                        _ => other.distance_to(body, pose),
+                        _ => other.distance_to(&placed),
                     };
                     // One square root serves both fields' bearings and the push's direction.
                     let away = (pose.position - other.pose.position) / centres;

@@ -342,7 +342,7 @@ fn gather(
         if other.id != me {
             let target = match other.body {
                 Footprint::Disc { radius } => Target::Disc(other.pose.position, radius),
-                body => match body.corners(other.pose.position, other.pose.heading) {
+                _ => match other.placed().corners() {
                     Some(corners) => Target::Box(corners),
                     None => Target::Disc(other.pose.position, other.radius),
                 },
@@ -554,17 +554,17 @@ mod tests {
                         half_width: 0.19,
                     }
                 };
-                RobotEntry {
-                    entity: Entity::from_raw_u32(i + 1).expect("a valid index"),
-                    id: RobotId(i),
-                    pose: Pose {
-                        position: at(&mut rng),
-                        heading: rng.random_range(-3.1..3.1),
-                    },
+                let pose = Pose {
+                    position: at(&mut rng),
+                    heading: rng.random_range(-3.1..3.1),
+                };
+                RobotEntry::new(
+                    Entity::from_raw_u32(i + 1).expect("a valid index"),
+                    RobotId(i),
+                    pose,
                     body,
-                    radius: body.circumradius(),
-                    halted: false,
-                }
+                    false,
+                )
             })
             .collect();
         let mut index = RobotIndex::new(&arena, robots.len(), 0.32);
