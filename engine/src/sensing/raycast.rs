@@ -3,7 +3,7 @@
 
 use glam::DVec2;
 
-use crate::geometry::{Aabb, ObstacleShape, point_in_polygon, rotate};
+use crate::geometry::{Aabb, Footprint, ObstacleShape, PlacedBody, point_in_polygon, rotate, rotate_by};
 
 /// Point obstacles have no size; sonar sees them as discs of this radius, m.
 pub const POINT_ECHO_RADIUS: f64 = 0.05;
@@ -48,9 +48,8 @@ fn ray_ring(origin: DVec2, dir: DVec2, ring: &[DVec2]) -> Option<f64> {
     ray_edges(origin, dir, ring)
 }
 
-/// Nearest crossing of a closed ring's edges (no inside test: for bodies a
-/// sonar cannot sit inside).
-pub fn ray_edges(origin: DVec2, dir: DVec2, ring: &[DVec2]) -> Option<f64> {
+/// Nearest crossing of a closed ring's edges (no inside test).
+fn ray_edges(origin: DVec2, dir: DVec2, ring: &[DVec2]) -> Option<f64> {
     let mut best: Option<f64> = None;
     for i in 0..ring.len() {
         if let Some(t) = ray_segment(origin, dir, ring[i], ring[(i + 1) % ring.len()]) {
@@ -58,6 +57,36 @@ pub fn ray_edges(origin: DVec2, dir: DVec2, ring: &[DVec2]) -> Option<f64> {
         }
     }
     best
+}
+
+/// Distance along the ray to a robot's body, 0 from inside it. A box is
+/// tested in its own frame, slab by slab: a quarter of the work of crossing
+/// its four edges in the world.
+pub fn ray_body(origin: DVec2, dir: DVec2, body: &PlacedBody) -> Option<f64> {
+    let (front, back, half_width) = match body.body {
+        Footprint::Disc { radius } => return ray_disc(origin, dir, body.position, radius),
+        Footprint::Rect {
+            front,
+            back,
+            half_width,
+        } => (front, back, half_width),
+    };
+    let (sin, cos) = body.turn;
+    let o = rotate_by(origin - body.position, (-sin, cos));
+    let d = rotate_by(dir, (-sin, cos));
+    let (mut near, mut far) = (f64::NEG_INFINITY, f64::INFINITY);
+    for (o, d, lo, hi) in [(o.x, d.x, -back, front), (o.y, d.y, -half_width, half_width)] {
+        if d == 0.0 {
+            if o < lo || o > hi {
+                return None; // parallel to this slab and outside it
+            }
+        } else {
+            let (a, b) = ((lo - o) / d, (hi - o) / d);
+            near = near.max(a.min(b));
+            far = far.min(a.max(b));
+        }
+    }
+    (near <= far && far >= 0.0).then_some(near.max(0.0))
 }
 
 /// Distance to an obstacle's surface along the ray.
@@ -123,6 +152,43 @@ mod tests {
         ]);
         assert!((ray_obstacle(DVec2::ZERO, DVec2::X, &square).unwrap() - 1.0).abs() < 1e-12);
         assert_eq!(ray_obstacle(DVec2::new(2.0, 0.0), DVec2::X, &square), Some(0.0));
+    }
+
+    #[test]
+    fn a_box_body_is_hit_where_its_edges_are_crossed() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let rect = Footprint::Rect {
+            front: 0.2,
+            back: 0.25,
+            half_width: 0.19,
+        };
+        let (mut hits, mut misses) = (0, 0);
+        for _ in 0..20_000 {
+            let body = PlacedBody::new(rect, DVec2::new(1.0, -0.5), rng.random_range(-3.2..3.2));
+            let origin = DVec2::new(rng.random_range(-1.0..3.0), rng.random_range(-2.5..1.5));
+            let dir = DVec2::from_angle(rng.random_range(-3.2..3.2));
+            let want = if body.distance_to_point(origin) <= 0.0 {
+                Some(0.0)
+            } else {
+                ray_edges(origin, dir, &body.corners().unwrap())
+            };
+            match (ray_body(origin, dir, &body), want) {
+                (Some(got), Some(want)) => {
+                    assert!((got - want).abs() < 1e-9, "{got} vs {want}");
+                    hits += 1;
+                }
+                (None, None) => misses += 1,
+                other => panic!("{other:?} from {origin} along {dir}"),
+            }
+        }
+        assert!(hits > 1000 && misses > 1000, "{hits} hits, {misses} misses");
+        // Axis-aligned rays take the parallel-slab path.
+        let square = PlacedBody::new(rect, DVec2::ZERO, 0.0);
+        assert_eq!(ray_body(DVec2::new(-1.0, 0.0), DVec2::X, &square), Some(0.75));
+        assert_eq!(ray_body(DVec2::new(-1.0, 0.3), DVec2::X, &square), None);
+        let disc = PlacedBody::new(Footprint::Disc { radius: 0.5 }, DVec2::new(3.0, 0.0), 1.0);
+        assert_eq!(ray_body(DVec2::ZERO, DVec2::X, &disc), Some(2.5));
     }
 
     #[test]

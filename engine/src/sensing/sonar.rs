@@ -9,9 +9,9 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::raycast::{POINT_ECHO_RADIUS, mount_ray, ray_box_exit, ray_disc, ray_edges, ray_obstacle};
+use super::raycast::{POINT_ECHO_RADIUS, mount_ray, ray_body, ray_box_exit, ray_disc, ray_obstacle};
 use crate::components::{Pose, RobotId};
-use crate::geometry::{Aabb, Footprint, ObstacleShape, rotate_by, unit};
+use crate::geometry::{Aabb, Footprint, ObstacleShape, PlacedBody, rotate_by, unit};
 use crate::index::{Arena, ObstacleIndex, RobotIndex};
 use crate::layers::{LayersWanted, VisualLayers};
 use crate::scenario::SonarPose;
@@ -112,6 +112,8 @@ struct Candidate {
     cull_cos: f64,
     /// A lower bound on the distance from any mount to its surface.
     lower: f64,
+    /// `lower`'s distance band, worked out once (a float-to-int cast is not free).
+    band: u32,
     /// A circle round it: rays that miss the circle skip the exact test.
     centre: DVec2,
     radius: f64,
@@ -122,9 +124,10 @@ struct Candidate {
 enum Target {
     /// Obstacle by id.
     Obstacle(u32),
-    Disc(DVec2, f64),
-    /// A box body, by its corners.
-    Box([DVec2; 4]),
+    /// A disc body: the candidate's own circle.
+    Disc,
+    /// A box body, by its place in the scratch's `boxes`.
+    Box(u32),
 }
 
 /// Obstacles' bounding circles, worked out once per run (obstacles never
@@ -230,34 +233,15 @@ pub fn read_sonars(
         readings.ranges.resize(ring.mounts.len(), model.max_range);
         readings.step = step;
         SCRATCH.with_borrow_mut(|scratch| {
-            gather(
-                &mut scratch.cands,
-                &mut scratch.sorted,
-                *id,
-                pose,
-                model,
-                ring,
-                circles,
-                &index,
-            );
+            gather(scratch, *id, pose, model, ring, circles, &index);
             let heading = math::sin_cos(pose.heading);
             scratch.ray_dirs.clear();
             scratch
                 .ray_dirs
                 .extend(ring.ray_dirs.iter().map(|v| rotate_by(*v, heading)));
-            for k in 0..ring.mounts.len() {
-                let range = cast_cone(
-                    &scratch.sorted,
-                    &scratch.ray_dirs,
-                    &obstacles.shapes,
-                    pose,
-                    heading,
-                    ring,
-                    k,
-                    model,
-                    walls.as_ref(),
-                );
-                readings.ranges[k] = perturb(range, model, &mut rng.0);
+            cast_ring(scratch, &obstacles.shapes, pose, heading, ring, model, walls.as_ref());
+            for (reading, best) in readings.ranges.iter_mut().zip(scratch.mounts.best()) {
+                *reading = perturb(best.clamp(model.min_range, model.max_range), model, &mut rng.0);
             }
         });
     });
@@ -275,11 +259,7 @@ fn band(lower: f64) -> usize {
 thread_local! {
     /// Per-thread candidate buffers (gathered, then sorted), reused robot after robot.
     static SCRATCH: std::cell::RefCell<Scratch> = const {
-        std::cell::RefCell::new(Scratch {
-            cands: Vec::new(),
-            sorted: Vec::new(),
-            ray_dirs: Vec::new(),
-        })
+        std::cell::RefCell::new(Scratch::new())
     };
 }
 
@@ -289,14 +269,54 @@ struct Scratch {
     sorted: Vec<Candidate>,
     /// Every ray's direction in the world this step, mount after mount.
     ray_dirs: Vec<DVec2>,
+    mounts: MountScratch,
+    /// The box bodies among the candidates.
+    boxes: Vec<PlacedBody>,
+}
+
+impl Scratch {
+    const fn new() -> Self {
+        Self {
+            cands: Vec::new(),
+            sorted: Vec::new(),
+            ray_dirs: Vec::new(),
+            boxes: Vec::new(),
+            mounts: MountScratch {
+                origins: Vec::new(),
+                words: Vec::new(),
+            },
+        }
+    }
+}
+
+/// The ring's mounts in the world this step, eight to a word, one column per
+/// quantity, so a candidate is culled against eight mounts in a few packed compares.
+struct MountScratch {
+    origins: Vec<DVec2>,
+    words: Vec<MountWord>,
+}
+
+const LANES: usize = 8;
+
+struct MountWord {
+    /// Each mount's centre direction.
+    centre_x: [f64; LANES],
+    centre_y: [f64; LANES],
+    /// Each mount's nearest echo so far (unclamped).
+    best: [f64; LANES],
+}
+
+impl MountScratch {
+    /// Each mount's nearest echo, in ring order (unclamped).
+    fn best(&self) -> impl Iterator<Item = f64> + '_ {
+        self.words.iter().flat_map(|w| w.best).take(self.origins.len())
+    }
 }
 
 /// Everything within reach of the ring (obstacles with their bounding
 /// circles, and other robots), nearest band first, into `sorted`.
-#[allow(clippy::too_many_arguments)]
 fn gather(
-    cands: &mut Vec<Candidate>,
-    sorted: &mut Vec<Candidate>,
+    scratch: &mut Scratch,
     me: RobotId,
     pose: &Pose,
     model: &SonarModel,
@@ -304,8 +324,12 @@ fn gather(
     circles: &ObstacleCircles,
     index: &RobotIndex,
 ) {
+    let Scratch {
+        cands, sorted, boxes, ..
+    } = scratch;
     cands.clear();
     sorted.clear();
+    boxes.clear();
     let p = pose.position;
     let reach = model.max_range + ring.reach;
     let half_cone = (model.cone / 2.0).max(0.0);
@@ -330,6 +354,7 @@ fn gather(
             dir: if d > 0.0 { to / d } else { DVec2::X },
             cull_cos,
             lower,
+            band: band(lower) as u32,
             centre,
             radius,
             target,
@@ -341,11 +366,11 @@ fn gather(
     index.for_each_within(p, reach + index.max_radius(), |other, _| {
         if other.id != me {
             let target = match other.body {
-                Footprint::Disc { radius } => Target::Disc(other.pose.position, radius),
-                _ => match other.placed().corners() {
-                    Some(corners) => Target::Box(corners),
-                    None => Target::Disc(other.pose.position, other.radius),
-                },
+                Footprint::Disc { .. } => Target::Disc,
+                Footprint::Rect { .. } => {
+                    boxes.push(other.placed());
+                    Target::Box(boxes.len() as u32 - 1)
+                }
             };
             push(other.pose.position, other.radius, target);
         }
@@ -356,79 +381,131 @@ fn gather(
     let Some(&filler) = cands.first() else { return };
     let mut counts = [0usize; BANDS + 1];
     for c in cands.iter() {
-        counts[band(c.lower) + 1] += 1;
+        counts[c.band as usize + 1] += 1;
     }
     for b in 1..=BANDS {
         counts[b] += counts[b - 1];
     }
     sorted.resize(cands.len(), filler);
     for c in cands.iter() {
-        let slot = &mut counts[band(c.lower)];
+        let slot = &mut counts[c.band as usize];
         sorted[*slot] = *c;
         *slot += 1;
     }
 }
 
-/// The nearest echo over mount `k`'s rays, clamped to the sonar's range.
-#[allow(clippy::too_many_arguments)]
-fn cast_cone(
-    cands: &[Candidate],
-    world_dirs: &[DVec2],
+/// Every mount's nearest echo over its rays, unclamped, into `scratch.mounts`.
+///
+/// Candidates run outside and mounts inside: each candidate is culled against
+/// every mount in one branch-free pass, where a loop per mount re-read every
+/// candidate and branched on each. Each mount still meets the candidates in
+/// the same order (nearest band first) with the same pruning, so its reading
+/// is the one a loop per mount gives.
+fn cast_ring(
+    scratch: &mut Scratch,
     shapes: &[ObstacleShape],
     pose: &Pose,
-    (sin, cos): (f64, f64),
+    turn: (f64, f64),
     ring: &SonarRing,
-    k: usize,
     model: &SonarModel,
     walls: Option<&Aabb>,
-) -> f64 {
-    let turn = |v: DVec2| rotate_by(v, (sin, cos));
-    let origin = pose.position + turn(ring.mounts[k].offset);
-    let dirs = &world_dirs[k * ring.rays..(k + 1) * ring.rays];
-    let mut best = model.max_range;
-    if let Some(bounds) = walls {
-        for dir in dirs {
-            best = best.min(ray_box_exit(origin, *dir, bounds));
-        }
-    }
-    let centre = turn(ring.mount_dirs[k]);
-    for c in cands {
-        if band_floor(c.lower) >= best {
-            break; // nearest band first: nothing further can be nearer
-        }
-        if c.lower >= best {
-            continue;
-        }
-        if c.dir.dot(centre) < c.cull_cos {
-            continue;
-        }
-        let to = c.centre - origin;
-        // |to| - radius >= best, without the square root.
-        let beyond = best + c.radius;
-        if to.length_squared() >= beyond * beyond {
-            continue;
-        }
-        for dir in dirs {
-            // Cheap reject: the ray passes the bounding circle by, or it lies behind.
-            if (dir.x * to.y - dir.y * to.x).abs() > c.radius || dir.dot(to) < -c.radius {
-                continue;
-            }
-            let hit = match c.target {
-                Target::Obstacle(id) => ray_obstacle(origin, *dir, &shapes[id as usize]),
-                Target::Disc(centre, radius) => ray_disc(origin, *dir, centre, radius),
-                Target::Box(corners) => ray_edges(origin, *dir, &corners),
-            };
-            if let Some(t) = hit {
-                best = best.min(t);
+) {
+    let Scratch {
+        sorted: cands,
+        ray_dirs: world_dirs,
+        mounts,
+        boxes,
+        ..
+    } = scratch;
+    let rays_of = |k: usize| &world_dirs[k * ring.rays..(k + 1) * ring.rays];
+    mounts.origins.clear();
+    mounts.words.clear();
+    for (k, mount) in ring.mounts.iter().enumerate() {
+        let origin = pose.position + rotate_by(mount.offset, turn);
+        let centre = rotate_by(ring.mount_dirs[k], turn);
+        let mut best = model.max_range;
+        if let Some(bounds) = walls {
+            for dir in rays_of(k) {
+                best = best.min(ray_box_exit(origin, *dir, bounds));
             }
         }
+        if k % LANES == 0 {
+            // Padding lanes see nothing: no echo is nearer than -inf.
+            mounts.words.push(MountWord {
+                centre_x: [0.0; LANES],
+                centre_y: [0.0; LANES],
+                best: [f64::NEG_INFINITY; LANES],
+            });
+        }
+        let word = mounts.words.last_mut().expect("pushed above");
+        (word.centre_x[k % LANES], word.centre_y[k % LANES]) = (centre.x, centre.y);
+        word.best[k % LANES] = best;
+        mounts.origins.push(origin);
     }
-    best.clamp(model.min_range, model.max_range)
+    let farthest = |words: &[MountWord]| words.iter().flat_map(|w| w.best).fold(f64::NEG_INFINITY, f64::max);
+    let mut worst = farthest(&mounts.words);
+    for c in cands.iter() {
+        if band_floor(c.band) >= worst {
+            break; // nearest band first: nothing further can be nearer for any mount
+        }
+        let mut changed = false;
+        for (w, word) in mounts.words.iter_mut().enumerate() {
+            // One byte per lane, 1 where the cone may see the candidate: a
+            // fixed-length loop the compiler unrolls into packed compares.
+            let seen: [u8; LANES] = std::array::from_fn(|j| {
+                u8::from(c.lower < word.best[j])
+                    & u8::from(c.dir.x * word.centre_x[j] + c.dir.y * word.centre_y[j] >= c.cull_cos)
+            });
+            let mut bits = u64::from_le_bytes(seen);
+            changed |= bits != 0;
+            while bits != 0 {
+                let j = bits.trailing_zeros() as usize / 8;
+                bits &= bits - 1;
+                let k = w * LANES + j;
+                word.best[j] = nearest_echo(c, mounts.origins[k], rays_of(k), shapes, boxes, word.best[j]);
+            }
+        }
+        if changed {
+            worst = farthest(&mounts.words);
+        }
+    }
 }
 
-/// The nearest distance any candidate in `lower`'s band can have.
-fn band_floor(lower: f64) -> f64 {
-    band(lower) as f64 * BAND
+/// The nearer of `best` and the candidate's echo along any of `rays` from `origin`.
+fn nearest_echo(
+    c: &Candidate,
+    origin: DVec2,
+    rays: &[DVec2],
+    shapes: &[ObstacleShape],
+    boxes: &[PlacedBody],
+    mut best: f64,
+) -> f64 {
+    let to = c.centre - origin;
+    // |to| - radius >= best, without the square root.
+    let beyond = best + c.radius;
+    if to.length_squared() >= beyond * beyond {
+        return best;
+    }
+    for dir in rays {
+        // Cheap reject: the ray passes the bounding circle by, or it lies behind.
+        if (dir.x * to.y - dir.y * to.x).abs() > c.radius || dir.dot(to) < -c.radius {
+            continue;
+        }
+        let hit = match c.target {
+            Target::Obstacle(id) => ray_obstacle(origin, *dir, &shapes[id as usize]),
+            Target::Disc => ray_disc(origin, *dir, c.centre, c.radius),
+            Target::Box(k) => ray_body(origin, *dir, &boxes[k as usize]),
+        };
+        if let Some(t) = hit {
+            best = best.min(t);
+        }
+    }
+    best
+}
+
+/// The nearest distance any candidate in the band can have.
+fn band_floor(band: u32) -> f64 {
+    f64::from(band) * BAND
 }
 
 /// Dropout and Gaussian noise (Box-Muller), drawn from the robot's stream.
@@ -502,11 +579,7 @@ mod tests {
                         best = best.min(ray_obstacle(origin, dir, shape).unwrap_or(f64::INFINITY));
                     }
                     for other in robots.iter().filter(|o| o.id != me.id) {
-                        let hit = match other.body.corners(other.pose.position, other.pose.heading) {
-                            Some(corners) => ray_edges(origin, dir, &corners),
-                            None => ray_disc(origin, dir, other.pose.position, other.radius),
-                        };
-                        best = best.min(hit.unwrap_or(f64::INFINITY));
+                        best = best.min(ray_body(origin, dir, &other.placed()).unwrap_or(f64::INFINITY));
                     }
                 }
                 best.clamp(model.min_range, model.max_range)
@@ -587,35 +660,17 @@ mod tests {
             })
             .collect();
         let ring = SonarRing::new(mounts, &model);
-        let (mut cands, mut sorted) = (Vec::new(), Vec::new());
+        let mut scratch = Scratch::new();
         let mut compared = 0;
         for me in &robots {
-            gather(
-                &mut cands,
-                &mut sorted,
-                me.id,
-                &me.pose,
-                &model,
-                &ring,
-                &circles,
-                &index,
-            );
+            gather(&mut scratch, me.id, &me.pose, &model, &ring, &circles, &index);
             let heading = math::sin_cos(me.pose.heading);
-            let dirs: Vec<DVec2> = ring.ray_dirs.iter().map(|v| rotate_by(*v, heading)).collect();
-            let got: Vec<f64> = (0..ring.mounts.len())
-                .map(|k| {
-                    cast_cone(
-                        &sorted,
-                        &dirs,
-                        &shapes,
-                        &me.pose,
-                        heading,
-                        &ring,
-                        k,
-                        &model,
-                        Some(&arena),
-                    )
-                })
+            scratch.ray_dirs = ring.ray_dirs.iter().map(|v| rotate_by(*v, heading)).collect();
+            cast_ring(&mut scratch, &shapes, &me.pose, heading, &ring, &model, Some(&arena));
+            let got: Vec<f64> = scratch
+                .mounts
+                .best()
+                .map(|b| b.clamp(model.min_range, model.max_range))
                 .collect();
             let want = brute_force(me, &robots, &shapes, &ring, &model, &arena);
             assert_eq!(got, want, "robot {}", me.id.0);
