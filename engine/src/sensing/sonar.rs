@@ -304,6 +304,8 @@ struct MountWord {
     centre_y: [f64; LANES],
     /// Each mount's nearest echo so far (unclamped).
     best: [f64; LANES],
+    /// The farthest of `best`: a candidate in a band beyond it is nothing to this word.
+    worst: f64,
 }
 
 impl MountScratch {
@@ -435,6 +437,7 @@ fn cast_ring(
                 centre_x: [0.0; LANES],
                 centre_y: [0.0; LANES],
                 best: [f64::NEG_INFINITY; LANES],
+                worst: f64::NEG_INFINITY,
             });
         }
         let word = mounts.words.last_mut().expect("pushed above");
@@ -442,14 +445,21 @@ fn cast_ring(
         word.best[k % LANES] = best;
         mounts.origins.push(origin);
     }
-    let farthest = |words: &[MountWord]| words.iter().flat_map(|w| w.best).fold(f64::NEG_INFINITY, f64::max);
-    let mut worst = farthest(&mounts.words);
+    let farthest = |best: &[f64]| best.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    for word in &mut mounts.words {
+        word.worst = farthest(&word.best);
+    }
+    let mut worst = mounts.words.iter().map(|w| w.worst).fold(f64::NEG_INFINITY, f64::max);
     for c in cands.iter() {
         if band_floor(c.band) >= worst {
             break; // nearest band first: nothing further can be nearer for any mount
         }
+        let floor = band_floor(c.band);
         let mut changed = false;
         for (w, word) in mounts.words.iter_mut().enumerate() {
+            if floor >= word.worst {
+                continue; // every mount of the word has an echo nearer than this band
+            }
             // One byte per lane, 1 where the cone may see the candidate: a
             // fixed-length loop the compiler unrolls into packed compares.
             let seen: [u8; LANES] = std::array::from_fn(|j| {
@@ -457,16 +467,20 @@ fn cast_ring(
                     & u8::from(c.dir.x * word.centre_x[j] + c.dir.y * word.centre_y[j] >= c.cull_cos)
             });
             let mut bits = u64::from_le_bytes(seen);
-            changed |= bits != 0;
+            if bits == 0 {
+                continue;
+            }
             while bits != 0 {
                 let j = bits.trailing_zeros() as usize / 8;
                 bits &= bits - 1;
                 let k = w * LANES + j;
                 word.best[j] = nearest_echo(c, mounts.origins[k], rays_of(k), shapes, boxes, word.best[j]);
             }
+            word.worst = farthest(&word.best);
+            changed = true;
         }
         if changed {
-            worst = farthest(&mounts.words);
+            worst = mounts.words.iter().map(|w| w.worst).fold(f64::NEG_INFINITY, f64::max);
         }
     }
 }
