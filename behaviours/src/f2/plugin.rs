@@ -36,7 +36,7 @@ pub fn shape_f2_fields(
         }
         let field = Field {
             position: pose.position,
-            direction: DVec2::from_angle(pose.heading),
+            direction: unit(pose.heading),
             scale: f2.k * priority.0 * body.0.circumradius(),
             priority: priority.0,
             er: (twist.v.abs() / (f2.c * limits.v_max)).min(0.95),
@@ -198,7 +198,7 @@ pub fn draw_f2_layers(
             let outline: Vec<DVec2> = (0..36)
                 .map(|k| {
                     let bearing = std::f64::consts::TAU * k as f64 / 36.0;
-                    p + DVec2::from_angle(pose.heading + bearing) * (r + field.dmax(bearing))
+                    p + unit(pose.heading + bearing) * (r + field.dmax(bearing))
                 })
                 .collect();
             layers.strip("f2/field", outline, true, [250, 190, 40, 160]);

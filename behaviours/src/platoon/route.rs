@@ -56,7 +56,7 @@ pub fn figure_eight(centre: DVec2, a: f64, r: f64, per_arc: usize) -> Vec<DVec2>
     let first = std::f64::consts::FRAC_PI_2 + phi;
     let sweep = std::f64::consts::PI + 2.0 * phi;
     let right: Vec<DVec2> = (0..=per_arc)
-        .map(|i| centre + DVec2::new(a, 0.0) + DVec2::from_angle(first - sweep * i as f64 / per_arc as f64) * r)
+        .map(|i| centre + DVec2::new(a, 0.0) + unit(first - sweep * i as f64 / per_arc as f64) * r)
         .collect();
     // The left loop is its mirror image, run anticlockwise; the straights join them.
     let left = right.iter().map(|p| DVec2::new(2.0 * centre.x - p.x, p.y));

@@ -125,7 +125,7 @@ pub fn steer_by_potential_field(
                 Mode::Descend => (force, (distance / params.slow_radius).min(1.0)),
                 // Escape: the random heading, still pushed off obstacles.
                 Mode::Escape => (
-                    DVec2::from_angle(state.escape_heading) * params.k_a
+                    unit(state.escape_heading) * params.k_a
                         + (force - (goal.position - pose.position).normalize_or_zero() * params.k_a),
                     0.6,
                 ),

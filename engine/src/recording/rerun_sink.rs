@@ -518,7 +518,7 @@ impl Logger {
         );
         b.heading_origins.push_row(origins.iter().copied());
         b.heading_vectors
-            .push_row((0..n).map(|k| v2(DVec2::from_angle(r.heading[k]) * footprint(k).circumradius() * 1.3)));
+            .push_row((0..n).map(|k| v2(crate::geometry::unit(r.heading[k]) * footprint(k).circumradius() * 1.3)));
         let colours: Vec<[u8; 4]> = (0..n).map(|k| SceneInfo::robot_color(frame, k)).collect();
         if self.colours_sent.as_ref() != Some(&colours) {
             b.colour_steps.push(frame);

@@ -193,7 +193,7 @@ impl SceneInfo {
                 }
             };
             // Headings as one line list for the whole swarm: a tick from the centre forwards.
-            let tip = DVec2::new(x, y) + DVec2::from_angle(h) * (1.3 * reach);
+            let tip = DVec2::new(x, y) + crate::geometry::unit(h) * (1.3 * reach);
             headings.points.push(fg::Vector3::planar(x, y, 0.22));
             headings.points.push(fg::Vector3::planar(tip.x, tip.y, 0.22));
         }
@@ -264,7 +264,7 @@ pub fn outline(footprint: &Footprint, position: DVec2, heading: f64) -> Vec<DVec
         None => {
             let r = footprint.circumradius();
             (0..16)
-                .map(|i| position + r * DVec2::from_angle(std::f64::consts::TAU * i as f64 / 16.0))
+                .map(|i| position + r * crate::geometry::unit(std::f64::consts::TAU * i as f64 / 16.0))
                 .collect()
         }
     }

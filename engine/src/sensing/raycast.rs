@@ -167,7 +167,7 @@ mod tests {
         for _ in 0..20_000 {
             let body = PlacedBody::new(rect, DVec2::new(1.0, -0.5), rng.random_range(-3.2..3.2));
             let origin = DVec2::new(rng.random_range(-1.0..3.0), rng.random_range(-2.5..1.5));
-            let dir = DVec2::from_angle(rng.random_range(-3.2..3.2));
+            let dir = crate::geometry::unit(rng.random_range(-3.2..3.2));
             let want = if body.distance_to_point(origin) <= 0.0 {
                 Some(0.0)
             } else {

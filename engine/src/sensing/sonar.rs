@@ -618,7 +618,7 @@ mod tests {
                     centre: c,
                     radius: rng.random_range(0.05..0.8),
                 },
-                2 => ObstacleShape::Segment(c, c + DVec2::from_angle(rng.random_range(-3.0..3.0)) * 1.5),
+                2 => ObstacleShape::Segment(c, c + unit(rng.random_range(-3.0..3.0)) * 1.5),
                 _ => ObstacleShape::Polygon(vec![c, c + DVec2::new(0.6, 0.1), c + DVec2::new(0.2, 0.7)]),
             });
         }
@@ -668,7 +668,7 @@ mod tests {
             .map(|k| {
                 let a = std::f64::consts::TAU * f64::from(k) / 12.0;
                 SonarPose {
-                    offset: DVec2::from_angle(a) * 0.18,
+                    offset: unit(a) * 0.18,
                     heading: a,
                 }
             })
