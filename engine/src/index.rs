@@ -125,18 +125,19 @@ impl RobotEntry {
 /// All robots, by id, with a grid over their positions.
 #[derive(Resource, Debug, Default)]
 pub struct RobotIndex {
-    /// `slots[id]` is the robot's place in `dense` (`NO_ROBOT` for ids not, or no longer, in the world).
+    /// `slots[id]` is the robot's rank, its place in ascending id order
+    /// (`NO_ROBOT` for ids not, or no longer, in the world).
     slots: Vec<u32>,
-    /// Every robot's entry, ascending by id; grid item `k` is `dense[k]`.
-    dense: Vec<RobotEntry>,
+    /// Every robot's entry, in the order the rebuild received them.
+    stored: Vec<RobotEntry>,
+    /// `by_rank[r]` is the robot of rank `r`'s place in `stored`; grid item `r` is that robot.
+    by_rank: Vec<u32>,
     /// The entries again in the grid's slot order (cell by cell), so a
     /// neighbour query reads the robots it finds from a few contiguous runs.
     by_slot: Vec<RobotEntry>,
-    /// `slot_of_dense[k]` is `dense[k]`'s place in `by_slot`.
-    slot_of_dense: Vec<u32>,
-    /// Scratch: the entries in the order the rebuild received them.
-    arrived: Vec<RobotEntry>,
-    /// Scratch: `dense[k]`'s position, for the grid rebuild.
+    /// `slot_of_rank[r]` is the robot of rank `r`'s place in `by_slot`.
+    slot_of_rank: Vec<u32>,
+    /// Scratch: positions by rank, for the grid rebuild.
     positions: Vec<DVec2>,
     grid: UniformGrid,
     max_radius: f64,
@@ -156,16 +157,20 @@ impl RobotIndex {
 
     pub fn get(&self, id: RobotId) -> Option<&RobotEntry> {
         match self.slots.get(id.0 as usize) {
-            Some(&k) if k != NO_ROBOT => Some(&self.dense[k as usize]),
+            Some(&r) if r != NO_ROBOT => Some(self.ranked(r)),
             _ => None,
         }
+    }
+
+    fn ranked(&self, rank: u32) -> &RobotEntry {
+        &self.stored[self.by_rank[rank as usize] as usize]
     }
 
     /// `rows` (at most one per robot, in any order) in ascending robot id,
     /// in O(robots) rather than a sort: the index knows every robot's rank.
     /// Rows the index cannot place (a robot it has not seen, or twice) fall back to a sort.
     pub fn order_by_id<T>(&self, mut rows: Vec<(RobotId, T)>) -> Vec<T> {
-        let mut placed: Vec<Option<T>> = std::iter::repeat_with(|| None).take(self.dense.len()).collect();
+        let mut placed: Vec<Option<T>> = std::iter::repeat_with(|| None).take(self.len()).collect();
         let mut rest = Vec::new();
         for (id, value) in rows.drain(..) {
             match self.slots.get(id.0 as usize) {
@@ -176,7 +181,7 @@ impl RobotIndex {
         if rest.is_empty() {
             return placed.into_iter().flatten().collect();
         }
-        rows.extend(self.dense.iter().zip(placed).filter_map(|(e, v)| v.map(|v| (e.id, v))));
+        rows.extend(self.iter().zip(placed).filter_map(|(e, v)| v.map(|v| (e.id, v))));
         rows.extend(rest);
         rows.sort_by_key(|r| r.0);
         rows.into_iter().map(|r| r.1).collect()
@@ -184,15 +189,15 @@ impl RobotIndex {
 
     /// Robots in ascending id order.
     pub fn iter(&self) -> impl Iterator<Item = &RobotEntry> + '_ {
-        self.dense.iter()
+        self.by_rank.iter().map(|&k| &self.stored[k as usize])
     }
 
     pub fn len(&self) -> usize {
-        self.dense.len()
+        self.by_rank.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.dense.is_empty()
+        self.by_rank.is_empty()
     }
 
     /// The largest body circumradius among the robots.
@@ -203,8 +208,7 @@ impl RobotIndex {
     /// Calls `f` for each robot whose centre lies within `reach` of `p` in
     /// both axes, or a little further (a box query; callers check their own distance).
     pub fn for_each_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry)) {
-        self.grid
-            .for_each_in(Aabb::around(p, reach), |k| f(&self.dense[k as usize]));
+        self.grid.for_each_in(Aabb::around(p, reach), |r| f(self.ranked(r)));
     }
 
     /// Calls `f(robot, squared centre distance)` for each robot whose centre
@@ -217,39 +221,45 @@ impl RobotIndex {
 
     pub(crate) fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
         // Queries come in storage order, which need not be id order (robots
-        // are spawned in spatial order). Ids are unique and dense, so the
-        // entries are put in id order by one pass over the ids, not a sort.
-        self.arrived.clear();
-        self.arrived.extend(robots);
+        // are spawned in spatial order). Ids are unique and dense, so robots
+        // are ranked in id order by one pass over the ids, not a sort, and
+        // the entries stay where they arrived.
+        self.stored.clear();
+        self.stored.extend(robots);
         self.slots.iter_mut().for_each(|s| *s = NO_ROBOT);
-        for (k, entry) in self.arrived.iter().enumerate() {
+        self.max_radius = 0.0;
+        for (k, entry) in self.stored.iter().enumerate() {
             let i = entry.id.0 as usize;
             if i >= self.slots.len() {
                 self.slots.resize(i + 1, NO_ROBOT);
             }
             self.slots[i] = k as u32;
-        }
-        self.dense.clear();
-        self.max_radius = 0.0;
-        for slot in self.slots.iter_mut().filter(|s| **s != NO_ROBOT) {
-            let entry = self.arrived[*slot as usize];
             self.max_radius = self.max_radius.max(entry.radius);
-            *slot = self.dense.len() as u32;
-            self.dense.push(entry);
+        }
+        self.by_rank.clear();
+        for slot in self.slots.iter_mut().filter(|s| **s != NO_ROBOT) {
+            self.by_rank.push(*slot);
+            *slot = self.by_rank.len() as u32 - 1;
         }
         self.regrid();
     }
 
     fn regrid(&mut self) {
         self.positions.clear();
-        self.positions.extend(self.dense.iter().map(|e| e.pose.position));
+        self.positions
+            .extend(self.by_rank.iter().map(|&k| self.stored[k as usize].pose.position));
         self.grid.rebuild_points(&self.positions);
         self.by_slot.clear();
-        self.by_slot
-            .extend(self.grid.entries().iter().map(|&k| self.dense[k as usize]));
-        self.slot_of_dense.resize(self.dense.len(), 0);
-        for (slot, &k) in self.grid.entries().iter().enumerate() {
-            self.slot_of_dense[k as usize] = slot as u32;
+        let (stored, by_rank) = (&self.stored, &self.by_rank);
+        self.by_slot.extend(
+            self.grid
+                .entries()
+                .iter()
+                .map(|&r| stored[by_rank[r as usize] as usize]),
+        );
+        self.slot_of_rank.resize(self.by_rank.len(), 0);
+        for (slot, &r) in self.grid.entries().iter().enumerate() {
+            self.slot_of_rank[r as usize] = slot as u32;
         }
     }
 
@@ -261,7 +271,7 @@ impl RobotIndex {
     /// A robot's place in [`Self::by_slot`].
     pub fn slot_of(&self, id: RobotId) -> Option<usize> {
         match self.slots.get(id.0 as usize) {
-            Some(&k) if k != NO_ROBOT => Some(self.slot_of_dense[k as usize] as usize),
+            Some(&r) if r != NO_ROBOT => Some(self.slot_of_rank[r as usize] as usize),
             _ => None,
         }
     }
@@ -278,7 +288,7 @@ impl RobotIndex {
             if let Some(&k) = self.slots.get(m.id.0 as usize)
                 && k != NO_ROBOT
             {
-                let entry = &mut self.dense[k as usize];
+                let entry = &mut self.stored[self.by_rank[k as usize] as usize];
                 entry.set_pose(m.pose);
                 entry.halted |= m.halted;
             }
