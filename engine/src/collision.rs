@@ -3,7 +3,7 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::components::{Body, Halted, Pose, PreviousPose, RobotId, Twist};
+use crate::components::{Body, Footprint, Halted, Pose, PreviousPose, RobotId, Twist};
 use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
 use crate::geometry::{Aabb, PlacedBody};
 use crate::index::{Arena, ObstacleIndex, RobotIndex};
@@ -103,7 +103,11 @@ impl PairScratch {
             if bound > horizon || (bound > 0.0 && bound >= self.separation[a] && bound >= self.separation[b]) {
                 return;
             }
-            let d = rb.distance_to(&ra.placed());
+            // Between two discs the bound is the distance.
+            let d = match (ra.body, rb.body) {
+                (Footprint::Disc { .. }, Footprint::Disc { .. }) => bound.max(0.0),
+                _ => rb.distance_to(&ra.placed()),
+            };
             self.separation[a] = self.separation[a].min(d);
             self.separation[b] = self.separation[b].min(d);
             if d <= 0.0 {

@@ -154,7 +154,10 @@ pub fn steer_by_f2(
                 *command = VelocityCommand::default();
                 return;
             }
-            let mut error = wrap_angle(math::atan2(resultant.y, resultant.x) - pose.heading);
+            // The resultant's bearing from the heading, from its coordinates in
+            // the robot's frame: no wrapping, and mostly small (cheap for atan2).
+            let (along, across) = (own.direction.dot(resultant), own.direction.perp_dot(resultant));
+            let mut error = math::atan2(across, along);
             // With the target almost dead behind, keep turning the way the robot
             // already turns: otherwise the error flips sign at +-pi every step and
             // the robot spins in place.

@@ -17,9 +17,14 @@ pub fn command_towards(params: &GoToGoal, limits: &KinematicLimits, pose: &Pose,
     if distance <= goal.tolerance {
         return VelocityCommand::default();
     }
-    let error = wrap_angle(math::atan2(to_goal.y, to_goal.x) - pose.heading);
+    // The goal's bearing from the heading, from the goal's coordinates in the
+    // robot's frame: no wrapping, and the cosine is the along-track share.
+    // (Small bearings are the common case, which libm's atan2 branches on well.)
+    let facing = unit(pose.heading);
+    let (along, across) = (facing.dot(to_goal), facing.perp_dot(to_goal));
+    let error = math::atan2(across, along);
     VelocityCommand {
-        v: (params.k_v * distance).min(limits.v_max) * math::cos(error).max(0.0),
+        v: (params.k_v * distance).min(limits.v_max) * (along / distance).max(0.0),
         omega: params.k_omega * error,
     }
 }
