@@ -3,8 +3,8 @@
 //! Robots move every step, so their index is rebuilt every step; a counting
 //! sort into flat arrays does that in two linear passes with no allocation
 //! after the first step, which is why this is hand-written rather than an
-//! R-tree (rstar's bulk load sorts, and its queries chase pointers; see the
-//! README's note on the benchmark). Items are reported in ascending item order
+//! R-tree: on the robot index's job rstar is 10-18x slower, mostly its bulk
+//! load's sort (README, "Benchmarks"; `engine/benches/alternatives`). Items are reported in ascending item order
 //! within a cell, so a query's visiting order depends only on the inputs.
 
 use glam::DVec2;
