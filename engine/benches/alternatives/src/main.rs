@@ -20,7 +20,9 @@ use parry2d_f64::query::{Ray, RayCast};
 use parry2d_f64::shape::{Ball, Cuboid};
 use rand::{Rng, SeedableRng};
 use rstar::{RTree, primitives::GeomWithData};
-use swarmsim_engine::geometry::Aabb;
+use swarmsim_engine::components::RobotModel;
+use swarmsim_engine::geometry::{Aabb, Footprint};
+use swarmsim_engine::scenario::preset;
 use swarmsim_engine::spatial::UniformGrid;
 
 fn main() {
@@ -84,26 +86,6 @@ fn grid_against_rstar() {
     }
 }
 
-/// The P3-DX ring (x mm, y mm, heading deg), as in the engine's presets.
-const P3DX_SONAR: [(f64, f64, f64); 16] = [
-    (69.0, 136.0, 90.0),
-    (114.0, 119.0, 50.0),
-    (148.0, 78.0, 30.0),
-    (166.0, 27.0, 10.0),
-    (166.0, -27.0, -10.0),
-    (148.0, -78.0, -30.0),
-    (114.0, -119.0, -50.0),
-    (69.0, -136.0, -90.0),
-    (-157.0, -136.0, -90.0),
-    (-203.0, -119.0, -130.0),
-    (-237.0, -78.0, -150.0),
-    (-255.0, -27.0, -170.0),
-    (-255.0, 27.0, 170.0),
-    (-237.0, 78.0, 150.0),
-    (-203.0, 119.0, 130.0),
-    (-157.0, 136.0, 90.0),
-];
-
 /// The sonar stress scene's density (`swarmsim bench --preset p3dx`): 1,000
 /// discs of radius 0.2-0.5 m and 1,000 P3-DX boxes in a 64 m square, every
 /// robot's 16 sonars casting 5 rays over a 15 degree cone to 5 m, each ray the
@@ -111,7 +93,16 @@ const P3DX_SONAR: [(f64, f64, f64); 16] = [
 fn sonar_rays_with_parry() {
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
     let (side, n_obs, n_rob) = (64.0, 1000, 1000);
-    let (front, back, half_width) = (0.210, 0.301, 0.2125);
+    // The engine's own P3-DX: body and sonar ring.
+    let p3dx = preset(RobotModel::P3dx);
+    let Footprint::Rect {
+        front,
+        back,
+        half_width,
+    } = p3dx.footprint
+    else {
+        unreachable!("the P3-DX is a box")
+    };
     let balls: Vec<(Vector, f64)> = (0..n_obs)
         .map(|_| {
             let c = Vector::new(rng.random_range(0.0..side), rng.random_range(0.0..side));
@@ -154,12 +145,12 @@ fn sonar_rays_with_parry() {
         for (k, r) in robots.iter().enumerate() {
             let turn = Rot2::from_angle(r.1);
             let own = (n_obs + k) as u32;
-            for (x, y, deg) in P3DX_SONAR {
-                let origin = r.0 + turn * Vector::new(x / 1000.0, y / 1000.0);
+            for mount in &p3dx.sonar {
+                let origin = r.0 + turn * Vector::new(mount.offset.x, mount.offset.y);
                 let mut best = max_range;
                 for j in 0..rays {
                     let share = j as f64 / (rays - 1) as f64 - 0.5;
-                    let dir = Rot2::from_angle(r.1 + deg.to_radians() + cone * share) * Vector::new(1.0, 0.0);
+                    let dir = Rot2::from_angle(r.1 + mount.heading + cone * share) * Vector::new(1.0, 0.0);
                     let ray = Ray::new(origin, dir);
                     let hit = bvh.cast_ray(&ray, best, |leaf, so_far| {
                         let l = leaf as usize;
