@@ -19,9 +19,20 @@ pub struct Field {
     pub rest_field: f64,
     pub p: f64,
     pub fmax: f64,
+    /// The largest Dmax (straight ahead), worked out once by [`Self::shaped`]:
+    /// every neighbour's push asks for it, and it costs a division.
+    pub reach: f64,
 }
 
 impl Field {
+    /// The field with its reach worked out; build every field through this.
+    pub fn shaped(self) -> Self {
+        Self {
+            reach: self.dmax_cos(1.0),
+            ..self
+        }
+    }
+
     /// Dmax for a point at `bearing` radians from the direction of motion.
     pub fn dmax(&self, bearing: f64) -> f64 {
         self.dmax_cos(math::cos(bearing))
@@ -34,7 +45,7 @@ impl Field {
 
     /// The largest Dmax in any direction (straight ahead).
     pub fn reach(&self) -> f64 {
-        self.dmax_cos(1.0)
+        self.reach
     }
 
     /// Cosine of the bearing of a world point from the robot's heading.

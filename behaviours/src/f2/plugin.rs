@@ -44,7 +44,9 @@ pub fn shape_f2_fields(
             rest_field: f2.rest_field,
             p: f2.p,
             fmax: f2.fmax,
-        };
+            reach: 0.0,
+        }
+        .shaped();
         fields.max_reach = fields.max_reach.max(field.reach());
         fields.by_id[i] = Some(field);
     }

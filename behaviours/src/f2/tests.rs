@@ -12,7 +12,9 @@ fn field(er: f64, scale: f64) -> Field {
         rest_field: 0.05,
         p: 5.0,
         fmax: 100.0,
+        reach: 0.0,
     }
+    .shaped()
 }
 
 #[test]
