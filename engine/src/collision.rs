@@ -3,7 +3,7 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::components::{Body, Footprint, Halted, Pose, PreviousPose, RobotId, Twist};
+use crate::components::{Body, Halted, Pose, PreviousPose, RobotId, Twist};
 use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
 use crate::geometry::{Aabb, PlacedBody};
 use crate::index::{Arena, ObstacleIndex, RobotIndex};
@@ -58,11 +58,14 @@ fn outside_arena(arena: &Arena, body: &PlacedBody) -> bool {
     let inner = &arena.bounds;
     match body.corners() {
         Some(corners) => corners.iter().any(|c| !inner.contains(*c)),
-        None => !Aabb {
-            min: inner.min + glam::DVec2::splat(body.body.circumradius()),
-            max: inner.max - glam::DVec2::splat(body.body.circumradius()),
+        None => {
+            let r = glam::DVec2::splat(body.body.circumradius());
+            !Aabb {
+                min: inner.min + r,
+                max: inner.max - r,
+            }
+            .contains(body.position)
         }
-        .contains(body.position),
     }
 }
 
@@ -103,11 +106,7 @@ impl PairScratch {
             if bound > horizon || (bound > 0.0 && bound >= self.separation[a] && bound >= self.separation[b]) {
                 return;
             }
-            // Between two discs the bound is the distance.
-            let d = match (ra.body, rb.body) {
-                (Footprint::Disc { .. }, Footprint::Disc { .. }) => bound.max(0.0),
-                _ => rb.distance_to(&ra.placed()),
-            };
+            let d = rb.distance_within_bound(&ra.placed(), bound);
             self.separation[a] = self.separation[a].min(d);
             self.separation[b] = self.separation[b].min(d);
             if d <= 0.0 {

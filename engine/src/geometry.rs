@@ -192,11 +192,6 @@ impl Footprint {
         PlacedBody::new(*self, position, heading).distance_to_point(p)
     }
 
-    /// Distance from segment `a..b` to the body (0 when they touch or overlap).
-    pub fn distance_to_segment(&self, position: DVec2, heading: f64, a: DVec2, b: DVec2) -> f64 {
-        PlacedBody::new(*self, position, heading).distance_to_segment(a, b)
-    }
-
     /// Distance between two bodies (0 when they touch or overlap).
     pub fn distance_to_body(
         &self,
@@ -235,6 +230,12 @@ impl PlacedBody {
         Self { body, position, turn }
     }
 
+    /// World vector `v` in the body's own frame (x forward, y to the left).
+    pub fn to_body_frame(&self, v: DVec2) -> DVec2 {
+        let (sin, cos) = self.turn;
+        rotate_by(v, (-sin, cos))
+    }
+
     /// Corners in the world, counter-clockwise from front-left; `None` for a disc.
     pub fn corners(&self) -> Option<[DVec2; 4]> {
         match self.body {
@@ -264,8 +265,7 @@ impl PlacedBody {
                 back,
                 half_width,
             } => {
-                let (sin, cos) = self.turn;
-                let local = rotate_by(p - self.position, (-sin, cos));
+                let local = self.to_body_frame(p - self.position);
                 // Box centred at ((front - back) / 2, 0) with half extents.
                 let hx = 0.5 * (front + back);
                 let cx = 0.5 * (front - back);

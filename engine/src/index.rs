@@ -120,6 +120,16 @@ impl RobotEntry {
     pub fn distance_to(&self, other: &PlacedBody) -> f64 {
         self.placed().distance_to_body(other)
     }
+
+    /// [`Self::distance_to`] for a caller that already has `bound`, the
+    /// centre distance less both circumradii: between two discs that bound is
+    /// the distance, and the exact test (a second square root) is skipped.
+    pub fn distance_within_bound(&self, other: &PlacedBody, bound: f64) -> f64 {
+        match (self.body, other.body) {
+            (Footprint::Disc { .. }, Footprint::Disc { .. }) => bound.max(0.0),
+            _ => self.distance_to(other),
+        }
+    }
 }
 
 /// All robots, by id, with a grid over their positions.

@@ -3,9 +3,10 @@
 //! Robots move every step, so their index is rebuilt every step; a counting
 //! sort into flat arrays does that in two linear passes with no allocation
 //! after the first step, which is why this is hand-written rather than an
-//! R-tree: on the robot index's job rstar is 10-18x slower, mostly its bulk
-//! load's sort (README, "Benchmarks"; `engine/benches/alternatives`). Items are reported in ascending item order
-//! within a cell, so a query's visiting order depends only on the inputs.
+//! R-tree: on the robot index's job rstar is 10-22x slower, mostly its bulk
+//! load's sort (README, "Benchmarks"; `engine/benches/alternatives`). Items
+//! are reported in ascending item order within a cell, so a query's visiting
+//! order depends only on the inputs.
 
 use glam::DVec2;
 

@@ -127,11 +127,7 @@ pub fn steer_by_f2(
                     if bound >= reach || centres == 0.0 {
                         return;
                     }
-                    // Between two discs the bound is the distance.
-                    let d = match (body, &other.body) {
-                        (Footprint::Disc { .. }, Footprint::Disc { .. }) => bound.max(0.0),
-                        _ => other.distance_to(&placed),
-                    };
+                    let d = other.distance_within_bound(&placed, bound);
                     // One square root serves both fields' bearings and the push's direction.
                     let away = (pose.position - other.pose.position) / centres;
                     // A robot's own field sees lower-priority robots only in proportion to

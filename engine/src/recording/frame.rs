@@ -123,30 +123,6 @@ mod le {
 }
 
 impl RobotColumns {
-    /// Empty columns with room for `robots` robots and `sonars` readings, so
-    /// filling them never reallocates (a step's frame is rebuilt every step).
-    pub fn with_capacity(robots: usize, sonars: usize) -> Self {
-        Self {
-            id: Vec::with_capacity(robots),
-            x: Vec::with_capacity(robots),
-            y: Vec::with_capacity(robots),
-            heading: Vec::with_capacity(robots),
-            v: Vec::with_capacity(robots),
-            omega: Vec::with_capacity(robots),
-            command_v: Vec::with_capacity(robots),
-            command_omega: Vec::with_capacity(robots),
-            path_length: Vec::with_capacity(robots),
-            distance_to_goal: Vec::with_capacity(robots),
-            clearance: Vec::with_capacity(robots),
-            min_clearance: Vec::with_capacity(robots),
-            collisions: Vec::with_capacity(robots),
-            reached: Vec::with_capacity(robots),
-            halted: Vec::with_capacity(robots),
-            sonar_counts: Vec::with_capacity(robots),
-            sonar_ranges: Vec::with_capacity(sonars),
-        }
-    }
-
     pub fn len(&self) -> usize {
         self.id.len()
     }
@@ -269,8 +245,7 @@ impl FrameCapture {
             .get_resource::<RobotIndex>()
             .unwrap_or(&no_index)
             .order_by_id(rows);
-        let sonars = rows.iter().map(|row| row.7.map_or(0, |s| s.ranges.len())).sum();
-        let mut r = RobotColumns::with_capacity(rows.len(), sonars);
+        let mut r = RobotColumns::default();
         for row in rows {
             let (id, pose, twist, command, m, proximity, halted, sonar) = row;
             r.id.push(id.0);

@@ -3,7 +3,7 @@
 
 use glam::DVec2;
 
-use crate::geometry::{Aabb, Footprint, ObstacleShape, PlacedBody, point_in_polygon, rotate, rotate_by};
+use crate::geometry::{Aabb, Footprint, ObstacleShape, PlacedBody, point_in_polygon, rotate};
 
 /// Point obstacles have no size; sonar sees them as discs of this radius, m.
 pub const POINT_ECHO_RADIUS: f64 = 0.05;
@@ -71,9 +71,7 @@ pub fn ray_body(origin: DVec2, dir: DVec2, body: &PlacedBody) -> Option<f64> {
             half_width,
         } => (front, back, half_width),
     };
-    let (sin, cos) = body.turn;
-    let o = rotate_by(origin - body.position, (-sin, cos));
-    let d = rotate_by(dir, (-sin, cos));
+    let (o, d) = (body.to_body_frame(origin - body.position), body.to_body_frame(dir));
     let (mut near, mut far) = (f64::NEG_INFINITY, f64::INFINITY);
     for (o, d, lo, hi) in [(o.x, d.x, -back, front), (o.y, d.y, -half_width, half_width)] {
         if d == 0.0 {

@@ -234,12 +234,7 @@ pub fn read_sonars(
         readings.step = step;
         SCRATCH.with_borrow_mut(|scratch| {
             gather(scratch, *id, pose, model, ring, circles, &index);
-            let heading = math::sin_cos(pose.heading);
-            scratch.ray_dirs.clear();
-            scratch
-                .ray_dirs
-                .extend(ring.ray_dirs.iter().map(|v| rotate_by(*v, heading)));
-            cast_ring(scratch, &obstacles.shapes, pose, heading, ring, model, walls.as_ref());
+            cast_ring(scratch, &obstacles.shapes, pose, ring, model, walls.as_ref());
             for (reading, best) in readings.ranges.iter_mut().zip(scratch.mounts.best()) {
                 *reading = perturb(best.clamp(model.min_range, model.max_range), model, &mut rng.0);
             }
@@ -407,7 +402,6 @@ fn cast_ring(
     scratch: &mut Scratch,
     shapes: &[ObstacleShape],
     pose: &Pose,
-    turn: (f64, f64),
     ring: &SonarRing,
     model: &SonarModel,
     walls: Option<&Aabb>,
@@ -419,6 +413,9 @@ fn cast_ring(
         boxes,
         ..
     } = scratch;
+    let turn = math::sin_cos(pose.heading);
+    world_dirs.clear();
+    world_dirs.extend(ring.ray_dirs.iter().map(|v| rotate_by(*v, turn)));
     let rays_of = |k: usize| &world_dirs[k * ring.rays..(k + 1) * ring.rays];
     mounts.origins.clear();
     mounts.words.clear();
@@ -451,10 +448,10 @@ fn cast_ring(
     }
     let mut worst = mounts.words.iter().map(|w| w.worst).fold(f64::NEG_INFINITY, f64::max);
     for c in cands.iter() {
-        if band_floor(c.band) >= worst {
+        let floor = band_floor(c.band);
+        if floor >= worst {
             break; // nearest band first: nothing further can be nearer for any mount
         }
-        let floor = band_floor(c.band);
         let mut changed = false;
         for (w, word) in mounts.words.iter_mut().enumerate() {
             if floor >= word.worst {
@@ -678,9 +675,7 @@ mod tests {
         let mut compared = 0;
         for me in &robots {
             gather(&mut scratch, me.id, &me.pose, &model, &ring, &circles, &index);
-            let heading = math::sin_cos(me.pose.heading);
-            scratch.ray_dirs = ring.ray_dirs.iter().map(|v| rotate_by(*v, heading)).collect();
-            cast_ring(&mut scratch, &shapes, &me.pose, heading, &ring, &model, Some(&arena));
+            cast_ring(&mut scratch, &shapes, &me.pose, &ring, &model, Some(&arena));
             let got: Vec<f64> = scratch
                 .mounts
                 .best()
