@@ -229,7 +229,8 @@ impl RobotIndex {
             .for_each_slot_within(p, reach, |slot, d2| f(&self.by_slot[slot], d2));
     }
 
-    pub(crate) fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
+    /// Replaces the contents with `robots` (the engine does this after every move).
+    pub fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
         // Queries come in storage order, which need not be id order (robots
         // are spawned in spatial order). Ids are unique and dense, so robots
         // are ranked in id order by one pass over the ids, not a sort, and

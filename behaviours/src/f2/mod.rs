@@ -10,6 +10,7 @@
 //! sets the heading, and the speed falls with the repulsion and near the goal.
 
 mod field;
+mod neighbours;
 mod plugin;
 #[cfg(test)]
 mod tests;

@@ -1,6 +1,7 @@
 use swarmsim_engine::prelude::*;
 
 use super::field::Field;
+use super::neighbours::NeighbourPushes;
 use super::{F2, F2Forces};
 
 pub struct F2Plugin;
@@ -59,6 +60,7 @@ pub fn steer_by_f2(
     obstacles: Res<ObstacleIndex>,
     others: Res<RobotIndex>,
     layers: Res<LayersWanted>,
+    mut neighbours: Local<NeighbourPushes>,
     goals: Query<&Goal>,
     mut robots: Query<(
         &RobotId,
@@ -73,6 +75,8 @@ pub fn steer_by_f2(
     )>,
 ) {
     let keep_detail = layers.0;
+    neighbours.sweep(&others, &fields, keep_detail);
+    let neighbours = &*neighbours;
     for_each_item(
         robots.iter_mut(),
         |(id, f2, pose, twist, body, limits, goal, mut command, mut forces)| {
@@ -87,18 +91,6 @@ pub fn steer_by_f2(
             let goal = goal.and_then(|g| goals.get(g.0).ok());
             let to_goal = goal.map_or(DVec2::ZERO, |g| g.position - pose.position);
             let mut repulsion = DVec2::ZERO;
-            // `away` is the unit vector from `from` to the robot (zero when they coincide).
-            let mut push = |from: DVec2, away: DVec2, magnitude: f64, swirl: f64, forces: &mut F2Forces| {
-                if magnitude > 0.0 && away != DVec2::ZERO {
-                    // The sideways part turns towards the goal's side of the obstacle.
-                    let side = if away.perp_dot(to_goal) < 0.0 { -1.0 } else { 1.0 };
-                    let force = (away + away.perp() * (side * swirl)) * magnitude;
-                    repulsion += force;
-                    if keep_detail {
-                        forces.repulsions.push((from, force));
-                    }
-                }
-            };
             // Obstacles inside the robot's own field.
             let own_reach = own.reach();
             obstacles.for_each_near(
@@ -106,39 +98,27 @@ pub fn steer_by_f2(
                 |_, shape| {
                     let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
                     let d = placed.distance_to_point(point);
+                    // The unit vector from the obstacle to the robot (zero when they coincide).
                     let away = (pose.position - point).normalize_or_zero();
-                    push(point, away, own.push_on(d, point), f2.swirl, forces);
+                    let magnitude = own.push_on(d, point);
+                    if magnitude > 0.0 && away != DVec2::ZERO {
+                        // The sideways part turns towards the goal's side of the obstacle.
+                        let side = if away.perp_dot(to_goal) < 0.0 { -1.0 } else { 1.0 };
+                        let force = (away + away.perp() * (side * f2.swirl)) * magnitude;
+                        repulsion += force;
+                        if keep_detail {
+                            forces.repulsions.push((point, force));
+                        }
+                    }
                 },
             );
-            // Other robots: the stronger of the robot's own field seeing them and their field pushing it.
-            others.for_each_within(
-                pose.position,
-                radius + others.max_radius() + fields.max_reach,
-                |other, d2| {
-                    if other.id == *id {
-                        return;
-                    }
-                    let their_field = fields.by_id.get(other.id.0 as usize).and_then(Option::as_ref);
-                    let reach = own_reach.max(their_field.map_or(0.0, |f| f.reach()));
-                    // Centre distance less both radii never exceeds the body distance:
-                    // skip robots outside both fields without the exact test.
-                    let centres = d2.sqrt();
-                    let bound = centres - other.radius - radius;
-                    if bound >= reach || centres == 0.0 {
-                        return;
-                    }
-                    let d = other.distance_within_bound(&placed, bound);
-                    // One square root serves both fields' bearings and the push's direction.
-                    let away = (pose.position - other.pose.position) / centres;
-                    // A robot's own field sees lower-priority robots only in proportion to
-                    // their priority, so it keeps its line and they give way.
-                    let their_priority = their_field.map_or(own.priority, |f| f.priority);
-                    let mine = own.push_at(d, -away.dot(own.direction)) * (their_priority / own.priority).min(1.0);
-                    let theirs = their_field.map_or(0.0, |f| f.push_at(d, away.dot(f.direction)));
-                    // Robots move, so they get no swirl: priorities settle who gives way.
-                    push(other.pose.position, away, mine.max(theirs), 0.0, forces);
-                },
-            );
+            // Other robots, from the sweep (the index describes the poses this system sees).
+            if let Some(slot) = others.slot_of(*id) {
+                repulsion += neighbours.total(slot);
+                if keep_detail {
+                    forces.repulsions.extend_from_slice(neighbours.each(slot));
+                }
+            }
             let Some(goal) = goal else {
                 *command = VelocityCommand::default();
                 return;
