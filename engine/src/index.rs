@@ -180,6 +180,10 @@ impl RobotIndex {
     /// in O(robots) rather than a sort: the index knows every robot's rank.
     /// Rows the index cannot place (a robot it has not seen, or twice) fall back to a sort.
     pub fn order_by_id<T>(&self, mut rows: Vec<(RobotId, T)>) -> Vec<T> {
+        // Behaviours that no robot runs still ask every step: no robot-sized scratch for them.
+        if rows.is_empty() {
+            return Vec::new();
+        }
         let mut placed: Vec<Option<T>> = std::iter::repeat_with(|| None).take(self.len()).collect();
         let mut rest = Vec::new();
         for (id, value) in rows.drain(..) {

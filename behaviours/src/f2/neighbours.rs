@@ -29,19 +29,22 @@ pub struct NeighbourPushes {
 impl NeighbourPushes {
     /// Works out every push between robots of `index` whose fields reach each other.
     pub fn sweep(&mut self, index: &RobotIndex, fields: &F2Fields, keep_detail: bool) {
-        let robots = index.by_slot();
         self.fields.clear();
+        self.totals.clear();
+        self.found_slots.clear();
+        self.found.clear();
+        self.starts.clear();
+        self.by_robot.clear();
+        if fields.count == 0 {
+            return;
+        }
+        let robots = index.by_slot();
         self.fields.extend(
             robots
                 .iter()
                 .map(|r| fields.by_id.get(r.id.0 as usize).copied().flatten()),
         );
-        self.totals.clear();
         self.totals.resize(robots.len(), DVec2::ZERO);
-        self.found_slots.clear();
-        self.found.clear();
-        self.starts.clear();
-        self.by_robot.clear();
         let reach = 2.0 * index.max_radius() + fields.max_reach;
         let (slot_fields, totals) = (&self.fields, &mut self.totals);
         let (found_slots, found) = (&mut self.found_slots, &mut self.found);
@@ -104,7 +107,7 @@ impl NeighbourPushes {
 
     /// The sum of the pushes on the robot in `slot`.
     pub fn total(&self, slot: usize) -> DVec2 {
-        self.totals[slot]
+        self.totals.get(slot).copied().unwrap_or(DVec2::ZERO)
     }
 
     /// Each push on the robot in `slot` as (neighbour's centre, force); empty
@@ -196,6 +199,7 @@ mod tests {
                 if let Some(f) = &field {
                     fields.max_reach = fields.max_reach.max(f.reach());
                 }
+                fields.count += usize::from(field.is_some());
                 fields.by_id.push(field);
                 RobotEntry::new(Entity::from_raw_u32(i + 1).unwrap(), RobotId(i), pose, body, false)
             })

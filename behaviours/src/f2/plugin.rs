@@ -20,6 +20,8 @@ impl SimPlugin for F2Plugin {
 pub struct F2Fields {
     pub by_id: Vec<Option<Field>>,
     pub max_reach: f64,
+    /// How many robots have a field (none: the sweep over robots is skipped).
+    pub count: usize,
 }
 
 /// Shapes each robot's field from its speed, size and priority.
@@ -30,6 +32,7 @@ pub fn shape_f2_fields(
     let fields = &mut *fields;
     fields.by_id.iter_mut().for_each(|f| *f = None);
     fields.max_reach = 0.0;
+    fields.count = 0;
     for (id, f2, pose, twist, body, limits, priority) in &robots {
         let i = id.0 as usize;
         if i >= fields.by_id.len() {
@@ -49,6 +52,7 @@ pub fn shape_f2_fields(
         }
         .shaped();
         fields.max_reach = fields.max_reach.max(field.reach());
+        fields.count += 1;
         fields.by_id[i] = Some(field);
     }
 }
