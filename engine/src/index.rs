@@ -176,29 +176,42 @@ impl RobotIndex {
         &self.stored[self.by_rank[rank as usize] as usize]
     }
 
-    /// `rows` (at most one per robot, in any order) in ascending robot id,
-    /// in O(robots) rather than a sort: the index knows every robot's rank.
-    /// Rows the index cannot place (a robot it has not seen, or twice) fall back to a sort.
-    pub fn order_by_id<T>(&self, mut rows: Vec<(RobotId, T)>) -> Vec<T> {
+    /// `rows` (at most one per robot, in any order) in ascending robot id
+    /// (see [`Self::id_order`]).
+    pub fn order_by_id<T>(&self, rows: Vec<(RobotId, T)>) -> Vec<T> {
+        let ids: Vec<RobotId> = rows.iter().map(|r| r.0).collect();
+        let order = self.id_order(&ids);
+        let mut rows: Vec<Option<T>> = rows.into_iter().map(|r| Some(r.1)).collect();
+        order.iter().filter_map(|&i| rows[i as usize].take()).collect()
+    }
+
+    /// The permutation that puts `ids` in ascending order (`ids[order[0]]` is
+    /// the smallest), in O(robots) rather than a sort: the index knows every
+    /// robot's rank. Ids the index cannot place (one it has not seen, or one
+    /// twice) fall back to a stable sort.
+    pub fn id_order(&self, ids: &[RobotId]) -> Vec<u32> {
         // Behaviours that no robot runs still ask every step: no robot-sized scratch for them.
-        if rows.is_empty() {
+        if ids.is_empty() {
             return Vec::new();
         }
-        let mut placed: Vec<Option<T>> = std::iter::repeat_with(|| None).take(self.len()).collect();
-        let mut rest = Vec::new();
-        for (id, value) in rows.drain(..) {
-            match self.slots.get(id.0 as usize) {
-                Some(&k) if k != NO_ROBOT && placed[k as usize].is_none() => placed[k as usize] = Some(value),
-                _ => rest.push((id, value)),
-            }
+        let mut by_rank = vec![NO_ROBOT; self.len()];
+        let placed = ids
+            .iter()
+            .enumerate()
+            .all(|(i, id)| match self.slots.get(id.0 as usize) {
+                Some(&r) if r != NO_ROBOT && by_rank[r as usize] == NO_ROBOT => {
+                    by_rank[r as usize] = i as u32;
+                    true
+                }
+                _ => false,
+            });
+        if placed {
+            by_rank.retain(|&i| i != NO_ROBOT);
+            return by_rank;
         }
-        if rest.is_empty() {
-            return placed.into_iter().flatten().collect();
-        }
-        rows.extend(self.iter().zip(placed).filter_map(|(e, v)| v.map(|v| (e.id, v))));
-        rows.extend(rest);
-        rows.sort_by_key(|r| r.0);
-        rows.into_iter().map(|r| r.1).collect()
+        let mut order: Vec<u32> = (0..ids.len() as u32).collect();
+        order.sort_by_key(|&i| ids[i as usize]);
+        order
     }
 
     /// Robots in ascending id order.

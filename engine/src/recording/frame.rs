@@ -123,6 +123,29 @@ mod le {
 }
 
 impl RobotColumns {
+    /// Empty columns with room for `n` robots.
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            id: Vec::with_capacity(n),
+            x: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            heading: Vec::with_capacity(n),
+            v: Vec::with_capacity(n),
+            omega: Vec::with_capacity(n),
+            command_v: Vec::with_capacity(n),
+            command_omega: Vec::with_capacity(n),
+            path_length: Vec::with_capacity(n),
+            distance_to_goal: Vec::with_capacity(n),
+            clearance: Vec::with_capacity(n),
+            min_clearance: Vec::with_capacity(n),
+            collisions: Vec::with_capacity(n),
+            reached: Vec::with_capacity(n),
+            halted: Vec::with_capacity(n),
+            sonar_counts: Vec::with_capacity(n),
+            sonar_ranges: Vec::new(),
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.id.len()
     }
@@ -237,17 +260,15 @@ impl FrameCapture {
 
     pub fn capture(&mut self, world: &World) -> StepFrame {
         let clock = world.resource::<SimClock>();
-        let rows: Vec<_> = self.query.iter(world).map(|row| (*row.0, row)).collect();
+        let rows: Vec<_> = self.query.iter(world).collect();
         // Storage order follows space, not ids: the index puts rows back in id
         // order (an empty one, in a world without it, sorts them).
         let no_index = RobotIndex::default();
-        let rows = world
-            .get_resource::<RobotIndex>()
-            .unwrap_or(&no_index)
-            .order_by_id(rows);
-        let mut r = RobotColumns::default();
-        for row in rows {
-            let (id, pose, twist, command, m, proximity, halted, sonar) = row;
+        let ids: Vec<RobotId> = rows.iter().map(|row| *row.0).collect();
+        let order = world.get_resource::<RobotIndex>().unwrap_or(&no_index).id_order(&ids);
+        let mut r = RobotColumns::with_capacity(rows.len());
+        for &i in &order {
+            let (id, pose, twist, command, m, proximity, halted, sonar) = rows[i as usize];
             r.id.push(id.0);
             r.x.push(pose.position.x);
             r.y.push(pose.position.y);
