@@ -4,17 +4,18 @@
 Runs `swarmsim run <scenario> --out WORKDIR -q` twice (into WORKDIR and
 WORKDIR/second), then:
   * reads the MCAP with the `mcap` package and checks channels, metadata, the
-    scenario attachment and the content of /world/state, /world/keyframe, /scene;
+    scenario attachment and the content of /world/state, /world/keyframe, and
+    (decoded by `mcap-protobuf-support` from the file's own descriptor sets)
+    /scene, /tf and /events;
   * checks the .rrd with `rerun rrd verify`, and that the two runs' .rrd files
     are equal under `rerun rrd compare`.
 Prints PASS/FAIL per check, then `N passed, M failed`; exits 1 on any failure.
 
 Usage: check_recordings.py --swarmsim target/release/swarmsim [WORKDIR]
-Needs: Python >= 3.11, mcap, cbor2, and rerun-sdk (for the `rerun` CLI).
+Needs: Python >= 3.11, mcap, mcap-protobuf-support, cbor2, and rerun-sdk (for the `rerun` CLI).
 """
 import argparse
 import contextlib
-import json
 import shutil
 import subprocess
 import sys
@@ -24,6 +25,7 @@ from pathlib import Path
 import cbor2
 from array import array
 from mcap.reader import make_reader
+from mcap_protobuf.decoder import DecoderFactory
 
 RESULTS = []  # one bool per check
 
@@ -83,6 +85,12 @@ def load_mcap(path):
         messages = {}  # topic -> [(log_time, data)] in log-time order
         for _, ch, msg in reader.iter_messages(log_time_order=True):
             messages.setdefault(ch.topic, []).append((msg.log_time, msg.data))
+    with open(path, "rb") as f:
+        # Foxglove's channels, decoded from the descriptor sets stored in the file.
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        topics = ["/scene", "/tf", "/events"]
+        for _, ch, _, decoded in reader.iter_decoded_messages(topics=topics, log_time_order=True):
+            messages.setdefault(f"{ch.topic} decoded", []).append(decoded)
     return channels, metadata, attachments, messages
 
 
@@ -95,9 +103,9 @@ def check_mcap(mcap_path):
     expected_channels = {
         "/world/state": ("cbor", None, None),
         "/world/keyframe": ("cbor", None, None),
-        "/scene": ("json", "foxglove.SceneUpdate", "jsonschema"),
-        "/tf": ("json", "foxglove.FrameTransforms", "jsonschema"),
-        "/events": ("json", "foxglove.Log", "jsonschema"),
+        "/scene": ("protobuf", "foxglove.SceneUpdate", "protobuf"),
+        "/tf": ("protobuf", "foxglove.FrameTransforms", "protobuf"),
+        "/events": ("protobuf", "foxglove.Log", "protobuf"),
     }
     for topic, want in expected_channels.items():
         with check(f"channel {topic} is {want}"):
@@ -180,19 +188,32 @@ def check_mcap(mcap_path):
             expect(by_step.get(k["step"]) == k["hash"],
                    f"step {k['step']}: keyframe {k['hash']:016x}, state {by_step.get(k['step'])}")
 
-    # --- /scene ---------------------------------------------------------------
-    with check("every /scene message is JSON with entities{frame_id, id, timestamp{sec,nsec}}"):
-        scenes = messages.get("/scene", [])
+    # --- Foxglove channels ----------------------------------------------------
+    robots = len(states[-1][1]["robots"]["id"])
+    with check("every /scene SceneUpdate decodes, its entities in frame world with an id and a timestamp"):
+        scenes = messages.get("/scene decoded", [])
         expect(scenes, "no /scene messages")
-        for i, (_, data) in enumerate(scenes):
-            update = json.loads(data)
-            expect(isinstance(update.get("entities"), list), f"message {i}: no entities list")
-            for e in update["entities"]:
-                missing = {"frame_id", "id", "timestamp"} - e.keys()
-                expect(not missing, f"message {i}: entity missing {sorted(missing)}")
-                ts = e["timestamp"]
-                expect(isinstance(ts, dict) and {"sec", "nsec"} <= ts.keys(),
-                       f"message {i}: bad timestamp {ts}")
+        for i, update in enumerate(scenes):
+            expect(update.entities, f"message {i}: no entities")
+            for e in update.entities:
+                expect(e.frame_id == "world" and e.id, f"message {i}: entity {e.id!r} in frame {e.frame_id!r}")
+                expect(e.HasField("timestamp"), f"message {i}: entity {e.id} has no timestamp")
+    with check("the first /scene holds the arena and obstacles; later ones draw one body per robot"):
+        static = [e for e in scenes[0].entities if e.id == "static"]
+        expect(static and static[0].lines, "no static entity with the arena outline")
+        bodies = [e for u in scenes[1:] for e in u.entities if e.id == "robots"]
+        expect(bodies, "no robots entity")
+        for e in bodies:
+            drawn = len(e.cubes) + len(e.cylinders)
+            expect(drawn == robots, f"{drawn} bodies for {robots} robots")
+            expect(len(e.lines[0].points) == 2 * robots, "not one heading tick per robot")
+    with check("/tf FrameTransforms and /events Logs decode"):
+        tfs = messages.get("/tf decoded", [])
+        expect(tfs and all(t.transforms for t in tfs), "no /tf transforms")
+        expect(all(t.parent_frame_id == "world" for m in tfs for t in m.transforms), "a parent frame is not world")
+        logs = messages.get("/events decoded", [])
+        expect(logs, "no /events (the showcase reaches goals)")
+        expect(all(log.level in (2, 3) and log.message for log in logs), "a log without a message or level")
 
 
 def rerun_command(explicit):

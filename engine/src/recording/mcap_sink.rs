@@ -5,10 +5,12 @@
 //!   every f64 bit-exact, is self-describing (Python's `cbor2` reads it with no
 //!   schema file) and costs one pass to write.
 //! - `/world/keyframe` (CBOR): the restorable state every `keyframe_every` steps.
-//! - `/scene` (`foxglove.SceneUpdate`, JSON): arena, obstacles, goals, robot
-//!   bodies and headings, and behaviours' layers.
-//! - `/tf` (`foxglove.FrameTransforms`, JSON): `world` -> `robot_<id>`.
-//! - `/events` (`foxglove.Log`, JSON): goal reached, collisions, mode switches.
+//! - `/scene` (`foxglove.SceneUpdate`, protobuf): arena, obstacles, goals,
+//!   robot bodies and headings, and behaviours' layers.
+//! - `/tf` (`foxglove.FrameTransforms`, protobuf): `world` -> `robot_<id>`.
+//! - `/events` (`foxglove.Log`, protobuf): goal reached, collisions, mode switches.
+//!
+//! The protobuf schemas are the descriptor sets Foxglove's SDK ships.
 //!
 //! Log times are simulation time (step x dt), never the wall clock, and the
 //! writer runs zstd single-threaded, so the bytes depend only on the run.
@@ -26,7 +28,7 @@ use std::thread::JoinHandle;
 use mcap::records::{MessageHeader, Metadata};
 use mcap::{Attachment, Compression, WriteOptions, Writer};
 
-use super::foxglove::{self as fg, FRAME_TRANSFORMS_SCHEMA, LOG_SCHEMA, SCENE_UPDATE_SCHEMA, to_json};
+use super::foxglove::{self as fg, MESSAGE_ENCODING};
 use super::frame::StepFrame;
 use super::keyframe::Keyframe;
 use super::scene::SceneInfo;
@@ -216,20 +218,28 @@ struct Channels {
 impl Channels {
     fn add(w: &mut Writer<BufWriter<File>>) -> mcap::McapResult<Self> {
         let none = BTreeMap::new();
-        let scene_schema = w.add_schema("foxglove.SceneUpdate", "jsonschema", SCENE_UPDATE_SCHEMA.as_bytes())?;
-        let tf_schema = w.add_schema(
-            "foxglove.FrameTransforms",
-            "jsonschema",
-            FRAME_TRANSFORMS_SCHEMA.as_bytes(),
-        )?;
-        let log_schema = w.add_schema("foxglove.Log", "jsonschema", LOG_SCHEMA.as_bytes())?;
+        let mut add_schema = |s: fg::SchemaBytes| w.add_schema(&s.name, &s.encoding, &s.data);
+        let scene_schema = add_schema(fg::schema::<fg::SceneUpdate>())?;
+        let tf_schema = add_schema(fg::schema::<fg::FrameTransforms>())?;
+        let log_schema = add_schema(fg::schema::<fg::Log>())?;
         Ok(Self {
             state: w.add_channel(0, STATE_TOPIC, "cbor", &none)?,
             keyframe: w.add_channel(0, KEYFRAME_TOPIC, "cbor", &none)?,
-            scene: w.add_channel(scene_schema, SCENE_TOPIC, "json", &none)?,
-            tf: w.add_channel(tf_schema, TF_TOPIC, "json", &none)?,
-            events: w.add_channel(log_schema, EVENTS_TOPIC, "json", &none)?,
+            scene: w.add_channel(scene_schema, SCENE_TOPIC, MESSAGE_ENCODING, &none)?,
+            tf: w.add_channel(tf_schema, TF_TOPIC, MESSAGE_ENCODING, &none)?,
+            events: w.add_channel(log_schema, EVENTS_TOPIC, MESSAGE_ENCODING, &none)?,
         })
+    }
+}
+
+/// A Foxglove message the writer encodes (object-safe, for one `put_visual`).
+trait VisualMessage {
+    fn encode_into(&self, buffer: &mut Vec<u8>);
+}
+
+impl<T: foxglove::Encode> VisualMessage for T {
+    fn encode_into(&self, buffer: &mut Vec<u8>) {
+        fg::encode(self, buffer);
     }
 }
 
@@ -255,6 +265,7 @@ fn write_loop(
         )
     };
     let mut buffer = Vec::with_capacity(1 << 16);
+    let mut visual_buffer = Vec::with_capacity(1 << 16);
     let mut wrote_static = false;
     let visual_every = scene.visual_every();
     let mut last_step = 0;
@@ -266,29 +277,33 @@ fn write_loop(
                 buffer.clear();
                 ciborium::into_writer(&*frame, &mut buffer).map_err(|e| EngineError::Recording(e.to_string()))?;
                 put(&mut w, ch.state, time, &buffer).map_err(err)?;
+                let mut put_visual = |w: &mut Writer<BufWriter<File>>, channel: u16, message: &dyn VisualMessage| {
+                    message.encode_into(&mut visual_buffer);
+                    put(w, channel, time, &visual_buffer)
+                };
+                let stamp = fg::time_from_nanos(time);
                 if !wrote_static {
-                    let update = scene.static_update(fg::Time::from_nanos(time));
-                    put(&mut w, ch.scene, time, &to_json(&update)).map_err(err)?;
+                    put_visual(&mut w, ch.scene, &scene.static_update(stamp)).map_err(err)?;
                     wrote_static = true;
                 }
-                let visual = frame.step.is_multiple_of(visual_every);
-                if visual {
-                    let update = scene.dynamic_update(&frame, fg::Time::from_nanos(time));
-                    put(&mut w, ch.scene, time, &to_json(&update)).map_err(err)?;
-                    let tf = scene.transforms(&frame, fg::Time::from_nanos(time));
-                    put(&mut w, ch.tf, time, &to_json(&tf)).map_err(err)?;
+                if frame.step.is_multiple_of(visual_every) {
+                    put_visual(&mut w, ch.scene, &scene.dynamic_update(&frame, stamp)).map_err(err)?;
+                    put_visual(&mut w, ch.tf, &scene.transforms(&frame, stamp)).map_err(err)?;
                 }
                 for event in &frame.events {
-                    let level = if event.kind == "collision" { 3 } else { 2 };
                     let log = fg::Log {
-                        timestamp: fg::Time::from_nanos(time),
-                        level,
+                        timestamp: Some(stamp),
+                        level: if event.kind == "collision" {
+                            fg::LogLevel::Warning
+                        } else {
+                            fg::LogLevel::Info
+                        } as i32,
                         message: event.text.clone(),
                         name: format!("robot_{}", event.robot),
                         file: String::new(),
                         line: 0,
                     };
-                    put(&mut w, ch.events, time, &to_json(&log)).map_err(err)?;
+                    put_visual(&mut w, ch.events, &log).map_err(err)?;
                 }
             }
             Message::Keyframe(keyframe) => {

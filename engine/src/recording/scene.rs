@@ -4,7 +4,7 @@
 use crate::math;
 use glam::DVec2;
 
-use super::foxglove as fg;
+use super::foxglove::{self as fg, LineType};
 use super::frame::StepFrame;
 use crate::components::Footprint;
 use crate::geometry::{Aabb, ObstacleShape, rotate};
@@ -88,62 +88,42 @@ impl SceneInfo {
         vec![a, DVec2::new(b.x, a.y), b, DVec2::new(a.x, b.y)]
     }
 
-    fn static_entity(&self, time: fg::Time) -> fg::SceneEntity {
-        let mut e = fg::SceneEntity::new("static", time);
+    fn static_entity(&self, time: fg::Timestamp) -> fg::SceneEntity {
+        let mut e = fg::entity("static", time);
         let line = |points: &[DVec2], closed: bool, color: [u8; 4], thickness: f64| {
-            fg::Line::planar(
-                if closed { fg::LINE_LOOP } else { fg::LINE_STRIP },
-                points,
-                0.0,
-                thickness,
-                color,
-            )
+            let kind = if closed {
+                LineType::LineLoop
+            } else {
+                LineType::LineStrip
+            };
+            fg::line(kind, points, 0.0, thickness, color)
         };
         e.lines.push(line(&self.arena_ring(), true, ARENA_COLOR, 0.03));
         for shape in &self.obstacles {
             match shape {
-                ObstacleShape::Point(p) => e.spheres.push(fg::Cube {
-                    pose: fg::Pose::planar(p.x, p.y, 0.0, 0.0),
-                    size: fg::Vector3 {
-                        x: 0.08,
-                        y: 0.08,
-                        z: 0.08,
-                    },
-                    color: fg::Color::rgba(OBSTACLE_COLOR),
-                }),
-                ObstacleShape::Disc { centre, radius } => e.cylinders.push(fg::Cylinder {
-                    pose: fg::Pose::planar(centre.x, centre.y, 0.15, 0.0),
-                    size: fg::Vector3 {
-                        x: 2.0 * radius,
-                        y: 2.0 * radius,
-                        z: 0.3,
-                    },
-                    bottom_scale: 1.0,
-                    top_scale: 1.0,
-                    color: fg::Color::rgba(OBSTACLE_COLOR),
-                }),
+                ObstacleShape::Point(p) => e
+                    .spheres
+                    .push(fg::sphere(*p, fg::vector(0.08, 0.08, 0.08), OBSTACLE_COLOR)),
+                ObstacleShape::Disc { centre, radius } => e.cylinders.push(fg::cylinder(
+                    fg::planar_pose(centre.x, centre.y, 0.15, 0.0),
+                    2.0 * radius,
+                    0.3,
+                    fg::rgba(OBSTACLE_COLOR),
+                )),
                 ObstacleShape::Polygon(ring) => e.lines.push(line(ring, true, OBSTACLE_COLOR, 0.05)),
                 ObstacleShape::Segment(a, b) => e.lines.push(line(&[*a, *b], false, OBSTACLE_COLOR, 0.05)),
             }
         }
         for robot in &self.robots {
             if let Some(g) = robot.goal {
-                e.spheres.push(fg::Cube {
-                    pose: fg::Pose::planar(g.x, g.y, 0.0, 0.0),
-                    size: fg::Vector3 {
-                        x: 0.12,
-                        y: 0.12,
-                        z: 0.02,
-                    },
-                    color: fg::Color::rgba(GOAL_COLOR),
-                });
+                e.spheres.push(fg::sphere(g, fg::vector(0.12, 0.12, 0.02), GOAL_COLOR));
             }
         }
         e
     }
 
     /// The arena, obstacles and goals, sent once.
-    pub fn static_update(&self, time: fg::Time) -> fg::SceneUpdate {
+    pub fn static_update(&self, time: fg::Timestamp) -> fg::SceneUpdate {
         fg::SceneUpdate {
             deletions: Vec::new(),
             entities: vec![self.static_entity(time)],
@@ -151,27 +131,19 @@ impl SceneInfo {
     }
 
     /// Robot bodies, headings and behaviour layers at one step.
-    pub fn dynamic_update(&self, frame: &StepFrame, time: fg::Time) -> fg::SceneUpdate {
-        let mut robots = fg::SceneEntity::new("robots", time);
-        let mut headings = fg::Line::planar(fg::LINE_LIST, &[], 0.0, 0.03, [255, 255, 255, 255]);
+    pub fn dynamic_update(&self, frame: &StepFrame, time: fg::Timestamp) -> fg::SceneUpdate {
+        let mut robots = fg::entity("robots", time);
+        let mut headings = fg::line(LineType::LineList, &[], 0.0, 0.03, [255, 255, 255, 255]);
         let r = &frame.robots;
         for k in 0..r.len() {
             let info = &self.robots[r.id[k] as usize];
-            let color = fg::Color::rgba(Self::robot_color(frame, k));
+            let color = fg::rgba(Self::robot_color(frame, k));
             let (x, y, h) = (r.x[k], r.y[k], r.heading[k]);
             let reach = match info.footprint {
                 Footprint::Disc { radius } => {
-                    robots.cylinders.push(fg::Cylinder {
-                        pose: fg::Pose::planar(x, y, 0.1, h),
-                        size: fg::Vector3 {
-                            x: 2.0 * radius,
-                            y: 2.0 * radius,
-                            z: 0.2,
-                        },
-                        bottom_scale: 1.0,
-                        top_scale: 1.0,
-                        color,
-                    });
+                    robots
+                        .cylinders
+                        .push(fg::cylinder(fg::planar_pose(x, y, 0.1, h), 2.0 * radius, 0.2, color));
                     radius
                 }
                 Footprint::Rect {
@@ -180,54 +152,52 @@ impl SceneInfo {
                     half_width,
                 } => {
                     let centre = DVec2::new(x, y) + rotate(DVec2::new(0.5 * (front - back), 0.0), h);
-                    robots.cubes.push(fg::Cube {
-                        pose: fg::Pose::planar(centre.x, centre.y, 0.1, h),
-                        size: fg::Vector3 {
-                            x: front + back,
-                            y: 2.0 * half_width,
-                            z: 0.2,
-                        },
-                        color,
+                    robots.cubes.push(fg::CubePrimitive {
+                        pose: Some(fg::planar_pose(centre.x, centre.y, 0.1, h)),
+                        size: Some(fg::vector(front + back, 2.0 * half_width, 0.2)),
+                        color: Some(color),
                     });
                     front
                 }
             };
             // Headings as one line list for the whole swarm: a tick from the centre forwards.
             let tip = DVec2::new(x, y) + crate::geometry::unit(h) * (1.3 * reach);
-            headings.points.push(fg::Vector3::planar(x, y, 0.22));
-            headings.points.push(fg::Vector3::planar(tip.x, tip.y, 0.22));
+            headings.points.push(fg::point(x, y, 0.22));
+            headings.points.push(fg::point(tip.x, tip.y, 0.22));
         }
         robots.lines.push(headings);
         let mut entities = vec![robots];
         for (name, layer) in &frame.layers.0 {
-            let mut e = fg::SceneEntity::new(&format!("layers/{name}"), time);
+            let mut e = fg::entity(&format!("layers/{name}"), time);
             for (origin, vector, color) in &layer.arrows {
                 let length = vector.length();
                 if length > 0.0 && length.is_finite() {
-                    e.arrows.push(fg::Arrow {
-                        pose: fg::Pose::planar(origin.x, origin.y, 0.25, math::atan2(vector.y, vector.x)),
+                    e.arrows.push(fg::ArrowPrimitive {
+                        pose: Some(fg::planar_pose(
+                            origin.x,
+                            origin.y,
+                            0.25,
+                            math::atan2(vector.y, vector.x),
+                        )),
                         shaft_length: 0.8 * length,
                         shaft_diameter: 0.02,
                         head_length: 0.2 * length,
                         head_diameter: 0.06,
-                        color: fg::Color::rgba(*color),
+                        color: Some(fg::rgba(*color)),
                     });
                 }
             }
             for (points, closed, color) in &layer.strips {
-                let kind = if *closed { fg::LINE_LOOP } else { fg::LINE_STRIP };
-                e.lines.push(fg::Line::planar(kind, points, 0.02, 0.02, *color));
+                let kind = if *closed {
+                    LineType::LineLoop
+                } else {
+                    LineType::LineStrip
+                };
+                e.lines.push(fg::line(kind, points, 0.02, 0.02, *color));
             }
             for (p, radius, color) in &layer.points {
-                e.spheres.push(fg::Cube {
-                    pose: fg::Pose::planar(p.x, p.y, 0.0, 0.0),
-                    size: fg::Vector3 {
-                        x: 2.0 * radius,
-                        y: 2.0 * radius,
-                        z: 2.0 * radius,
-                    },
-                    color: fg::Color::rgba(*color),
-                });
+                let d = 2.0 * radius;
+                e.spheres.push(fg::sphere(*p, fg::vector(d, d, d), *color));
             }
             entities.push(e);
         }
@@ -238,19 +208,16 @@ impl SceneInfo {
     }
 
     /// `world` -> `robot_<id>` for the first [`MAX_ROBOT_FRAMES`] robots by id.
-    pub fn transforms(&self, frame: &StepFrame, time: fg::Time) -> fg::FrameTransforms {
+    pub fn transforms(&self, frame: &StepFrame, time: fg::Timestamp) -> fg::FrameTransforms {
         let r = &frame.robots;
         fg::FrameTransforms {
             transforms: (0..r.len().min(MAX_ROBOT_FRAMES))
-                .map(|k| {
-                    let pose = fg::Pose::planar(r.x[k], r.y[k], 0.0, r.heading[k]);
-                    fg::FrameTransform {
-                        timestamp: time,
-                        parent_frame_id: "world".into(),
-                        child_frame_id: format!("robot_{}", r.id[k]),
-                        translation: pose.position,
-                        rotation: pose.orientation,
-                    }
+                .map(|k| fg::FrameTransform {
+                    timestamp: Some(time),
+                    parent_frame_id: "world".into(),
+                    child_frame_id: format!("robot_{}", r.id[k]),
+                    translation: Some(fg::vector(r.x[k], r.y[k], 0.0)),
+                    rotation: Some(fg::yaw(r.heading[k])),
                 })
                 .collect(),
         }
