@@ -147,6 +147,24 @@ def check_mcap(mcap_path):
     kinds = {"id": "I", "collisions": "I", "reached": "B", "halted": "B", "sonar_counts": "I"}
     # Sonar columns are ragged: a count per robot (or none), then every reading.
     ragged = {"sonar_counts", "sonar_ranges"}
+    # Between keyframes a state stores its columns XORed bit for bit with the
+    # state before (named by xor_base); ids and sonar counts are kept as they are.
+    with check("every xor_base names the state just before, whose columns undo the difference"):
+        previous = None
+        differenced = 0
+        for _, s in states:
+            base = s.pop("xor_base", None)
+            if base is not None:
+                expect(previous is not None and previous["step"] == base,
+                       f"step {s['step']}: stored against step {base}, not the state before")
+                for k, v in s["robots"].items():
+                    if k not in ("id", "sonar_counts"):
+                        before = previous["robots"][k]
+                        expect(len(before) == len(v), f"step {s['step']}: column {k} changed length")
+                        s["robots"][k] = bytes(a ^ b for a, b in zip(v, before))
+                differenced += 1
+            previous = s
+        expect(differenced, "no state is stored as a difference")
     with check("robots is a dict of equal-length little-endian columns with id, x, y, heading, v, omega"):
         for _, s in states:
             robots = s["robots"]

@@ -138,12 +138,28 @@ impl RecordingFile {
             }))
     }
 
-    /// Every recorded step, in order.
+    /// Every recorded step, in order, with stored differences undone
+    /// (see [`StepFrame::xor_base`]).
     pub fn frames(&self) -> impl Iterator<Item = Result<StepFrame>> + '_ {
+        let mut previous: Option<(u64, super::frame::RobotColumns)> = None;
         self.messages_on(STATE_TOPIC).map(move |data| {
-            let data = data?;
-            ciborium::from_reader(data.as_slice())
-                .map_err(|e| self.bad(format!("a state message does not decode: {e}")))
+            let mut frame: StepFrame = ciborium::from_reader(data?.as_slice())
+                .map_err(|e| self.bad(format!("a state message does not decode: {e}")))?;
+            if let Some(base) = frame.xor_base.take() {
+                let restored = match &previous {
+                    Some((step, robots)) if *step == base => frame.robots.xor(robots),
+                    _ => None,
+                };
+                frame.robots = restored.ok_or_else(|| {
+                    self.bad(format!(
+                        "the state at step {} is stored as a difference from step {base}, \
+                         which is not the state message before it",
+                        frame.step
+                    ))
+                })?;
+            }
+            previous = Some((frame.step, frame.robots.clone()));
+            Ok(frame)
         })
     }
 
