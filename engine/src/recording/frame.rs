@@ -93,17 +93,36 @@ mod le {
         Ok(b)
     }
 
+    /// The values' little-endian bytes, one after another.
+    fn le_bytes<T: Copy, const N: usize>(values: &[T], to_le: impl Fn(T) -> [u8; N]) -> Vec<u8> {
+        let mut out = Vec::with_capacity(values.len() * N);
+        for v in values {
+            out.extend_from_slice(&to_le(*v));
+        }
+        out
+    }
+
+    /// [`le_bytes`] for plain numbers: on a little-endian machine that is
+    /// their memory, written without a copy (a frame is mostly such columns).
+    fn numbers<S: Serializer, T: bytemuck::Pod, const N: usize>(
+        values: &[T],
+        to_le: impl Fn(T) -> [u8; N],
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
+        if cfg!(target_endian = "little") {
+            s.serialize_bytes(bytemuck::cast_slice(values))
+        } else {
+            s.serialize_bytes(&le_bytes(values, to_le))
+        }
+    }
+
     macro_rules! column {
-        ($module:ident, $t:ty, $width:expr, $to:expr, $from:expr) => {
+        ($module:ident, $t:ty, $width:expr, $write:expr, $from:expr) => {
             pub mod $module {
                 use super::*;
 
                 pub fn serialize<S: Serializer>(values: &[$t], s: S) -> Result<S::Ok, S::Error> {
-                    let mut out = Vec::with_capacity(values.len() * $width);
-                    for v in values {
-                        out.extend_from_slice(&$to(*v));
-                    }
-                    s.serialize_bytes(&out)
+                    $write(values, s)
                 }
 
                 pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<$t>, D::Error> {
@@ -113,13 +132,19 @@ mod le {
         };
     }
 
-    column!(f64s, f64, 8, f64::to_le_bytes, |c: &[u8]| f64::from_le_bytes(
-        c.try_into().expect("8 bytes")
-    ));
-    column!(u32s, u32, 4, u32::to_le_bytes, |c: &[u8]| u32::from_le_bytes(
-        c.try_into().expect("4 bytes")
-    ));
-    column!(bools, bool, 1, |b: bool| [u8::from(b)], |c: &[u8]| c[0] != 0);
+    column!(f64s, f64, 8, |v, s| numbers(v, f64::to_le_bytes, s), |c: &[u8]| {
+        f64::from_le_bytes(c.try_into().expect("8 bytes"))
+    });
+    column!(u32s, u32, 4, |v, s| numbers(v, u32::to_le_bytes, s), |c: &[u8]| {
+        u32::from_le_bytes(c.try_into().expect("4 bytes"))
+    });
+    column!(
+        bools,
+        bool,
+        1,
+        |v, s: S| s.serialize_bytes(&le_bytes(v, |b: bool| [u8::from(b)])),
+        |c: &[u8]| c[0] != 0
+    );
 }
 
 impl RobotColumns {
