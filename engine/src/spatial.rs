@@ -255,22 +255,27 @@ impl UniformGrid {
     pub fn for_each_in(&self, query: Aabb, mut f: impl FnMut(u32)) {
         let q = self.range_of(&query);
         for cy in q[1]..=q[3] {
+            // Cells of one row are contiguous in `entries`: a sparse grid's
+            // query mostly finds whole rows empty, at two reads a row.
             let row = cy as usize * self.nx;
+            let from = self.starts[row + q[0] as usize] as usize;
+            let to = self.starts[row + q[2] as usize + 1] as usize;
             if self.single_cell_items {
-                // Cells of one row are contiguous in `entries`.
-                let from = self.starts[row + q[0] as usize] as usize;
-                let to = self.starts[row + q[2] as usize + 1] as usize;
                 self.entries[from..to].iter().for_each(|&item| f(item));
                 continue;
             }
-            for cx in q[0]..=q[2] {
-                for &item in self.cell_items(cx, cy) {
-                    // An item spanning several cells is reported only from the
-                    // first cell that both it and the query cover.
-                    let r = self.ranges[item as usize];
-                    if cx == r[0].max(q[0]) && cy == r[1].max(q[1]) {
-                        f(item);
-                    }
+            let mut cx = q[0];
+            let mut cell_end = self.starts[row + cx as usize + 1] as usize;
+            for (k, &item) in self.entries[from..to].iter().enumerate() {
+                while from + k >= cell_end {
+                    cx += 1;
+                    cell_end = self.starts[row + cx as usize + 1] as usize;
+                }
+                // An item spanning several cells is reported only from the
+                // first cell that both it and the query cover.
+                let r = self.ranges[item as usize];
+                if cx == r[0].max(q[0]) && cy == r[1].max(q[1]) {
+                    f(item);
                 }
             }
         }
