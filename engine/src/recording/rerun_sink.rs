@@ -259,9 +259,16 @@ impl<T> Rows<T> {
         self.lengths.push(self.values.len() - before);
     }
 
-    /// The buffered values and their row lengths, leaving the buffer empty.
+    /// The buffered values and their row lengths, leaving the buffer empty
+    /// with room for as many again (blocks are all about the same size, and
+    /// growing one from nothing reallocates it a dozen times).
     fn take(&mut self) -> (Vec<T>, Vec<usize>) {
-        (std::mem::take(&mut self.values), std::mem::take(&mut self.lengths))
+        let values = Vec::with_capacity(self.values.len());
+        let lengths = Vec::with_capacity(self.lengths.len());
+        (
+            std::mem::replace(&mut self.values, values),
+            std::mem::replace(&mut self.lengths, lengths),
+        )
     }
 }
 
