@@ -7,7 +7,7 @@ use clap::{Args, Parser, Subcommand};
 use swarmsim_engine::Result;
 use swarmsim_engine::scenario::Overrides;
 
-use crate::bench::{BenchScene, default_steps, measure};
+use crate::bench::{BenchResult, BenchScene, default_steps, measure};
 use crate::{catalogue, engine, recordings, run};
 
 #[derive(Parser, Debug)]
@@ -142,6 +142,11 @@ pub struct BenchArgs {
     /// `rerun`), and report the overhead and sizes.
     #[arg(long, num_args = 0..=1, default_missing_value = "both", value_parser = ["both", "mcap", "rerun"])]
     pub record: Option<String>,
+    /// Time every scene this many times (plain and recorded runs taking
+    /// turns) and report the fastest of each: on a shared machine the
+    /// fastest run is the one least disturbed by others.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
+    pub repeat: u64,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -296,10 +301,32 @@ fn list() {
     }
 }
 
+/// One recorded run of `scene` into a scratch folder, removed afterwards.
+fn measure_recorded(
+    scene: &BenchScene,
+    args: &BenchArgs,
+    steps: u64,
+    sinks: crate::bench::Sinks,
+) -> Result<BenchResult> {
+    let dir = std::env::temp_dir().join(format!("swarmsim-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| swarmsim_engine::EngineError::Recording(e.to_string()))?;
+    let recorded = measure(scene, args.warmup, steps, args.threads as usize, Some((&dir, sinks)));
+    let _ = std::fs::remove_dir_all(&dir);
+    recorded
+}
+
 fn bench(args: &BenchArgs) -> Result<()> {
     println!(
-        "threads {}, behaviour {}, {} obstacles, preset {}",
-        args.threads, args.behaviour, args.obstacles, args.preset
+        "threads {}, behaviour {}, {} obstacles, preset {}{}",
+        args.threads,
+        args.behaviour,
+        args.obstacles,
+        args.preset,
+        if args.repeat > 1 {
+            format!(", fastest of {} runs each", args.repeat)
+        } else {
+            String::new()
+        }
     );
     let mut header = format!(
         "{:>8}  {:>6}  {:>9}  {:>14}",
@@ -321,7 +348,22 @@ fn bench(args: &BenchArgs) -> Result<()> {
             preset: args.preset.clone(),
         };
         let steps = args.steps.unwrap_or_else(|| default_steps(robots));
-        let plain = measure(&scene, args.warmup, steps, args.threads as usize, None)?;
+        let sinks = args.record.as_deref().map(|sinks| crate::bench::Sinks {
+            mcap: sinks != "rerun",
+            rerun: sinks != "mcap",
+        });
+        let fastest = |best: Option<BenchResult>, next: BenchResult| match best {
+            Some(b) if b.seconds <= next.seconds => Some(b),
+            _ => Some(next),
+        };
+        let (mut plain, mut recorded) = (None, None);
+        for _ in 0..args.repeat {
+            plain = fastest(plain, measure(&scene, args.warmup, steps, args.threads as usize, None)?);
+            if let Some(sinks) = sinks {
+                recorded = fastest(recorded, measure_recorded(&scene, args, steps, sinks)?);
+            }
+        }
+        let plain = plain.expect("at least one run");
         let mut line = format!(
             "{:>8}  {:>6}  {:>9.3}  {:>14.0}",
             robots,
@@ -336,16 +378,7 @@ fn bench(args: &BenchArgs) -> Result<()> {
                 plain.sonar_rays_per_second()
             );
         }
-        if let Some(sinks) = &args.record {
-            let dir = std::env::temp_dir().join(format!("swarmsim-bench-{}", std::process::id()));
-            std::fs::create_dir_all(&dir).map_err(|e| swarmsim_engine::EngineError::Recording(e.to_string()))?;
-            let sinks = crate::bench::Sinks {
-                mcap: sinks != "rerun",
-                rerun: sinks != "mcap",
-            };
-            let recorded = measure(&scene, args.warmup, steps, args.threads as usize, Some((&dir, sinks)));
-            let _ = std::fs::remove_dir_all(&dir);
-            let recorded = recorded?;
+        if let Some(recorded) = recorded {
             let robot_steps = f64::from(robots) * steps as f64;
             line += &format!(
                 "  {:>11.3}  {:>8.2}x  {:>12.1}  {:>12.1}",
