@@ -228,3 +228,83 @@ fn corrupt_and_truncated_recordings_give_errors_not_panics() {
     let err = try_all(b"definitely not an mcap").unwrap_err();
     assert!(err.contains("not an MCAP"), "{err}");
 }
+
+#[test]
+fn a_state_stored_against_a_missing_step_is_an_error_and_the_rest_decode_exactly() {
+    let dir = temp_dir("xor-gap");
+    let path = dir.join("good.mcap");
+    let live = record(&common::crowd(30, 40), &mcap_only(&path), 1);
+    let good = std::fs::read(&path).unwrap();
+    let file = RecordingFile::open(&path).unwrap();
+    let frames: Vec<_> = file.frames().collect::<Result<_, _>>().unwrap();
+    // Restored columns are the run's: every frame's hash is the live one, and
+    // most frames were stored as differences (keyframes every 25 steps).
+    assert_eq!(frames.iter().map(|f| f.hash).collect::<Vec<_>>(), live);
+    assert!(frames.iter().all(|f| f.xor_base.is_none()));
+    let mut sim = Simulation::new(
+        &common::engine(),
+        &common::parse(&common::crowd(30, 40)),
+        SimOptions::default(),
+    )
+    .unwrap();
+    while !sim.is_finished() {
+        sim.step();
+    }
+    let end = swarmsim_engine::recording::FrameCapture::new(sim.world_mut()).capture(sim.world());
+    assert_eq!(
+        frames.last().unwrap().robots,
+        end.robots,
+        "the last state's columns, restored"
+    );
+    let mut differenced = 0;
+    // The same file without the state of step 7: step 8 was stored against it.
+    let gap = dir.join("gap.mcap");
+    {
+        let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(&gap).unwrap())).unwrap();
+        let mut channels = std::collections::BTreeMap::new();
+        for message in mcap::MessageStream::new(&good).unwrap() {
+            let message = message.unwrap();
+            let ch = &message.channel;
+            if ch.topic == "/world/state" {
+                let frame: swarmsim_engine::recording::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+                differenced += usize::from(frame.xor_base.is_some());
+                if frame.step == 40 {
+                    assert_eq!(
+                        frame.xor_base,
+                        Some(39),
+                        "the last state (compared above) was stored as a difference"
+                    );
+                }
+                if frame.step == 7 {
+                    continue;
+                }
+            }
+            let id = *channels.entry(ch.id).or_insert_with(|| {
+                let schema = ch
+                    .schema
+                    .as_ref()
+                    .map_or(0, |s| w.add_schema(&s.name, &s.encoding, &s.data).unwrap());
+                w.add_channel(schema, &ch.topic, &ch.message_encoding, &ch.metadata)
+                    .unwrap()
+            });
+            let header = mcap::records::MessageHeader {
+                channel_id: id,
+                sequence: message.sequence,
+                log_time: message.log_time,
+                publish_time: message.publish_time,
+            };
+            w.write_to_known_channel(&header, &message.data).unwrap();
+        }
+        w.finish().unwrap();
+    }
+    assert!(
+        differenced > frames.len() / 2,
+        "{differenced} of {} differenced",
+        frames.len()
+    );
+    let file = RecordingFile::open(&gap).unwrap();
+    let decoded: Vec<_> = file.frames().collect();
+    assert_eq!(decoded.iter().take_while(|f| f.is_ok()).count(), 6);
+    let err = decoded[6].as_ref().unwrap_err().to_string();
+    assert!(err.contains("step 8") && err.contains("from step 7"), "{err}");
+}
