@@ -96,7 +96,6 @@ impl NeighbourPushes {
             }
         });
         if keep_detail {
-            self.by_robot.clear();
             self.by_robot.resize(self.found.len(), (DVec2::ZERO, DVec2::ZERO));
             let (by_robot, found) = (&mut self.by_robot, &self.found);
             counting_sort(&self.found_slots, robots.len(), &mut self.starts, |i, at| {

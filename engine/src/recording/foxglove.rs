@@ -18,33 +18,22 @@ use glam::DVec2;
 
 use crate::math;
 
-/// A schema as the MCAP writer takes it: name, encoding and the descriptor set.
-pub struct SchemaBytes {
-    pub name: String,
-    pub encoding: String,
-    pub data: Vec<u8>,
-}
-
-/// The schema of a Foxglove message type.
-pub fn schema<T: Encode>() -> SchemaBytes {
-    let s = T::get_schema().expect("Foxglove's well-known schemas are known");
-    SchemaBytes {
-        name: s.name,
-        encoding: s.encoding,
-        data: s.data.into_owned(),
-    }
+/// The schema of a Foxglove message type: name, encoding and descriptor set.
+pub fn schema<T: Encode>() -> foxglove::Schema {
+    T::get_schema().expect("Foxglove's well-known schemas are known")
 }
 
 /// The message encoding of every Foxglove channel.
 pub const MESSAGE_ENCODING: &str = "protobuf";
 
-/// Encodes `message` into `buffer`, replacing what was there.
-pub fn encode<T: Encode>(message: &T, buffer: &mut Vec<u8>) {
+/// Encodes `message` into `buffer`, replacing what was there, and returns the bytes.
+pub fn encode<'a, T: Encode>(message: &T, buffer: &'a mut Vec<u8>) -> &'a [u8] {
     buffer.clear();
     // A Vec grows as needed, so encoding into one cannot run out of room.
     message
         .encode(buffer)
         .unwrap_or_else(|e| unreachable!("protobuf into a Vec: {e}"));
+    buffer
 }
 
 /// Simulation time as a Foxglove timestamp.
@@ -184,9 +173,8 @@ mod tests {
             [0, 0, 0, 255],
         ));
         update.entities.push(e);
-        let mut bytes = Vec::new();
-        encode(&update, &mut bytes);
-        let back = SceneUpdate::decode(&bytes[..]).unwrap();
+        let mut buffer = Vec::new();
+        let back = SceneUpdate::decode(encode(&update, &mut buffer)).unwrap();
         assert_eq!(back, update);
         let e = &back.entities[0];
         assert_eq!(e.timestamp, Some(Timestamp::new(1, 500_000_000)));

@@ -186,14 +186,12 @@ impl RobotColumns {
         {
             return None;
         }
-        let f = |a: &[f64], b: &[f64]| -> Vec<f64> {
-            a.iter()
-                .zip(b)
-                .map(|(x, y)| f64::from_bits(x.to_bits() ^ y.to_bits()))
-                .collect()
-        };
-        let u = |a: &[u32], b: &[u32]| -> Vec<u32> { a.iter().zip(b).map(|(x, y)| x ^ y).collect() };
-        let flags = |a: &[bool], b: &[bool]| -> Vec<bool> { a.iter().zip(b).map(|(x, y)| x ^ y).collect() };
+        fn each<T: Copy>(a: &[T], b: &[T], xor: impl Fn(T, T) -> T) -> Vec<T> {
+            a.iter().zip(b).map(|(&x, &y)| xor(x, y)).collect()
+        }
+        let f = |a: &[f64], b: &[f64]| each(a, b, |x, y| f64::from_bits(x.to_bits() ^ y.to_bits()));
+        let u = |a: &[u32], b: &[u32]| each(a, b, |x, y| x ^ y);
+        let flags = |a: &[bool], b: &[bool]| each(a, b, |x, y| x ^ y);
         Some(RobotColumns {
             // Kept as they are: equal to the base's, and what a reader matches on.
             id: self.id.clone(),

@@ -220,7 +220,7 @@ struct Channels {
 impl Channels {
     fn add(w: &mut Writer<BufWriter<File>>) -> mcap::McapResult<Self> {
         let none = BTreeMap::new();
-        let mut add_schema = |s: fg::SchemaBytes| w.add_schema(&s.name, &s.encoding, &s.data);
+        let mut add_schema = |s: foxglove::Schema| w.add_schema(&s.name, &s.encoding, &s.data);
         let scene_schema = add_schema(fg::schema::<fg::SceneUpdate>())?;
         let tf_schema = add_schema(fg::schema::<fg::FrameTransforms>())?;
         let log_schema = add_schema(fg::schema::<fg::Log>())?;
@@ -231,17 +231,6 @@ impl Channels {
             tf: w.add_channel(tf_schema, TF_TOPIC, MESSAGE_ENCODING, &none)?,
             events: w.add_channel(log_schema, EVENTS_TOPIC, MESSAGE_ENCODING, &none)?,
         })
-    }
-}
-
-/// A Foxglove message the writer encodes (object-safe, for one `put_visual`).
-trait VisualMessage {
-    fn encode_into(&self, buffer: &mut Vec<u8>);
-}
-
-impl<T: foxglove::Encode> VisualMessage for T {
-    fn encode_into(&self, buffer: &mut Vec<u8>) {
-        fg::encode(self, buffer);
     }
 }
 
@@ -268,7 +257,6 @@ fn write_loop(
         )
     };
     let mut buffer = Vec::with_capacity(1 << 16);
-    let mut visual_buffer = Vec::with_capacity(1 << 16);
     let mut wrote_static = false;
     let visual_every = scene.visual_every();
     let mut last_step = 0;
@@ -290,18 +278,17 @@ fn write_loop(
                 buffer.clear();
                 ciborium::into_writer(&stored, &mut buffer).map_err(|e| EngineError::Recording(e.to_string()))?;
                 put(&mut w, ch.state, time, &buffer).map_err(err)?;
-                let mut put_visual = |w: &mut Writer<BufWriter<File>>, channel: u16, message: &dyn VisualMessage| {
-                    message.encode_into(&mut visual_buffer);
-                    put(w, channel, time, &visual_buffer)
-                };
                 let stamp = fg::time_from_nanos(time);
                 if !wrote_static {
-                    put_visual(&mut w, ch.scene, &scene.static_update(stamp)).map_err(err)?;
+                    let update = scene.static_update(stamp);
+                    put(&mut w, ch.scene, time, fg::encode(&update, &mut buffer)).map_err(err)?;
                     wrote_static = true;
                 }
                 if frame.step.is_multiple_of(visual_every) {
-                    put_visual(&mut w, ch.scene, &scene.dynamic_update(&frame, stamp)).map_err(err)?;
-                    put_visual(&mut w, ch.tf, &scene.transforms(&frame, stamp)).map_err(err)?;
+                    let update = scene.dynamic_update(&frame, stamp);
+                    put(&mut w, ch.scene, time, fg::encode(&update, &mut buffer)).map_err(err)?;
+                    let tf = scene.transforms(&frame, stamp);
+                    put(&mut w, ch.tf, time, fg::encode(&tf, &mut buffer)).map_err(err)?;
                 }
                 for event in &frame.events {
                     let log = fg::Log {
@@ -316,7 +303,7 @@ fn write_loop(
                         file: String::new(),
                         line: 0,
                     };
-                    put_visual(&mut w, ch.events, &log).map_err(err)?;
+                    put(&mut w, ch.events, time, fg::encode(&log, &mut buffer)).map_err(err)?;
                 }
                 previous = Some(frame);
             }
