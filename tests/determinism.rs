@@ -66,3 +66,36 @@ fn a_different_seed_gives_a_different_run() {
         step_hashes(&b, SimOptions::default())
     );
 }
+
+#[test]
+fn leaving_the_robot_index_unread_after_collisions_changes_nothing() {
+    use swarmsim_engine::index::RobotIndexReaders;
+    use swarmsim_engine::sim::Simulation;
+    // Go-to-goal robots jam (collisions block) and nothing reads the index
+    // between steps, so the engine skips moving them back in it.
+    let scenario = parse(&crowd(400, 150));
+    let engine = engine();
+    let run = |force_update: bool| {
+        let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).expect("starts");
+        assert_eq!(*sim.world().resource::<RobotIndexReaders>(), RobotIndexReaders(false));
+        if force_update {
+            sim.world_mut().insert_resource(RobotIndexReaders(true));
+        }
+        let mut hashes = Vec::new();
+        let mut moved_back = 0;
+        while !sim.is_finished() {
+            sim.step();
+            hashes.push(sim.state_hash());
+            moved_back += sim
+                .world()
+                .resource::<swarmsim_engine::collision::RobotsMovedBack>()
+                .0
+                .len();
+        }
+        (hashes, moved_back)
+    };
+    let (skipped, moved_back) = run(false);
+    let (updated, _) = run(true);
+    assert!(moved_back > 1000, "the scene should jam: {moved_back} moves back");
+    assert_eq!(first_difference(&skipped, &updated), None);
+}

@@ -151,9 +151,18 @@ pub struct RobotIndex {
     positions: Vec<DVec2>,
     grid: UniformGrid,
     max_radius: f64,
+    /// Robots were moved back since the last rebuild and the index was left
+    /// as it was (no reader wanted it): its positions may not be the robots'.
+    stale: bool,
 }
 
 const NO_ROBOT: u32 = u32::MAX;
+
+/// Whether anything reads robot positions from the [`RobotIndex`] outside
+/// the engine's contact check: a behaviour some robot runs
+/// ([`crate::plugin::Behaviour::USES_ROBOT_INDEX`]) or a robot's sonar.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RobotIndexReaders(pub bool);
 
 impl RobotIndex {
     pub fn new(arena: &Aabb, expected_robots: usize, max_radius: f64) -> Self {
@@ -165,7 +174,24 @@ impl RobotIndex {
         }
     }
 
+    /// Refuses a read of positions from an index left stale ([`RobotIndexReaders`]):
+    /// a behaviour that reads the index must not declare that it does not.
+    #[inline]
+    fn check_fresh(&self) {
+        assert!(
+            !self.stale,
+            "the robot index was read after robots were moved back without it being updated: \
+             a behaviour that reads the robot index must leave Behaviour::USES_ROBOT_INDEX true"
+        );
+    }
+
+    /// Marks the index as not following the collision response's moves (see [`RobotIndexReaders`]).
+    fn mark_stale(&mut self) {
+        self.stale = true;
+    }
+
     pub fn get(&self, id: RobotId) -> Option<&RobotEntry> {
+        self.check_fresh();
         match self.slots.get(id.0 as usize) {
             Some(&r) if r != NO_ROBOT => Some(self.ranked(r)),
             _ => None,
@@ -216,6 +242,7 @@ impl RobotIndex {
 
     /// Robots in ascending id order.
     pub fn iter(&self) -> impl Iterator<Item = &RobotEntry> + '_ {
+        self.check_fresh();
         self.by_rank.iter().map(|&k| &self.stored[k as usize])
     }
 
@@ -235,6 +262,7 @@ impl RobotIndex {
     /// Calls `f` for each robot whose centre lies within `reach` of `p` in
     /// both axes, or a little further (a box query; callers check their own distance).
     pub fn for_each_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry)) {
+        self.check_fresh();
         self.grid.for_each_in(Aabb::around(p, reach), |r| f(self.ranked(r)));
     }
 
@@ -242,6 +270,7 @@ impl RobotIndex {
     /// lies within `reach` of `p`: the test runs on positions stored in cell
     /// order, so robots out of reach cost no visit to their entry.
     pub fn for_each_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry, f64)) {
+        self.check_fresh();
         self.grid
             .for_each_slot_within(p, reach, |slot, d2| f(&self.by_slot[slot], d2));
     }
@@ -252,6 +281,7 @@ impl RobotIndex {
         // are spawned in spatial order). Ids are unique and dense, so robots
         // are ranked in id order by one pass over the ids, not a sort, and
         // the entries stay where they arrived.
+        self.stale = false;
         self.stored.clear();
         self.stored.extend(robots);
         self.slots.iter_mut().for_each(|s| *s = NO_ROBOT);
@@ -293,11 +323,13 @@ impl RobotIndex {
 
     /// The robots in slot order (grid cell by cell): what [`Self::for_each_pair_within`] indexes.
     pub fn by_slot(&self) -> &[RobotEntry] {
+        self.check_fresh();
         &self.by_slot
     }
 
     /// A robot's place in [`Self::by_slot`].
     pub fn slot_of(&self, id: RobotId) -> Option<usize> {
+        self.check_fresh();
         match self.slots.get(id.0 as usize) {
             Some(&r) if r != NO_ROBOT => Some(self.slot_of_rank[r as usize] as usize),
             _ => None,
@@ -307,6 +339,7 @@ impl RobotIndex {
     /// Calls `f(slot_a, slot_b, squared centre distance)` once for every pair
     /// of robots whose centres are at most `reach` apart (slots index [`Self::by_slot`]).
     pub fn for_each_pair_within(&self, reach: f64, f: impl FnMut(usize, usize, f64)) {
+        self.check_fresh();
         self.grid.for_each_pair_within(reach, f);
     }
 
@@ -335,10 +368,21 @@ pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &Robot
 }
 
 /// Updates the robot index when the collision response moved robots back,
-/// so the next step's behaviours see where robots really are.
-pub fn reindex_after_collisions(moved_back: Res<crate::collision::RobotsMovedBack>, mut index: ResMut<RobotIndex>) {
-    if !moved_back.0.is_empty() {
+/// so the next step's behaviours see where robots really are. When nothing
+/// reads the index before the next step rebuilds it, that re-grid is skipped
+/// (in a jam most robots are moved back every step) and the index marked stale.
+pub fn reindex_after_collisions(
+    moved_back: Res<crate::collision::RobotsMovedBack>,
+    readers: Res<RobotIndexReaders>,
+    mut index: ResMut<RobotIndex>,
+) {
+    if moved_back.0.is_empty() {
+        return;
+    }
+    if readers.0 {
         index.move_back(&moved_back.0);
+    } else {
+        index.mark_stale();
     }
 }
 
@@ -347,6 +391,26 @@ mod tests {
     use super::*;
     use rand::seq::SliceRandom;
     use rand::{Rng, SeedableRng};
+
+    #[test]
+    #[should_panic(expected = "USES_ROBOT_INDEX")]
+    fn a_stale_index_refuses_to_be_read() {
+        let arena = Aabb::around(DVec2::splat(5.0), 5.0);
+        let mut index = RobotIndex::new(&arena, 1, 0.2);
+        let pose = Pose::default();
+        let entry = RobotEntry::new(
+            Entity::from_raw_u32(1).unwrap(),
+            RobotId(0),
+            pose,
+            Footprint::Disc { radius: 0.2 },
+            false,
+        );
+        index.rebuild(std::iter::once(entry));
+        index.mark_stale();
+        // Ranks do not depend on positions: still answered.
+        assert_eq!(index.id_order(&[RobotId(0)]), vec![0]);
+        index.for_each_near(DVec2::ZERO, 1.0, |_| {});
+    }
 
     #[test]
     fn rows_come_back_in_id_order_whatever_order_they_arrive_in() {

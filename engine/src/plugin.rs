@@ -50,6 +50,13 @@ pub trait Behaviour: Component + Clone + DeserializeOwned + Send + Sync + 'stati
     /// One-line description for `swarmsim list` and error messages.
     const SUMMARY: &'static str = "";
 
+    /// Whether the behaviour's systems read other robots' positions from the
+    /// [`crate::index::RobotIndex`]. In a scene where no robot's behaviour
+    /// does (and no robot has sonar), the engine leaves the index as the
+    /// contact check saw it rather than moving blocked robots back in it,
+    /// and the index refuses to be read until the next step rebuilds it.
+    const USES_ROBOT_INDEX: bool = true;
+
     /// Range checks beyond what serde's types catch.
     fn validate(&self) -> Result<(), ParamError> {
         Ok(())
@@ -64,10 +71,18 @@ pub trait Behaviour: Component + Clone + DeserializeOwned + Send + Sync + 'stati
 type SpawnFn = Box<dyn Fn(&mut EntityWorldMut<'_>) + Send + Sync>;
 type ParseFn = dyn Fn(&toml::Table) -> Result<SpawnFn, ParamError> + Send + Sync;
 
+/// What the registry knows of a behaviour besides how to parse it.
+#[derive(Clone)]
+struct Registered {
+    parse: Arc<ParseFn>,
+    summary: &'static str,
+    uses_robot_index: bool,
+}
+
 /// Name -> parser for every registered behaviour.
 #[derive(Clone, Default)]
 pub struct BehaviourRegistry {
-    entries: BTreeMap<&'static str, (Arc<ParseFn>, &'static str)>,
+    entries: BTreeMap<&'static str, Registered>,
 }
 
 impl BehaviourRegistry {
@@ -85,11 +100,24 @@ impl BehaviourRegistry {
             params.validate()?;
             Ok(Box::new(move |robot: &mut EntityWorldMut<'_>| params.spawn(robot)) as SpawnFn)
         });
-        self.entries.insert(B::NAME, (parse, B::SUMMARY));
+        self.entries.insert(
+            B::NAME,
+            Registered {
+                parse,
+                summary: B::SUMMARY,
+                uses_robot_index: B::USES_ROBOT_INDEX,
+            },
+        );
     }
 
     pub fn names(&self) -> impl Iterator<Item = (&'static str, &'static str)> + '_ {
-        self.entries.iter().map(|(name, (_, summary))| (*name, *summary))
+        self.entries.iter().map(|(name, b)| (*name, b.summary))
+    }
+
+    /// Whether the named behaviour reads the robot index ([`Behaviour::USES_ROBOT_INDEX`];
+    /// true for a name not registered).
+    pub fn uses_robot_index(&self, name: &str) -> bool {
+        self.entries.get(name).is_none_or(|b| b.uses_robot_index)
     }
 
     pub fn contains(&self, name: &str) -> bool {
@@ -98,7 +126,7 @@ impl BehaviourRegistry {
 
     /// Reads and checks a behaviour's parameters, returning what spawns it.
     pub fn parse(&self, name: &str, params: &toml::Table) -> Result<SpawnFn, ParamError> {
-        let Some((parse, _)) = self.entries.get(name) else {
+        let Some(Registered { parse, .. }) = self.entries.get(name) else {
             let known: Vec<&str> = self.entries.keys().copied().collect();
             return Err(ParamError {
                 field: None,

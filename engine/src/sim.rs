@@ -12,7 +12,7 @@ use crate::components::*;
 use crate::error::{EngineError, Result, ScenarioIssues};
 use crate::events::{StepEvents, sort_step_events};
 use crate::geometry::Aabb;
-use crate::index::{Arena, ObstacleIndex, RobotIndex, index_robots, reindex_after_collisions};
+use crate::index::{Arena, ObstacleIndex, RobotIndex, RobotIndexReaders, index_robots, reindex_after_collisions};
 use crate::kinematics::integrate_unicycles;
 use crate::layers::{LayersWanted, VisualLayers};
 use crate::measures::{RobotMeasures, update_measures};
@@ -219,6 +219,11 @@ impl Simulation {
         for robot in order {
             spawn_robot(&mut world, &registry, robot, scenario.seed)?;
         }
+        let index_read = scenario
+            .robots
+            .iter()
+            .any(|r| !r.sonar.is_empty() || registry.uses_robot_index(&r.behaviour));
+        world.insert_resource(RobotIndexReaders(index_read));
         // The index must describe the start before the first Sense phase reads it.
         world
             .run_system_cached(index_robots)

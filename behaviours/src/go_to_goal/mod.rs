@@ -29,6 +29,7 @@ impl Default for GoToGoal {
 impl Behaviour for GoToGoal {
     const NAME: &'static str = "go_to_goal";
     const SUMMARY: &'static str = "unicycle point controller straight to the goal (no avoidance)";
+    const USES_ROBOT_INDEX: bool = false;
 
     fn validate(&self) -> Result<(), ParamError> {
         ParamError::require_positive(&[("k_v", self.k_v), ("k_omega", self.k_omega)])
