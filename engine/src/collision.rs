@@ -98,22 +98,33 @@ impl PairScratch {
         self.pair_slots.clear();
         self.pair_others.clear();
         let reach = horizon + 2.0 * index.max_radius();
-        index.for_each_pair_within(reach, |a, b, d2| {
-            let (ra, rb) = (&robots[a], &robots[b]);
-            // Centre distance less both radii never exceeds the body distance:
-            // skip the exact test when it cannot matter.
-            let bound = d2.sqrt() - ra.radius - rb.radius;
-            if bound > horizon || (bound > 0.0 && bound >= self.separation[a] && bound >= self.separation[b]) {
-                return;
-            }
-            let d = rb.distance_within_bound(&ra.placed(), bound);
-            self.separation[a] = self.separation[a].min(d);
-            self.separation[b] = self.separation[b].min(d);
-            if d <= 0.0 {
-                self.pair_slots.extend([a as u32, b as u32]);
-                self.pair_others.extend([rb.id, ra.id]);
-            }
-        });
+        index.for_each_pair_within(
+            reach,
+            #[inline(always)]
+            |a, b, d2| {
+                let (ra, rb) = (&robots[a], &robots[b]);
+                // A pair clearly no nearer than either robot's nearest so far
+                // cannot matter: that test needs no square root. (The margin
+                // keeps it to pairs the exact test below would skip too.)
+                let nearest = self.separation[a].max(self.separation[b]) + ra.radius + rb.radius;
+                if d2 > nearest * nearest * (1.0 + 1e-9) {
+                    return;
+                }
+                // Centre distance less both radii never exceeds the body distance:
+                // skip the exact test when it cannot matter.
+                let bound = d2.sqrt() - ra.radius - rb.radius;
+                if bound > horizon || (bound > 0.0 && bound >= self.separation[a] && bound >= self.separation[b]) {
+                    return;
+                }
+                let d = rb.distance_within_bound(&ra.placed(), bound);
+                self.separation[a] = self.separation[a].min(d);
+                self.separation[b] = self.separation[b].min(d);
+                if d <= 0.0 {
+                    self.pair_slots.extend([a as u32, b as u32]);
+                    self.pair_others.extend([rb.id, ra.id]);
+                }
+            },
+        );
         self.touching.clear();
         self.touching.resize(self.pair_others.len(), RobotId(0));
         let (touching, others) = (&mut self.touching, &self.pair_others);
