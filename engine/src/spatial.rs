@@ -186,42 +186,57 @@ impl UniformGrid {
         // Two points within reach are at most this many cells apart on each axis.
         let m = ((reach * self.inv_cell).ceil() as usize).min(self.nx.max(self.ny));
         let points = &self.entry_points;
+        // Each cell's close pairs are gathered first and handed to `f` after:
+        // whether a candidate is close is unpredictable, and recording it
+        // without a branch (always written, kept by advancing the count) costs
+        // less than the mispredictions. The order is the same as testing in place.
+        let mut close: Vec<(u32, u32, f64)> = Vec::new();
+        let mut rows = Vec::with_capacity(m + 1);
         for cy in 0..self.ny {
             for cx in 0..self.nx {
                 let c = cy * self.nx + cx;
                 let (a0, a1) = (self.starts[c] as usize, self.starts[c + 1] as usize);
-                for i in a0..a1 {
-                    let p = points[i];
-                    // The rest of this cell.
-                    for (j, q) in points[i + 1..a1].iter().enumerate() {
-                        let d2 = (*q - p).length_squared();
-                        if d2 <= reach2 {
-                            f(i, i + 1 + j, d2);
-                        }
-                    }
-                }
                 if a0 == a1 {
                     continue;
                 }
                 // The forward half of the neighbourhood: the rest of this row, then the rows above.
+                rows.clear();
                 for dy in 0..=m.min(self.ny - 1 - cy) {
-                    let y = cy + dy;
+                    let row = (cy + dy) * self.nx;
                     let x0 = if dy == 0 { cx + 1 } else { cx.saturating_sub(m) };
                     let x1 = (cx + m).min(self.nx - 1);
-                    if x0 > x1 {
-                        continue;
+                    if x0 <= x1 {
+                        rows.push(self.starts[row + x0] as usize..self.starts[row + x1 + 1] as usize);
                     }
-                    let row = y * self.nx;
-                    let (b0, b1) = (self.starts[row + x0] as usize, self.starts[row + x1 + 1] as usize);
+                }
+                let n = a1 - a0;
+                let candidates = n * (n - 1) / 2 + n * rows.iter().map(|r| r.len()).sum::<usize>();
+                if close.len() < candidates {
+                    close.resize(candidates, (0, 0, 0.0));
+                }
+                let mut kept = 0;
+                let mut test = |i: usize, j: usize, q: DVec2, p: DVec2| {
+                    let d2 = (q - p).length_squared();
+                    close[kept] = (i as u32, j as u32, d2);
+                    kept += usize::from(d2 <= reach2);
+                };
+                // The rest of this cell.
+                for i in a0..a1 {
+                    let p = points[i];
+                    for (j, q) in points[i + 1..a1].iter().enumerate() {
+                        test(i, i + 1 + j, *q, p);
+                    }
+                }
+                for b in &rows {
                     for i in a0..a1 {
                         let p = points[i];
-                        for (j, q) in points[b0..b1].iter().enumerate() {
-                            let d2 = (*q - p).length_squared();
-                            if d2 <= reach2 {
-                                f(i, b0 + j, d2);
-                            }
+                        for (j, q) in points[b.clone()].iter().enumerate() {
+                            test(i, b.start + j, *q, p);
                         }
                     }
+                }
+                for &(i, j, d2) in &close[..kept] {
+                    f(i as usize, j as usize, d2);
                 }
             }
         }
