@@ -65,24 +65,19 @@ const AT: [f64; 11] = [
     1.628_582_011_536_578_236_23e-2,
 ];
 
-/// sin(x + y) for |x + y| <= pi/4, y the tail of a reduced argument.
+/// sin(x + y) for |x + y| <= pi/4, where y is the tail of a reduced argument
+/// (`tail`), or 0 for an argument that needed no reduction.
 #[inline(always)]
-fn k_sin(x: f64, y: f64) -> f64 {
+fn k_sin(x: f64, y: f64, tail: bool) -> f64 {
     let z = x * x;
     let w = z * z;
     let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
     let v = z * x;
-    x - ((z * (0.5 * y - v * r) - y) - v * S1)
-}
-
-/// sin(x) for |x| <= pi/4, an unreduced argument.
-#[inline(always)]
-fn k_sin_exact(x: f64) -> f64 {
-    let z = x * x;
-    let w = z * z;
-    let r = S2 + z * (S3 + z * S4) + z * w * (S5 + z * S6);
-    let v = z * x;
-    x + v * (S1 + z * r)
+    if tail {
+        x - ((z * (0.5 * y - v * r) - y) - v * S1)
+    } else {
+        x + v * (S1 + z * r)
+    }
 }
 
 /// cos(x + y) for |x + y| <= pi/4.
@@ -102,7 +97,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     let ix = (x.to_bits() >> 32) as u32 & 0x7fff_ffff;
     // 2^-27 sqrt(2) <= |x| <~ pi/4: no reduction.
     if (0x3e46_a09e..=0x3fe9_21fb).contains(&ix) {
-        return (k_sin_exact(x), k_cos(x, 0.0));
+        return (k_sin(x, 0.0, false), k_cos(x, 0.0));
     }
     // pi/4 <~ |x| <~ 5pi/4, away from multiples of pi/2 (where libm takes
     // more care over cancellation): one or two quarter turns off.
@@ -127,7 +122,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
             let y0 = z - 2.0 * PIO2_1T;
             (2, y0, (z - y0) - 2.0 * PIO2_1T)
         };
-        let (s, c) = (k_sin(y0, y1), k_cos(y0, y1));
+        let (s, c) = (k_sin(y0, y1, true), k_cos(y0, y1));
         return match n & 3 {
             0 => (s, c),
             1 => (c, -s),
