@@ -28,6 +28,8 @@ from mcap.reader import make_reader
 from mcap_protobuf.decoder import DecoderFactory
 
 RESULTS = []  # one bool per check
+# The recording format this reader implements (docs/recording-format.md).
+READER_FORMAT_VERSION = 1
 
 
 class CheckFailed(Exception):
@@ -118,6 +120,9 @@ def check_mcap(mcap_path):
         expect(not missing, f"missing keys {sorted(missing)} in {run}")
         expect(mcap_path.name == f"{run['scenario_name']}_seed{run['seed']}.mcap",
                f"file name {mcap_path.name} does not match {run}")
+    with check(f"metadata swarmsim.run format_version is {READER_FORMAT_VERSION} (the layout this reader decodes)"):
+        expect(run.get("format_version") == str(READER_FORMAT_VERSION),
+               f"format_version={run.get('format_version')!r}")
     with check("metadata swarmsim.result is complete with steps and final_hash"):
         expect(result.get("complete") == "true", f"complete={result.get('complete')!r}")
         expect(result.get("steps", "").isdigit(), f"steps={result.get('steps')!r}")

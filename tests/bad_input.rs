@@ -3,8 +3,8 @@
 
 mod common;
 
-use swarmsim_engine::EngineError;
-use swarmsim_engine::scenario::Overrides;
+use swarmsim_core::EngineError;
+use swarmsim_core::scenario::Overrides;
 
 const BASE: &str = r#"dt = 0.05
 max_steps = 100

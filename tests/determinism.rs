@@ -4,7 +4,7 @@
 mod common;
 
 use common::*;
-use swarmsim_engine::sim::{SimOptions, SpawnOrder};
+use swarmsim_core::sim::{SimOptions, SpawnOrder};
 
 #[test]
 fn one_and_four_threads_give_identical_step_hashes() {
@@ -69,8 +69,8 @@ fn a_different_seed_gives_a_different_run() {
 
 #[test]
 fn leaving_the_robot_index_unread_after_collisions_changes_nothing() {
-    use swarmsim_engine::index::RobotIndexReaders;
-    use swarmsim_engine::sim::Simulation;
+    use swarmsim_core::index::RobotIndexReaders;
+    use swarmsim_core::sim::Simulation;
     // Go-to-goal robots jam (collisions block) and nothing reads the index
     // between steps, so the engine skips moving them back in it.
     let scenario = parse(&crowd(400, 150));
@@ -88,7 +88,7 @@ fn leaving_the_robot_index_unread_after_collisions_changes_nothing() {
             hashes.push(sim.state_hash());
             moved_back += sim
                 .world()
-                .resource::<swarmsim_engine::collision::RobotsMovedBack>()
+                .resource::<swarmsim_core::collision::RobotsMovedBack>()
                 .0
                 .len();
         }

@@ -7,11 +7,11 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
-use swarmsim::recordings::{Verdict, compare};
-use swarmsim::run::drive_until;
-use swarmsim_engine::recording::reader::RecordingFile;
-use swarmsim_engine::recording::{RecordConfig, RerunTarget};
-use swarmsim_engine::sim::{SimOptions, Simulation};
+use swarmsim_core::sim::{SimOptions, Simulation};
+use swarmsim_record::reader::RecordingFile;
+use swarmsim_record::{RecordConfig, RerunTarget};
+use swarmsim_runner::recordings::{Verdict, compare};
+use swarmsim_runner::run::drive_until;
 
 fn temp_dir(name: &str) -> PathBuf {
     let dir = std::env::temp_dir().join(format!("swarmsim-recording-{name}-{}", std::process::id()));
@@ -34,7 +34,7 @@ fn record(text: &str, config: &RecordConfig, threads: usize) -> Vec<u64> {
     let scenario = common::parse(text);
     let engine = common::engine();
     let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads)).unwrap();
-    let mut recorder = swarmsim_engine::recording::Recorder::start(&mut sim, config).unwrap();
+    let mut recorder = swarmsim_record::Recorder::start(&mut sim, config).unwrap();
     let mut hashes = Vec::new();
     while !sim.is_finished() {
         sim.step();
@@ -89,7 +89,7 @@ fn the_mcap_crate_reads_every_step_back() {
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
         if message.channel.topic == "/world/state" {
-            let frame: swarmsim_engine::recording::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+            let frame: swarmsim_record::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
             assert_eq!(message.log_time, (frame.step as f64 * 0.05 * 1e9).round() as u64);
             assert_eq!(frame.robots.len(), 60);
             assert_eq!(frame.hash, live[frame.step as usize - 1], "step {}", frame.step);
@@ -122,7 +122,7 @@ fn replay_matches_and_names_the_first_differing_step() {
         Verdict::Differs { step: 1, .. }
     ));
     assert_eq!(
-        swarmsim::recordings::replay(&path, 2).unwrap(),
+        swarmsim_runner::recordings::replay(&path, 2).unwrap(),
         Verdict::Matches { steps: 60 }
     );
 }
@@ -131,15 +131,22 @@ fn check_resume(name: &str, text: &str) {
     let dir = temp_dir(name);
     let path = dir.join("run.mcap");
     let original = record(text, &mcap_only(&path), 1);
-    let args = swarmsim::cli::RecordArgs {
-        rerun: swarmsim::cli::RerunMode::Off,
-        connect_url: String::new(),
-        no_mcap: false,
+    let record = RecordOptions {
+        rerun: RerunOutput::Off,
+        mcap: true,
         keyframe_every: 25,
     };
     for from in [0, 37, 50, 119] {
         let out = dir.join(format!("from{from}"));
-        let report = swarmsim::recordings::resume(&path, from, &out, &args, 1, true).unwrap();
+        let report = swarmsim_runner::recordings::resume(&ResumeConfig {
+            file: path.clone(),
+            from_step: from,
+            out,
+            record: record.clone(),
+            threads: 1,
+            quiet: true,
+        })
+        .unwrap();
         assert_eq!(
             report.final_hash,
             *original.last().unwrap(),
@@ -250,7 +257,7 @@ fn a_state_stored_against_a_missing_step_is_an_error_and_the_rest_decode_exactly
     while !sim.is_finished() {
         sim.step();
     }
-    let end = swarmsim_engine::recording::FrameCapture::new(sim.world_mut()).capture(sim.world());
+    let end = swarmsim_record::FrameCapture::new(sim.world_mut()).capture(sim.world());
     assert_eq!(
         frames.last().unwrap().robots,
         end.robots,
@@ -266,7 +273,7 @@ fn a_state_stored_against_a_missing_step_is_an_error_and_the_rest_decode_exactly
             let message = message.unwrap();
             let ch = &message.channel;
             if ch.topic == "/world/state" {
-                let frame: swarmsim_engine::recording::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+                let frame: swarmsim_record::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
                 differenced += usize::from(frame.xor_base.is_some());
                 if frame.step == 40 {
                     assert_eq!(

@@ -3,12 +3,12 @@
 
 mod common;
 
-use swarmsim_engine::scenario::Overrides;
-use swarmsim_engine::sim::{RobotSummary, SimOptions, Simulation};
+use swarmsim_core::scenario::Overrides;
+use swarmsim_core::sim::{RobotSummary, SimOptions, Simulation};
 
 fn run_shipped(name: &str) -> Vec<RobotSummary> {
     let engine = common::engine();
-    let path = swarmsim::catalogue::resolve(name).expect("shipped scenario");
+    let path = swarmsim_runner::catalogue::resolve(name).expect("shipped scenario");
     let scenario = engine
         .load(&path, Overrides::default())
         .unwrap_or_else(|e| panic!("{name}: {e}"));
@@ -77,7 +77,7 @@ fn head_on_swap_and_showcase_arrive() {
 #[test]
 fn every_shipped_scenario_validates() {
     let engine = common::engine();
-    let files = swarmsim::catalogue::shipped();
+    let files = swarmsim_runner::catalogue::shipped();
     assert!(files.len() >= 9);
     for path in files {
         engine
@@ -98,7 +98,7 @@ fn run_text(text: &str) -> Vec<RobotSummary> {
 
 #[test]
 fn u_trap_stalls_the_plain_field_and_the_escape_gets_out() {
-    let path = swarmsim::catalogue::resolve("u_trap").unwrap();
+    let path = swarmsim_runner::catalogue::resolve("u_trap").unwrap();
     let text = std::fs::read_to_string(path).unwrap();
     let plain = run_text(&text.replace("escape = true", "escape = false"));
     let m = &plain[0].measures;
@@ -116,9 +116,9 @@ fn u_trap_stalls_the_plain_field_and_the_escape_gets_out() {
 
 #[test]
 fn in_the_head_on_swap_the_lower_priority_robot_gives_way_more() {
-    use swarmsim_engine::components::{Pose, RobotId};
+    use swarmsim_core::components::{Pose, RobotId};
     let engine = common::engine();
-    let path = swarmsim::catalogue::resolve("head_on_swap").unwrap();
+    let path = swarmsim_runner::catalogue::resolve("head_on_swap").unwrap();
     let scenario = engine.load(&path, Overrides::default()).unwrap();
     let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).unwrap();
     let starts: Vec<f64> = scenario.robots.iter().map(|r| r.start.position.y).collect();

@@ -2,8 +2,8 @@
 
 mod common;
 
-use swarmsim_engine::sensing::SonarReadings;
-use swarmsim_engine::sim::{SimOptions, Simulation};
+use swarmsim_core::sensing::SonarReadings;
+use swarmsim_core::sim::{SimOptions, Simulation};
 
 /// One disc robot at (2, 5) facing +x with a single forward sonar, and `extra` TOML.
 fn scene(model: &str, extra: &str) -> String {

@@ -4,15 +4,15 @@
 
 mod common;
 
-use swarmsim_engine::events::{EventKind, StepEvents};
-use swarmsim_engine::recording::RecordConfig;
-use swarmsim_engine::recording::reader::RecordingFile;
-use swarmsim_engine::scenario::{Overrides, Scenario};
-use swarmsim_engine::sim::{RobotSummary, SimOptions, Simulation};
-use swarmsim_engine::swarm_metrics::SwarmMetrics;
+use swarmsim_core::events::{EventKind, StepEvents};
+use swarmsim_core::scenario::{Overrides, Scenario};
+use swarmsim_core::sim::{RobotSummary, SimOptions, Simulation};
+use swarmsim_core::swarm_metrics::SwarmMetrics;
+use swarmsim_record::RecordConfig;
+use swarmsim_record::reader::RecordingFile;
 
 fn shipped(name: &str) -> Scenario {
-    let path = swarmsim::catalogue::resolve(name).unwrap();
+    let path = swarmsim_runner::catalogue::resolve(name).unwrap();
     common::engine().load(&path, Overrides::default()).unwrap()
 }
 
@@ -111,7 +111,7 @@ fn every_robot_s_readings_are_in_the_mcap_at_every_update_step() {
     };
     let mut short = scenario.clone();
     short.max_steps = 60;
-    let report = swarmsim::run::drive(
+    let report = swarmsim_runner::run::drive(
         &mut Simulation::new(&engine, &short, SimOptions::default()).unwrap(),
         &config,
         true,

@@ -5,10 +5,10 @@ mod common;
 
 use std::collections::BTreeMap;
 
-use swarmsim_engine::events::{EventKind, StepEvents};
-use swarmsim_engine::scenario::{Overrides, Scenario};
-use swarmsim_engine::sim::{SimOptions, Simulation, SpawnOrder};
-use swarmsim_engine::swarm_metrics::SwarmMetrics;
+use swarmsim_core::events::{EventKind, StepEvents};
+use swarmsim_core::scenario::{Overrides, Scenario};
+use swarmsim_core::sim::{SimOptions, Simulation, SpawnOrder};
+use swarmsim_core::swarm_metrics::SwarmMetrics;
 
 /// Every step's swarm metrics and the run's events, and the final summaries.
 struct Run {
@@ -31,7 +31,7 @@ impl Run {
 }
 
 fn shipped(name: &str) -> Scenario {
-    let path = swarmsim::catalogue::resolve(name).unwrap();
+    let path = swarmsim_runner::catalogue::resolve(name).unwrap();
     common::engine().load(&path, Overrides::default()).unwrap()
 }
 

@@ -3,13 +3,14 @@
 
 use std::path::PathBuf;
 
-use swarmsim::cli::{Cli, Command, TuneArgs};
-use swarmsim::tune::{TuneReport, tune};
+use swarmsim::cli::{Cli, Command};
+use swarmsim_runner::config::TuneConfig;
+use swarmsim_runner::tune::{TuneReport, tune};
 
-fn args(line: &str) -> TuneArgs {
+fn args(line: &str) -> TuneConfig {
     let words = ["swarmsim", "tune"].into_iter().chain(line.split_whitespace());
     match <Cli as clap::Parser>::parse_from(words).command {
-        Some(Command::Tune(args)) => args,
+        Some(Command::Tune(args)) => args.config(),
         other => panic!("not a tune command: {other:?}"),
     }
 }
@@ -22,8 +23,8 @@ fn scratch(name: &str) -> PathBuf {
 
 /// The Amigo's circumradius (its bounding circle, ~0.18 m).
 fn amigo_radius() -> f64 {
-    let engine = swarmsim::engine();
-    let path = swarmsim::catalogue::resolve("seed_case_1").unwrap();
+    let engine = swarmsim_runner::engine();
+    let path = swarmsim_runner::catalogue::resolve("seed_case_1").unwrap();
     let scenario = engine.load(&path, Default::default()).unwrap();
     scenario.robots[0].footprint.circumradius()
 }

@@ -4,14 +4,10 @@
 //! parameters under a scenario name and adds systems to engine phases.
 //! [`all_plugins`] is the list the command line runs with.
 
-// Systems take bevy queries of many components; naming each tuple would not help a reader.
-#![allow(clippy::type_complexity)]
-
 use std::sync::Arc;
 
-use swarmsim_engine::plugin::SimPlugin;
+use swarmsim_core::plugin::SimPlugin;
 
-pub mod assignment;
 pub mod dispersion;
 pub mod f2;
 pub mod formation;
@@ -22,7 +18,7 @@ pub mod potential_field;
 pub mod sonar_platoon;
 pub mod threshold;
 
-/// Every behaviour this crate ships, for [`swarmsim_engine::sim::Engine::new`].
+/// Every behaviour this crate ships, for [`swarmsim_core::sim::Engine::new`].
 pub fn all_plugins() -> Vec<Arc<dyn SimPlugin>> {
     vec![
         Arc::new(go_to_goal::GoToGoalPlugin),

@@ -4,7 +4,7 @@
 //! unicycle command that moves that point so (SPEC "Kinematics"):
 //! v = cos(th) ux + sin(th) uy, omega = (-sin(th) ux + cos(th) uy) / l.
 
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 /// Robotarium's look-ahead distance, m.
 pub const DEFAULT_LOOKAHEAD: f64 = 0.05;

@@ -1,11 +1,11 @@
 //! Helpers shared by the integration tests.
 #![allow(dead_code)]
 
-use swarmsim_engine::scenario::{Overrides, Scenario};
-use swarmsim_engine::sim::{Engine, SimOptions, Simulation};
+use swarmsim_core::scenario::{Overrides, Scenario};
+use swarmsim_core::sim::{Engine, SimOptions, Simulation};
 
 pub fn engine() -> Engine {
-    swarmsim::engine()
+    swarmsim_runner::engine()
 }
 
 pub fn parse(text: &str) -> Scenario {

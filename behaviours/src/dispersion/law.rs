@@ -1,7 +1,7 @@
 //! One robot's step under the dispersion law, from what it can see.
 
-use swarmsim_engine::geometry::Aabb;
-use swarmsim_engine::prelude::*;
+use swarmsim_core::geometry::Aabb;
+use swarmsim_core::prelude::*;
 
 use super::Phi;
 use crate::point_control::cap_length;

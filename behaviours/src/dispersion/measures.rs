@@ -1,7 +1,7 @@
 //! Swarm measures of dispersion: covered fraction and nearest-neighbour spread.
 
-use swarmsim_engine::geometry::Aabb;
-use swarmsim_engine::prelude::*;
+use swarmsim_core::geometry::Aabb;
+use swarmsim_core::prelude::*;
 
 /// Most cells a coverage grid may have (the cell grows past this).
 const MAX_CELLS: f64 = 4.0e6;

@@ -15,7 +15,7 @@ mod plugin;
 mod tests;
 
 use serde::Deserialize;
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 pub use law::{Law, Neighbourhood, step};
 pub use measures::{CoverageGrid, nearest_neighbour_spread};

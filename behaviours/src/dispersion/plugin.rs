@@ -1,5 +1,5 @@
-use swarmsim_engine::prelude::*;
-use swarmsim_engine::schedule::SimClock;
+use swarmsim_core::prelude::*;
+use swarmsim_core::schedule::SimClock;
 
 use super::law::{Law, Neighbourhood, step};
 use super::measures::{CoverageGrid, nearest_neighbour_spread};

@@ -1,5 +1,5 @@
-use swarmsim_engine::geometry::Aabb;
-use swarmsim_engine::prelude::*;
+use swarmsim_core::geometry::Aabb;
+use swarmsim_core::prelude::*;
 
 use super::law::{Law, Neighbourhood, step};
 use super::measures::CoverageGrid;

@@ -1,7 +1,7 @@
 //! The F2 field's shape and force profile, as pure functions.
 
 use glam::DVec2;
-use swarmsim_engine::math;
+use swarmsim_core::math;
 
 /// A robot's field at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]

@@ -16,7 +16,7 @@ mod plugin;
 mod tests;
 
 use serde::Deserialize;
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 pub use field::{Field, repulsion};
 pub use plugin::{F2Fields, F2Plugin};

@@ -5,8 +5,8 @@
 //! the same number, so a pair costs two field evaluations where querying
 //! around each robot cost four.
 
-use swarmsim_engine::prelude::*;
-use swarmsim_engine::spatial::counting_sort;
+use swarmsim_core::prelude::*;
+use swarmsim_core::spatial::counting_sort;
 
 use super::field::Field;
 use super::plugin::F2Fields;
@@ -123,9 +123,9 @@ impl NeighbourPushes {
 mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
-    use swarmsim_engine::geometry::Aabb;
-    use swarmsim_engine::index::RobotEntry;
-    use swarmsim_engine::rng::ChaCha8Rng;
+    use swarmsim_core::geometry::Aabb;
+    use swarmsim_core::index::RobotEntry;
+    use swarmsim_core::rng::ChaCha8Rng;
 
     /// Every robot's push from every other, pair by pair from both sides, as
     /// the report states it: the stronger of its own field (scaled by

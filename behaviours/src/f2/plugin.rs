@@ -1,4 +1,4 @@
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 use super::field::Field;
 use super::neighbours::NeighbourPushes;
@@ -98,7 +98,7 @@ pub fn steer_by_f2(
             // Obstacles inside the robot's own field.
             let own_reach = own.reach();
             obstacles.for_each_near(
-                swarmsim_engine::geometry::Aabb::around(pose.position, radius + own_reach),
+                swarmsim_core::geometry::Aabb::around(pose.position, radius + own_reach),
                 |_, shape| {
                     let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
                     let d = placed.distance_to_point(point);

@@ -16,7 +16,7 @@ pub mod stroke_font;
 mod tests;
 
 use serde::{Deserialize, Serialize};
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 pub use plan::{FormationPlan, shapes_of};
 pub use plugin::FormationPlugin;

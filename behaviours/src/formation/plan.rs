@@ -1,10 +1,10 @@
 //! The swarm's shape sequence and its current assignment.
 
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 use super::Formation;
 use super::stroke_font::text_points;
-use crate::assignment::{Assignment, CostMatrix};
+use swarmsim_assignment::{Assignment, CostMatrix};
 
 /// Added to a blocked robot's cost for the target it could not reach, m.
 pub const BLOCKED_PENALTY: f64 = 1000.0;

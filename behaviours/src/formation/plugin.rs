@@ -1,10 +1,10 @@
-use swarmsim_engine::prelude::*;
-use swarmsim_engine::schedule::SimClock;
+use swarmsim_core::prelude::*;
+use swarmsim_core::schedule::SimClock;
 
 use super::plan::{BLOCKED_PENALTY, FormationPlan, shapes_of};
 use super::{Formation, FormationTarget};
-use crate::assignment::{Assignment, CostMatrix, resolve, solve};
 use crate::point_control::{cap_length, command_for_point_velocity, control_point, hold_off};
+use swarmsim_assignment::{Assignment, CostMatrix, resolve, solve};
 
 pub struct FormationPlugin;
 

@@ -7,7 +7,7 @@ mod plugin;
 mod tests;
 
 use serde::Deserialize;
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 pub use plugin::{GoToGoalPlugin, command_towards, steer_to_goal};
 

@@ -1,4 +1,4 @@
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 use super::GoToGoal;
 

@@ -11,7 +11,7 @@ pub mod route;
 mod tests;
 
 use serde::{Deserialize, Serialize};
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 pub use plugin::{PlatoonPlugin, SlotErrorSums, slot_offsets, slot_position, track_slot};
 

@@ -1,10 +1,10 @@
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 use super::route::pursuit_target;
 use super::{Platoon, PlatoonState, Role};
-use crate::assignment::{CostMatrix, solve};
 use crate::go_to_goal::{GoToGoal, command_towards};
 use crate::point_control::{command_for_point_velocity, control_point};
+use swarmsim_assignment::{CostMatrix, solve};
 
 pub struct PlatoonPlugin;
 

@@ -1,7 +1,7 @@
 //! Pure pursuit along a polyline route.
 
-use swarmsim_engine::geometry::closest_point_on_segment;
-use swarmsim_engine::prelude::*;
+use swarmsim_core::geometry::closest_point_on_segment;
+use swarmsim_core::prelude::*;
 
 /// Where to aim: the route point `ahead` metres past the point of segment
 /// `segment` (or a later one) nearest to `p`; returns it and the new segment.

@@ -1,4 +1,4 @@
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 use super::route::{figure_eight, pursuit_target};
 use super::slot_offsets;

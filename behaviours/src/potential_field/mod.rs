@@ -14,8 +14,8 @@ mod plugin;
 mod tests;
 
 use serde::{Deserialize, Serialize};
-use swarmsim_engine::prelude::*;
-use swarmsim_engine::rng::ChaCha8Rng;
+use swarmsim_core::prelude::*;
+use swarmsim_core::rng::ChaCha8Rng;
 
 pub use plugin::{PotentialFieldPlugin, field_force};
 

@@ -1,5 +1,5 @@
 use rand::Rng;
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 use super::{EscapeState, Mode, PotentialField};
 
@@ -111,7 +111,7 @@ pub fn steer_by_potential_field(
                 return;
             }
             let mut points = Vec::new();
-            let near = swarmsim_engine::geometry::Aabb::around(pose.position, params.influence);
+            let near = swarmsim_core::geometry::Aabb::around(pose.position, params.influence);
             obstacles.for_each_near(near, |_, shape| {
                 points.push(shape.nearest_point(pose.position).unwrap_or(pose.position))
             });

@@ -14,7 +14,7 @@
 mod plugin;
 
 use serde::Deserialize;
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 pub use plugin::{MasterCommand, SonarPlatoonPlugin, slot_offset, watched_sonars};
 

@@ -1,5 +1,5 @@
-use swarmsim_engine::prelude::*;
-use swarmsim_engine::sensing::{SonarModel, SonarReadings, SonarRing};
+use swarmsim_core::prelude::*;
+use swarmsim_core::sensing::{SonarModel, SonarReadings, SonarRing};
 
 use super::{Mode, Role, SonarPlatoon};
 use crate::go_to_goal::{GoToGoal, command_towards};

@@ -1,8 +1,8 @@
 //! The two avoiders, from sonar readings split into left and right.
 
 use serde::Deserialize;
-use swarmsim_engine::prelude::*;
-use swarmsim_engine::scenario::SonarPose;
+use swarmsim_core::prelude::*;
+use swarmsim_core::scenario::SonarPose;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]

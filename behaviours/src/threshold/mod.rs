@@ -9,7 +9,7 @@ mod avoid;
 mod plugin;
 
 use serde::{Deserialize, Serialize};
-use swarmsim_engine::prelude::*;
+use swarmsim_core::prelude::*;
 
 pub use avoid::{AvoidGains, Avoider, SideReadings, avoid_command, split_sides};
 pub use plugin::ThresholdPlugin;

@@ -1,5 +1,5 @@
-use swarmsim_engine::prelude::*;
-use swarmsim_engine::sensing::{SonarModel, SonarReadings, SonarRing};
+use swarmsim_core::prelude::*;
+use swarmsim_core::sensing::{SonarModel, SonarReadings, SonarRing};
 
 use super::avoid::{avoid_command, split_sides};
 use super::{AvoidMode, Threshold};

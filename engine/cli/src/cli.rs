@@ -1,0 +1,325 @@
+//! Command-line arguments (clap) and dispatch.
+
+use std::path::PathBuf;
+
+use clap::builder::TypedValueParser as _;
+use clap::{Args, Parser, Subcommand};
+use swarmsim_runner::config::Sinks;
+use swarmsim_runner::config::{
+    BenchConfig, RecordOptions, RerunOutput, ResumeConfig, RunConfig, TuneConfig, TuneMethod as Method,
+};
+use swarmsim_runner::{Result, RunError, bench, catalogue, recordings, run, tune};
+
+#[derive(Parser, Debug)]
+#[command(name = "swarmsim", version, about = "Deterministic multi-robot simulation", long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Run a scenario (the showcase when none is given) and print a per-robot summary.
+    Run(RunArgs),
+    /// Check scenario files and report every problem with file, line and field.
+    Validate {
+        /// Scenario files or shipped scenario names.
+        #[arg(required = true)]
+        scenarios: Vec<String>,
+    },
+    /// List the shipped scenarios and the behaviours they can use.
+    List,
+    /// Re-run the scenario recorded in an MCAP and check every step's state hash against it.
+    Replay {
+        file: PathBuf,
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+        threads: u64,
+    },
+    /// Restore the recorded state at a step and continue the run from there.
+    Resume {
+        file: PathBuf,
+        /// The step to continue from (0 is the start).
+        #[arg(long)]
+        from_step: u64,
+        /// Folder for the continuation's recordings.
+        #[arg(long, default_value = "recordings")]
+        out: PathBuf,
+        #[command(flatten)]
+        record: RecordArgs,
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+        threads: u64,
+        #[arg(long, short)]
+        quiet: bool,
+    },
+    /// Write a Rerun .rrd from an MCAP recording.
+    ExportRerun {
+        file: PathBuf,
+        /// The .rrd to write (default: beside the MCAP).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Print what a recording holds: scenario, seed, steps, channels, size.
+    Info { file: PathBuf },
+    /// Measure step throughput (robot-steps per second) on generated scenes.
+    Bench(BenchArgs),
+    /// Tune F2's (k, P, Q, c, rho0) with PSO or MOPSO, each evaluation a whole headless run.
+    Tune(TuneArgs),
+}
+
+/// The optimiser `tune` uses.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TuneMethod {
+    /// Particle swarm on the report's fitness f1 + f2.
+    Pso,
+    /// Multi-objective particle swarm: the Pareto front of (f1, f2).
+    Mopso,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct TuneArgs {
+    /// Scenario files or shipped names; the objectives are averaged over them.
+    #[arg(required = true)]
+    pub scenarios: Vec<String>,
+    #[arg(long, value_enum, default_value_t = TuneMethod::Pso)]
+    pub method: TuneMethod,
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=100_000).map(|v| v as usize))]
+    pub particles: usize,
+    #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(0..=1_000_000).map(|v| v as usize))]
+    pub iterations: usize,
+    /// Seed of the optimiser (the scenarios keep their own).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Worker threads for the evaluations (the result does not depend on it).
+    #[arg(long, default_value_t = default_threads(), value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub threads: u64,
+    /// Folder for the front CSV, the optimisation .rrd and the best run's recordings.
+    #[arg(long, default_value = "recordings")]
+    pub out: PathBuf,
+    /// Also record this many front members, spread along the front.
+    #[arg(long, default_value_t = 0)]
+    pub record_front: usize,
+    /// Write no files: print the table only.
+    #[arg(long)]
+    pub no_files: bool,
+    #[arg(long, short)]
+    pub quiet: bool,
+    #[command(flatten)]
+    pub record: RecordArgs,
+}
+
+/// Every core the machine has.
+fn default_threads() -> u64 {
+    std::thread::available_parallelism().map_or(1, |n| n.get() as u64)
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct BenchArgs {
+    /// Robot counts to measure, comma-separated.
+    #[arg(long, value_delimiter = ',', default_values_t = [100u32, 1_000, 10_000, 100_000])]
+    pub robots: Vec<u32>,
+    /// Disc obstacles in every scene.
+    #[arg(long, default_value_t = 1000)]
+    pub obstacles: u32,
+    /// The behaviour table every robot runs.
+    #[arg(long, default_value = "{ type = \"go_to_goal\" }")]
+    pub behaviour: String,
+    /// Timed steps per scene (default: about two million robot-steps).
+    #[arg(long)]
+    pub steps: Option<u64>,
+    /// Untimed steps first.
+    #[arg(long, default_value_t = 20)]
+    pub warmup: u64,
+    /// Worker threads.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub threads: u64,
+    /// Collision response in the scenes: block (robots jam) or ignore (detected and counted only).
+    #[arg(long, default_value = "block", value_parser = ["block", "ignore", "stop"])]
+    pub collisions: String,
+    /// Robot preset: disc (no sonar), p3dx (16 sonars x 5 rays) or amigo (8 sonars).
+    #[arg(long, default_value = "disc", value_parser = ["disc", "p3dx", "amigo"])]
+    pub preset: String,
+    /// Also time each scene with recording on (both files, or only `mcap` or
+    /// `rerun`), and report the overhead and sizes.
+    #[arg(long, num_args = 0..=1, default_missing_value = "both", value_parser = ["both", "mcap", "rerun"])]
+    pub record: Option<String>,
+    /// Time every scene this many times (plain and recorded runs taking
+    /// turns) and report the fastest of each: on a shared machine the
+    /// fastest run is the one least disturbed by others.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100))]
+    pub repeat: u64,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RunArgs {
+    /// A scenario file, or the name of a shipped scenario.
+    #[arg(default_value = catalogue::DEFAULT_SCENARIO)]
+    pub scenario: String,
+    /// Seed for the run (overrides the file's).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Most steps to run (overrides the file's max_steps).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub steps: Option<u64>,
+    /// Folder for the run's recordings.
+    #[arg(long, default_value = "recordings")]
+    pub out: PathBuf,
+    /// Worker threads for the simulation's systems.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub threads: u64,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+    /// On a seed case, print our figures beside the report's Table 6.1.
+    #[arg(long)]
+    pub compare_seed_table: bool,
+    #[command(flatten)]
+    pub record: RecordArgs,
+}
+
+/// Where the Rerun record goes.
+#[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
+pub enum RerunMode {
+    /// Write an .rrd beside the .mcap.
+    Save,
+    /// Start a Rerun viewer and stream to it.
+    Spawn,
+    /// Stream to a running viewer (see --connect-url).
+    Connect,
+    /// No Rerun record.
+    Off,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct RecordArgs {
+    /// The Rerun record: save an .rrd, spawn a viewer, connect to one, or off.
+    #[arg(long, value_enum, default_value_t = RerunMode::Save)]
+    pub rerun: RerunMode,
+    /// Viewer address for --rerun connect.
+    #[arg(long, default_value = "rerun+http://127.0.0.1:9876/proxy")]
+    pub connect_url: String,
+    /// Do not write the MCAP.
+    #[arg(long)]
+    pub no_mcap: bool,
+    /// Steps between keyframes (restorable state, for `resume`).
+    #[arg(long, default_value_t = swarmsim_runner::config::RecordOptions::default().keyframe_every, value_parser = clap::value_parser!(u64).range(1..))]
+    pub keyframe_every: u64,
+}
+
+impl Default for RunArgs {
+    /// What `swarmsim run` with no flags means (also what `swarmsim` alone runs).
+    fn default() -> Self {
+        match Cli::parse_from(["swarmsim", "run"]).command {
+            Some(Command::Run(args)) => args,
+            _ => unreachable!("`swarmsim run` parses as the run command"),
+        }
+    }
+}
+
+impl RecordArgs {
+    fn options(&self) -> RecordOptions {
+        RecordOptions {
+            rerun: match self.rerun {
+                RerunMode::Save => RerunOutput::Save,
+                RerunMode::Spawn => RerunOutput::Spawn,
+                RerunMode::Connect => RerunOutput::Connect(self.connect_url.clone()),
+                RerunMode::Off => RerunOutput::Off,
+            },
+            mcap: !self.no_mcap,
+            keyframe_every: self.keyframe_every,
+        }
+    }
+}
+
+impl RunArgs {
+    /// The run these flags ask for.
+    pub fn config(&self) -> RunConfig {
+        RunConfig {
+            scenario: self.scenario.clone(),
+            seed: self.seed,
+            steps: self.steps,
+            out: self.out.clone(),
+            threads: self.threads as usize,
+            quiet: self.quiet,
+            compare_seed_table: self.compare_seed_table,
+            record: self.record.options(),
+        }
+    }
+}
+
+impl TuneArgs {
+    /// The tuning these flags ask for.
+    pub fn config(&self) -> TuneConfig {
+        TuneConfig {
+            scenarios: self.scenarios.clone(),
+            method: match self.method {
+                TuneMethod::Pso => Method::Pso,
+                TuneMethod::Mopso => Method::Mopso,
+            },
+            particles: self.particles,
+            iterations: self.iterations,
+            seed: self.seed,
+            threads: self.threads as usize,
+            out: self.out.clone(),
+            record_front: self.record_front,
+            no_files: self.no_files,
+            quiet: self.quiet,
+            record: self.record.options(),
+        }
+    }
+}
+
+impl BenchArgs {
+    /// The benchmark these flags ask for.
+    pub fn config(&self) -> BenchConfig {
+        BenchConfig {
+            robots: self.robots.clone(),
+            obstacles: self.obstacles,
+            behaviour: self.behaviour.clone(),
+            steps: self.steps,
+            warmup: self.warmup,
+            threads: self.threads as usize,
+            collisions: self.collisions.clone(),
+            preset: self.preset.clone(),
+            record: self.record.as_deref().map(|sinks| Sinks {
+                mcap: sinks != "rerun",
+                rerun: sinks != "mcap",
+            }),
+            repeat: self.repeat,
+        }
+    }
+}
+
+pub fn dispatch(cli: Cli) -> Result<()> {
+    match cli.command.unwrap_or_else(|| Command::Run(RunArgs::default())) {
+        Command::Run(args) => run::run(&args.config()).map(|_| ()),
+        Command::Validate { scenarios } => catalogue::validate(&scenarios),
+        Command::List => {
+            catalogue::list();
+            Ok(())
+        }
+        Command::Bench(args) => bench::run(&args.config()),
+        Command::Tune(args) => tune::tune(&args.config()).map(|_| ()),
+        Command::Replay { file, threads } => match recordings::replay(&file, threads as usize)? {
+            recordings::Verdict::Matches { .. } => Ok(()),
+            _ => Err(RunError::ReplayDiffers),
+        },
+        Command::Resume {
+            file,
+            from_step,
+            out,
+            record,
+            threads,
+            quiet,
+        } => recordings::resume(&ResumeConfig {
+            file,
+            from_step,
+            out,
+            record: record.options(),
+            threads: threads as usize,
+            quiet,
+        })
+        .map(|_| ()),
+        Command::ExportRerun { file, out } => recordings::export_rerun(&file, out.as_deref()).map(|_| ()),
+        Command::Info { file } => recordings::info(&file),
+    }
+}

@@ -1,0 +1,498 @@
+//! A step's complete record, columnar: what the MCAP state channel stores
+//! and what every recorder (MCAP, Rerun, export) draws from.
+
+use bevy_ecs::prelude::*;
+use serde::{Deserialize, Serialize};
+
+use crate::components::{Halted, Pose, RobotId, Twist, VelocityCommand};
+use crate::events::{EventKind, SimEvent, StepEvents};
+use crate::index::RobotIndex;
+use crate::layers::VisualLayers;
+use crate::measures::Proximity;
+use crate::measures::RobotMeasures;
+use crate::schedule::SimClock;
+use crate::state_hash::StateHash;
+
+/// Per-robot columns, all of one length, in ascending robot id.
+///
+/// In CBOR every column is a byte string of little-endian values (`f64`,
+/// `u32`, or one byte per `bool`): bit-exact, written in one copy, and read in
+/// Python with `array("d", column)` or `numpy.frombuffer(column, "<f8")`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RobotColumns {
+    #[serde(with = "le::u32s")]
+    pub id: Vec<u32>,
+    #[serde(with = "le::f64s")]
+    pub x: Vec<f64>,
+    #[serde(with = "le::f64s")]
+    pub y: Vec<f64>,
+    #[serde(with = "le::f64s")]
+    pub heading: Vec<f64>,
+    #[serde(with = "le::f64s")]
+    pub v: Vec<f64>,
+    #[serde(with = "le::f64s")]
+    pub omega: Vec<f64>,
+    #[serde(with = "le::f64s")]
+    pub command_v: Vec<f64>,
+    #[serde(with = "le::f64s")]
+    pub command_omega: Vec<f64>,
+    #[serde(with = "le::f64s")]
+    pub path_length: Vec<f64>,
+    #[serde(with = "le::f64s")]
+    pub distance_to_goal: Vec<f64>,
+    /// Current clearance to obstacles (infinite beyond the proximity horizon).
+    #[serde(with = "le::f64s")]
+    pub clearance: Vec<f64>,
+    #[serde(with = "le::f64s")]
+    pub min_clearance: Vec<f64>,
+    #[serde(with = "le::u32s")]
+    pub collisions: Vec<u32>,
+    #[serde(with = "le::bools")]
+    pub reached: Vec<bool>,
+    #[serde(with = "le::bools")]
+    pub halted: Vec<bool>,
+    /// Sonars per robot (0 without a ring); robot k's readings follow robot k-1's in `sonar_ranges`.
+    #[serde(with = "le::u32s", default)]
+    pub sonar_counts: Vec<u32>,
+    /// Every sonar's latest reading, m, robot by robot in ring order.
+    #[serde(with = "le::f64s", default)]
+    pub sonar_ranges: Vec<f64>,
+}
+
+/// Columns as little-endian byte strings.
+mod le {
+    use serde::de::{Deserializer, Error, Visitor};
+    use serde::ser::Serializer;
+
+    struct Bytes;
+
+    impl<'de> Visitor<'de> for Bytes {
+        type Value = Vec<u8>;
+
+        fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+            f.write_str("a byte string")
+        }
+
+        fn visit_bytes<E: Error>(self, v: &[u8]) -> Result<Vec<u8>, E> {
+            Ok(v.to_vec())
+        }
+
+        fn visit_byte_buf<E: Error>(self, v: Vec<u8>) -> Result<Vec<u8>, E> {
+            Ok(v)
+        }
+    }
+
+    fn bytes<'de, D: Deserializer<'de>>(d: D, width: usize) -> Result<Vec<u8>, D::Error> {
+        let b = d.deserialize_byte_buf(Bytes)?;
+        if b.len() % width != 0 {
+            return Err(D::Error::custom(format!(
+                "column of {} bytes is not a whole number of {width}-byte values",
+                b.len()
+            )));
+        }
+        Ok(b)
+    }
+
+    /// The values' little-endian bytes, one after another.
+    fn le_bytes<T: Copy, const N: usize>(values: &[T], to_le: impl Fn(T) -> [u8; N]) -> Vec<u8> {
+        let mut out = Vec::with_capacity(values.len() * N);
+        for v in values {
+            out.extend_from_slice(&to_le(*v));
+        }
+        out
+    }
+
+    /// [`le_bytes`] for plain numbers: on a little-endian machine that is
+    /// their memory, written without a copy (a frame is mostly such columns).
+    fn numbers<S: Serializer, T: bytemuck::Pod, const N: usize>(
+        values: &[T],
+        to_le: impl Fn(T) -> [u8; N],
+        s: S,
+    ) -> Result<S::Ok, S::Error> {
+        if cfg!(target_endian = "little") {
+            s.serialize_bytes(bytemuck::cast_slice(values))
+        } else {
+            s.serialize_bytes(&le_bytes(values, to_le))
+        }
+    }
+
+    macro_rules! column {
+        ($module:ident, $t:ty, $width:expr, $write:expr, $from:expr) => {
+            pub mod $module {
+                use super::*;
+
+                pub fn serialize<S: Serializer>(values: &[$t], s: S) -> Result<S::Ok, S::Error> {
+                    $write(values, s)
+                }
+
+                pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<$t>, D::Error> {
+                    Ok(bytes(d, $width)?.chunks_exact($width).map(|c| $from(c)).collect())
+                }
+            }
+        };
+    }
+
+    column!(f64s, f64, 8, |v, s| numbers(v, f64::to_le_bytes, s), |c: &[u8]| {
+        f64::from_le_bytes(c.try_into().expect("8 bytes"))
+    });
+    column!(u32s, u32, 4, |v, s| numbers(v, u32::to_le_bytes, s), |c: &[u8]| {
+        u32::from_le_bytes(c.try_into().expect("4 bytes"))
+    });
+    column!(
+        bools,
+        bool,
+        1,
+        |v, s: S| s.serialize_bytes(&le_bytes(v, |b: bool| [u8::from(b)])),
+        |c: &[u8]| c[0] != 0
+    );
+}
+
+impl RobotColumns {
+    /// Empty columns with room for `n` robots.
+    pub fn with_capacity(n: usize) -> Self {
+        Self {
+            id: Vec::with_capacity(n),
+            x: Vec::with_capacity(n),
+            y: Vec::with_capacity(n),
+            heading: Vec::with_capacity(n),
+            v: Vec::with_capacity(n),
+            omega: Vec::with_capacity(n),
+            command_v: Vec::with_capacity(n),
+            command_omega: Vec::with_capacity(n),
+            path_length: Vec::with_capacity(n),
+            distance_to_goal: Vec::with_capacity(n),
+            clearance: Vec::with_capacity(n),
+            min_clearance: Vec::with_capacity(n),
+            collisions: Vec::with_capacity(n),
+            reached: Vec::with_capacity(n),
+            halted: Vec::with_capacity(n),
+            sonar_counts: Vec::with_capacity(n),
+            sonar_ranges: Vec::new(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.id.len()
+    }
+
+    /// Every value XORed bit for bit with `base`'s, when both hold the same
+    /// robots with the same sonar rings (`None` otherwise). XOR is its own
+    /// inverse: the same call turns a stored difference back into values.
+    pub fn xor(&self, base: &RobotColumns) -> Option<RobotColumns> {
+        if self.id != base.id
+            || self.sonar_counts != base.sonar_counts
+            || self.check().is_err()
+            || base.check().is_err()
+        {
+            return None;
+        }
+        fn each<T: Copy>(a: &[T], b: &[T], xor: impl Fn(T, T) -> T) -> Vec<T> {
+            a.iter().zip(b).map(|(&x, &y)| xor(x, y)).collect()
+        }
+        let f = |a: &[f64], b: &[f64]| each(a, b, |x, y| f64::from_bits(x.to_bits() ^ y.to_bits()));
+        let u = |a: &[u32], b: &[u32]| each(a, b, |x, y| x ^ y);
+        let flags = |a: &[bool], b: &[bool]| each(a, b, |x, y| x ^ y);
+        Some(RobotColumns {
+            // Kept as they are: equal to the base's, and what a reader matches on.
+            id: self.id.clone(),
+            sonar_counts: self.sonar_counts.clone(),
+            x: f(&self.x, &base.x),
+            y: f(&self.y, &base.y),
+            heading: f(&self.heading, &base.heading),
+            v: f(&self.v, &base.v),
+            omega: f(&self.omega, &base.omega),
+            command_v: f(&self.command_v, &base.command_v),
+            command_omega: f(&self.command_omega, &base.command_omega),
+            path_length: f(&self.path_length, &base.path_length),
+            distance_to_goal: f(&self.distance_to_goal, &base.distance_to_goal),
+            clearance: f(&self.clearance, &base.clearance),
+            min_clearance: f(&self.min_clearance, &base.min_clearance),
+            collisions: u(&self.collisions, &base.collisions),
+            reached: flags(&self.reached, &base.reached),
+            halted: flags(&self.halted, &base.halted),
+            sonar_ranges: f(&self.sonar_ranges, &base.sonar_ranges),
+        })
+    }
+
+    /// Every column has one value per robot (a decoded file may not).
+    pub fn check(&self) -> Result<(), String> {
+        let n = self.id.len();
+        let lengths = [
+            self.x.len(),
+            self.y.len(),
+            self.heading.len(),
+            self.v.len(),
+            self.omega.len(),
+            self.command_v.len(),
+            self.command_omega.len(),
+            self.path_length.len(),
+            self.distance_to_goal.len(),
+            self.clearance.len(),
+            self.min_clearance.len(),
+            self.collisions.len(),
+            self.reached.len(),
+            self.halted.len(),
+        ];
+        if !lengths.iter().all(|&l| l == n) {
+            return Err(format!("robot columns of unequal length ({n} ids)"));
+        }
+        let sonars: u64 = self.sonar_counts.iter().map(|&c| u64::from(c)).sum();
+        if !(self.sonar_counts.is_empty() || self.sonar_counts.len() == n) || sonars != self.sonar_ranges.len() as u64 {
+            return Err(format!(
+                "sonar columns do not match: {} counts for {n} robots, {} readings for {sonars} sonars",
+                self.sonar_counts.len(),
+                self.sonar_ranges.len()
+            ));
+        }
+        Ok(())
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.id.is_empty()
+    }
+}
+
+/// An event as recorded.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct EventRecord {
+    pub robot: u32,
+    /// `goal_reached`, `collision`, `mode_switch` or `note`.
+    pub kind: String,
+    pub text: String,
+}
+
+impl From<&SimEvent> for EventRecord {
+    fn from(e: &SimEvent) -> Self {
+        let kind = match e.kind {
+            EventKind::GoalReached => "goal_reached",
+            EventKind::Collision { .. } => "collision",
+            EventKind::ModeSwitch { .. } => "mode_switch",
+            EventKind::Note(_) => "note",
+        };
+        Self {
+            robot: e.robot.0,
+            kind: kind.to_owned(),
+            text: e.describe(),
+        }
+    }
+}
+
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct StepFrame {
+    pub step: u64,
+    /// Simulation time at the end of the step, s.
+    pub time: f64,
+    /// The engine's state hash after the step.
+    pub hash: u64,
+    pub robots: RobotColumns,
+    pub events: Vec<EventRecord>,
+    pub layers: VisualLayers,
+    /// Whole-swarm measures by name (see [`crate::swarm_metrics::SwarmMetrics`]).
+    #[serde(default)]
+    pub metrics: std::collections::BTreeMap<String, f64>,
+    /// Set only in the stored form: the robot columns hold their values XORed
+    /// with those of the state message before, which is of this step
+    /// ([`RobotColumns::xor`]). Consecutive steps share most bits, so zstd
+    /// compresses the difference about three times faster. Readers of this
+    /// crate undo it; [`RecordingFile::frames`](super::reader::RecordingFile::frames) never returns it set.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub xor_base: Option<u64>,
+}
+
+/// A [`StepFrame`] as the state channel stores it, borrowed: the same fields
+/// under the same names, with the robot columns given separately (they may
+/// be [`RobotColumns::xor`]ed against the message before, named by `xor_base`).
+#[derive(Serialize)]
+pub struct StoredFrame<'a> {
+    pub step: u64,
+    pub time: f64,
+    pub hash: u64,
+    pub robots: &'a RobotColumns,
+    pub events: &'a [EventRecord],
+    pub layers: &'a VisualLayers,
+    pub metrics: &'a std::collections::BTreeMap<String, f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub xor_base: Option<u64>,
+}
+
+impl<'a> StoredFrame<'a> {
+    /// `frame` stored with `robots` in place of its own columns.
+    pub fn new(frame: &'a StepFrame, robots: &'a RobotColumns, xor_base: Option<u64>) -> Self {
+        Self {
+            step: frame.step,
+            time: frame.time,
+            hash: frame.hash,
+            robots,
+            events: &frame.events,
+            layers: &frame.layers,
+            metrics: &frame.metrics,
+            xor_base,
+        }
+    }
+}
+
+impl StepFrame {
+    /// Checks a decoded frame's shape.
+    pub fn check(&self) -> Result<(), String> {
+        self.robots.check()
+    }
+}
+
+type FrameQuery = (
+    &'static RobotId,
+    &'static Pose,
+    &'static Twist,
+    &'static VelocityCommand,
+    &'static RobotMeasures,
+    &'static Proximity,
+    Has<Halted>,
+    Option<&'static crate::sensing::SonarReadings>,
+);
+
+/// Reads frames out of a world; keeps its query state between steps.
+pub struct FrameCapture {
+    query: QueryState<FrameQuery>,
+}
+
+impl FrameCapture {
+    pub fn new(world: &mut World) -> Self {
+        Self {
+            query: world.query::<FrameQuery>(),
+        }
+    }
+
+    pub fn capture(&mut self, world: &World) -> StepFrame {
+        let clock = world.resource::<SimClock>();
+        let rows: Vec<_> = self.query.iter(world).collect();
+        // Storage order follows space, not ids: the index puts rows back in id
+        // order (an empty one, in a world without it, sorts them).
+        let no_index = RobotIndex::default();
+        let ids: Vec<RobotId> = rows.iter().map(|row| *row.0).collect();
+        let order = world.get_resource::<RobotIndex>().unwrap_or(&no_index).id_order(&ids);
+        let mut r = RobotColumns::with_capacity(rows.len());
+        for &i in &order {
+            let (id, pose, twist, command, m, proximity, halted, sonar) = rows[i as usize];
+            r.id.push(id.0);
+            r.x.push(pose.position.x);
+            r.y.push(pose.position.y);
+            r.heading.push(pose.heading);
+            r.v.push(twist.v);
+            r.omega.push(twist.omega);
+            r.command_v.push(command.v);
+            r.command_omega.push(command.omega);
+            r.path_length.push(m.path_length);
+            r.distance_to_goal.push(m.distance_to_goal);
+            r.clearance.push(proximity.clearance);
+            r.min_clearance.push(m.min_clearance);
+            r.collisions.push(m.collisions);
+            r.reached.push(m.reached);
+            r.halted.push(halted);
+            let ranges = sonar.map_or(&[][..], |s| &s.ranges[..]);
+            r.sonar_counts.push(ranges.len() as u32);
+            r.sonar_ranges.extend_from_slice(ranges);
+        }
+        if r.sonar_ranges.is_empty() {
+            r.sonar_counts.clear(); // no ring anywhere: no column
+        }
+        StepFrame {
+            step: clock.step,
+            time: clock.time(),
+            hash: world.resource::<StateHash>().0,
+            robots: r,
+            events: world.resource::<StepEvents>().0.iter().map(EventRecord::from).collect(),
+            layers: world.get_resource::<VisualLayers>().cloned().unwrap_or_default(),
+            metrics: world
+                .get_resource::<crate::swarm_metrics::SwarmMetrics>()
+                .map(|m| m.0.clone())
+                .unwrap_or_default(),
+            xor_base: None,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn columns(n: u32, shift: f64) -> RobotColumns {
+        let f = |k: u32, c: f64| f64::from(k) * 0.37 + c + shift;
+        let mut r = RobotColumns::with_capacity(n as usize);
+        for k in 0..n {
+            r.id.push(k * 2);
+            for (col, c) in [
+                (&mut r.x, 1.0),
+                (&mut r.y, 2.0),
+                (&mut r.heading, 0.1),
+                (&mut r.v, 0.2),
+                (&mut r.omega, -0.3),
+                (&mut r.command_v, 0.4),
+                (&mut r.command_omega, 0.5),
+                (&mut r.path_length, 6.0),
+                (&mut r.distance_to_goal, 7.0),
+                (&mut r.min_clearance, 0.8),
+            ] {
+                col.push(f(k, c));
+            }
+            // Infinity (nothing within the horizon) and NaN survive bit for bit.
+            r.clearance.push(if k % 2 == 0 { f64::INFINITY } else { f64::NAN });
+            r.collisions.push(k + shift as u32);
+            r.reached.push(k % 3 == 0);
+            r.halted.push(shift > 0.5);
+            r.sonar_counts.push(2);
+            r.sonar_ranges.extend([f(k, 0.9), f(k, 1.1)]);
+        }
+        r
+    }
+
+    #[test]
+    fn xor_against_the_step_before_is_undone_by_the_same_xor() {
+        let (before, after) = (columns(5, 0.0), columns(5, 1.0));
+        let stored = after.xor(&before).unwrap();
+        assert_eq!(stored.id, after.id, "ids stay readable");
+        assert_ne!(stored.x, after.x);
+        let back = stored.xor(&before).unwrap();
+        let bits = |c: &RobotColumns| {
+            format!(
+                "{:?}",
+                (
+                    c.x.iter().chain(&c.clearance).map(|v| v.to_bits()).collect::<Vec<_>>(),
+                    &c.collisions,
+                    &c.halted,
+                    &c.sonar_ranges.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+                )
+            )
+        };
+        assert_eq!(bits(&back), bits(&after));
+        // Different robots (or rings) are never differenced.
+        assert!(columns(4, 1.0).xor(&before).is_none());
+        let mut other_ids = columns(5, 1.0);
+        other_ids.id[2] = 99;
+        assert!(other_ids.xor(&before).is_none());
+    }
+
+    #[test]
+    fn a_stored_frame_without_a_base_is_byte_for_byte_the_step_frame() {
+        let frame = StepFrame {
+            step: 3,
+            time: 0.15,
+            hash: 0xfeed,
+            robots: columns(3, 0.0),
+            events: vec![EventRecord {
+                robot: 1,
+                kind: "collision".into(),
+                text: "robot 1 touched robot 2".into(),
+            }],
+            metrics: [("reached".to_owned(), 1.0)].into(),
+            ..StepFrame::default()
+        };
+        let (mut a, mut b) = (Vec::new(), Vec::new());
+        ciborium::into_writer(&frame, &mut a).unwrap();
+        ciborium::into_writer(&StoredFrame::new(&frame, &frame.robots, None), &mut b).unwrap();
+        assert_eq!(a, b);
+        let based = StoredFrame::new(&frame, &frame.robots, Some(2));
+        let mut c = Vec::new();
+        ciborium::into_writer(&based, &mut c).unwrap();
+        let decoded: StepFrame = ciborium::from_reader(&c[..]).unwrap();
+        assert_eq!(decoded.xor_base, Some(2));
+    }
+}

@@ -1,0 +1,213 @@
+//! Keyframes: the whole restorable state of a world after a step, so a run can
+//! resume from a recording. The engine's own components are always saved;
+//! behaviours add their per-robot state with [`SimBuilder::persist`].
+//!
+//! [`SimBuilder::persist`]: crate::plugin::SimBuilder::persist
+
+use std::collections::BTreeMap;
+use std::sync::Arc;
+
+use bevy_ecs::prelude::*;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use crate::collision::Contacts;
+use crate::components::{Halted, Pose, PreviousPose, RobotId, Twist, VelocityCommand};
+use crate::measures::Proximity;
+use crate::measures::RobotMeasures;
+
+/// One robot's engine state.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RobotState {
+    pub id: RobotId,
+    pub pose: Pose,
+    pub previous_pose: Pose,
+    pub twist: Twist,
+    pub command: VelocityCommand,
+    pub measures: RobotMeasures,
+    pub contacts: Contacts,
+    pub proximity: Proximity,
+    pub halted: bool,
+}
+
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Keyframe {
+    pub step: u64,
+    pub hash: u64,
+    pub robots: Vec<RobotState>,
+    /// Persisted behaviour components: name -> (robot id, CBOR bytes), ascending id.
+    pub behaviour_state: BTreeMap<String, Vec<(u32, Vec<u8>)>>,
+}
+
+/// Why a keyframe cannot be restored into a world.
+#[derive(Debug, thiserror::Error)]
+pub enum RestoreError {
+    /// A robot of the scenario has no state in the keyframe.
+    #[error("robot {0} is not in the keyframe")]
+    MissingRobot(u32),
+    /// The keyframe and the scenario have different robots.
+    #[error("the keyframe has {keyframe} robots, the scenario {scenario}")]
+    RobotCount {
+        /// Robots in the keyframe.
+        keyframe: usize,
+        /// Robots in the scenario.
+        scenario: usize,
+    },
+    /// A behaviour's saved component does not decode.
+    #[error("behaviour state `{name}`, robot {robot}: {source}")]
+    BehaviourState {
+        /// The name the behaviour persisted it under.
+        name: String,
+        /// The robot's id.
+        robot: u32,
+        /// What the CBOR decoder said.
+        #[source]
+        source: ciborium::de::Error<std::io::Error>,
+    },
+}
+
+type CaptureFn = dyn Fn(&mut World) -> Vec<(u32, Vec<u8>)> + Send + Sync;
+type RestoreFn =
+    dyn Fn(&mut World, &[(u32, Vec<u8>)]) -> Result<(), (u32, ciborium::de::Error<std::io::Error>)> + Send + Sync;
+
+/// Behaviour components saved in keyframes, by name.
+#[derive(Resource, Clone, Default)]
+pub struct PersistRegistry {
+    entries: BTreeMap<String, (Arc<CaptureFn>, Arc<RestoreFn>)>,
+}
+
+impl PersistRegistry {
+    pub fn register<C: Component<Mutability = bevy_ecs::component::Mutable> + Serialize + DeserializeOwned>(
+        &mut self,
+        name: &str,
+    ) {
+        let capture: Arc<CaptureFn> = Arc::new(|world: &mut World| {
+            let mut query = world.query::<(&RobotId, &C)>();
+            let mut out: Vec<(u32, Vec<u8>)> = query
+                .iter(world)
+                .map(|(id, c)| {
+                    let mut bytes = Vec::new();
+                    ciborium::into_writer(c, &mut bytes).expect("writing CBOR to memory cannot fail");
+                    (id.0, bytes)
+                })
+                .collect();
+            out.sort_by_key(|(id, _)| *id);
+            out
+        });
+        let restore: Arc<RestoreFn> = Arc::new(|world: &mut World, saved: &[(u32, Vec<u8>)]| {
+            let by_id: BTreeMap<u32, &Vec<u8>> = saved.iter().map(|(id, b)| (*id, b)).collect();
+            let mut query = world.query::<(&RobotId, &mut C)>();
+            for (id, mut c) in query.iter_mut(world) {
+                if let Some(bytes) = by_id.get(&id.0) {
+                    *c = ciborium::from_reader(bytes.as_slice()).map_err(|e| (id.0, e))?;
+                }
+            }
+            Ok(())
+        });
+        self.entries.insert(name.to_owned(), (capture, restore));
+    }
+}
+
+/// Captures the world's restorable state.
+pub fn capture_keyframe(world: &mut World) -> Keyframe {
+    let step = world.resource::<crate::schedule::SimClock>().step;
+    let hash = world.resource::<crate::state_hash::StateHash>().0;
+    let mut query = world.query::<(
+        &RobotId,
+        &Pose,
+        &PreviousPose,
+        &Twist,
+        &VelocityCommand,
+        &RobotMeasures,
+        &Contacts,
+        &Proximity,
+        Has<Halted>,
+    )>();
+    let mut robots: Vec<RobotState> = query
+        .iter(world)
+        .map(
+            |(id, pose, previous, twist, command, measures, contacts, proximity, halted)| RobotState {
+                id: *id,
+                pose: *pose,
+                previous_pose: previous.0,
+                twist: *twist,
+                command: *command,
+                measures: *measures,
+                contacts: contacts.clone(),
+                proximity: *proximity,
+                halted,
+            },
+        )
+        .collect();
+    robots.sort_by_key(|r| r.id);
+    let registry = world.get_resource::<PersistRegistry>().cloned().unwrap_or_default();
+    let behaviour_state = registry
+        .entries
+        .iter()
+        .map(|(name, (capture, _))| (name.clone(), capture(world)))
+        .collect();
+    Keyframe {
+        step,
+        hash,
+        robots,
+        behaviour_state,
+    }
+}
+
+/// Puts a freshly built world (same scenario) into the keyframe's state.
+pub fn restore_keyframe(world: &mut World, keyframe: &Keyframe) -> Result<(), RestoreError> {
+    let by_id: BTreeMap<RobotId, &RobotState> = keyframe.robots.iter().map(|r| (r.id, r)).collect();
+    let mut halt = Vec::new();
+    let mut query = world.query::<(
+        Entity,
+        &RobotId,
+        &mut Pose,
+        &mut PreviousPose,
+        &mut Twist,
+        &mut VelocityCommand,
+        &mut RobotMeasures,
+        &mut Contacts,
+        &mut Proximity,
+    )>();
+    let mut seen = 0;
+    for (entity, id, mut pose, mut previous, mut twist, mut command, mut measures, mut contacts, mut proximity) in
+        query.iter_mut(world)
+    {
+        let Some(saved) = by_id.get(id) else {
+            return Err(RestoreError::MissingRobot(id.0));
+        };
+        seen += 1;
+        *pose = saved.pose;
+        previous.0 = saved.previous_pose;
+        *twist = saved.twist;
+        *command = saved.command;
+        *measures = saved.measures;
+        *contacts = saved.contacts.clone();
+        *proximity = saved.proximity;
+        if saved.halted {
+            halt.push(entity);
+        }
+    }
+    if seen != keyframe.robots.len() {
+        return Err(RestoreError::RobotCount {
+            keyframe: keyframe.robots.len(),
+            scenario: seen,
+        });
+    }
+    for entity in halt {
+        world.entity_mut(entity).insert(Halted);
+    }
+    let registry = world.get_resource::<PersistRegistry>().cloned().unwrap_or_default();
+    for (name, (_, restore)) in &registry.entries {
+        if let Some(saved) = keyframe.behaviour_state.get(name) {
+            restore(world, saved).map_err(|(robot, source)| RestoreError::BehaviourState {
+                name: name.clone(),
+                robot,
+                source,
+            })?;
+        }
+    }
+    world.resource_mut::<crate::schedule::SimClock>().step = keyframe.step;
+    world.resource_mut::<crate::state_hash::StateHash>().0 = keyframe.hash;
+    Ok(())
+}

@@ -1,0 +1,493 @@
+//! Spatial indexes that systems share: the static obstacles (built once) and a
+//! snapshot of every robot (rebuilt after each move). Entries are stored by
+//! stable id, so neighbour visits come in an order that spawn order cannot change.
+
+use bevy_ecs::prelude::*;
+use glam::DVec2;
+
+use crate::components::{Body, Footprint, Halted, ObstacleId, ObstacleShape, Pose, RobotId};
+use crate::geometry::{Aabb, PlacedBody};
+use crate::spatial::UniformGrid;
+
+/// The arena: its bounds, and whether its edges are walls.
+#[derive(Resource, Clone, Copy, Debug, PartialEq)]
+pub struct Arena {
+    pub bounds: Aabb,
+    pub walls: bool,
+}
+
+/// Every obstacle, by id, with a grid over their bounding boxes.
+#[derive(Resource, Clone, Debug)]
+pub struct ObstacleIndex {
+    pub shapes: Vec<ObstacleShape>,
+    grid: UniformGrid,
+    /// Every obstacle listed in each cell within `reach` of its box, so a
+    /// query within `reach` reads one cell and needs no de-duplication.
+    reach_grid: Option<(UniformGrid, f64)>,
+}
+
+impl ObstacleIndex {
+    /// `shapes[i]` is obstacle id `i`.
+    pub fn new(arena: &Aabb, shapes: Vec<ObstacleShape>) -> Self {
+        let area = arena.size().x * arena.size().y;
+        // About four obstacles per cell, in cells of 0.5 to 2 m: queries reach about a metre.
+        let cell = (4.0 * area / shapes.len().max(1) as f64).sqrt().clamp(0.5, 2.0);
+        let mut bounds = arena.expanded(1.0);
+        for s in &shapes {
+            let b = s.aabb();
+            bounds.min = bounds.min.min(b.min);
+            bounds.max = bounds.max.max(b.max);
+        }
+        let mut grid = UniformGrid::new(bounds, cell);
+        grid.rebuild(shapes.iter().map(ObstacleShape::aabb));
+        Self {
+            shapes,
+            grid,
+            reach_grid: None,
+        }
+    }
+
+    /// Prepares one-cell queries for everything within `reach` of a point.
+    pub fn with_reach(mut self, reach: f64) -> Self {
+        let bounds = self.grid.bounds().expanded(reach);
+        let mut grid = UniformGrid::new(bounds, (2.0 * reach).max(0.5));
+        grid.rebuild(self.shapes.iter().map(|s| s.aabb().expanded(reach)));
+        self.reach_grid = Some((grid, reach));
+        self
+    }
+
+    /// Calls `f(id, shape)` for each obstacle whose box may lie within `reach` of `p`.
+    pub fn for_each_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(ObstacleId, &ObstacleShape)) {
+        // An open arena is common (swarm scenes): skip the cell walk entirely.
+        if self.shapes.is_empty() {
+            return;
+        }
+        match &self.reach_grid {
+            Some((grid, prepared)) if reach <= *prepared => {
+                grid.for_each_at(p, |i| f(ObstacleId(i), &self.shapes[i as usize]));
+            }
+            _ => self.for_each_near(Aabb::around(p, reach), f),
+        }
+    }
+
+    /// Calls `f(id, shape)` for each obstacle whose box overlaps `query`.
+    pub fn for_each_near(&self, query: Aabb, mut f: impl FnMut(ObstacleId, &ObstacleShape)) {
+        self.grid
+            .for_each_in(query, |i| f(ObstacleId(i), &self.shapes[i as usize]));
+    }
+}
+
+/// A robot as the index saw it after the last move.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct RobotEntry {
+    pub entity: Entity,
+    pub id: RobotId,
+    pub pose: Pose,
+    pub body: Footprint,
+    pub radius: f64,
+    pub halted: bool,
+    /// The body's turn at `pose`, worked out once per rebuild ([`PlacedBody::turn`]).
+    turn: (f64, f64),
+}
+
+impl RobotEntry {
+    pub fn new(entity: Entity, id: RobotId, pose: Pose, body: Footprint, halted: bool) -> Self {
+        Self {
+            entity,
+            id,
+            pose,
+            body,
+            radius: body.circumradius(),
+            halted,
+            turn: PlacedBody::new(body, pose.position, pose.heading).turn,
+        }
+    }
+
+    /// The body where the index saw it.
+    pub fn placed(&self) -> PlacedBody {
+        PlacedBody {
+            body: self.body,
+            position: self.pose.position,
+            turn: self.turn,
+        }
+    }
+
+    fn set_pose(&mut self, pose: Pose) {
+        *self = Self::new(self.entity, self.id, pose, self.body, self.halted);
+    }
+
+    /// The exact distance between this robot's body and `other` (0 on contact).
+    pub fn distance_to(&self, other: &PlacedBody) -> f64 {
+        self.placed().distance_to_body(other)
+    }
+
+    /// [`Self::distance_to`] for a caller that already has `bound`, the
+    /// centre distance less both circumradii: between two discs that bound is
+    /// the distance, and the exact test (a second square root) is skipped.
+    pub fn distance_within_bound(&self, other: &PlacedBody, bound: f64) -> f64 {
+        match (self.body, other.body) {
+            (Footprint::Disc { .. }, Footprint::Disc { .. }) => bound.max(0.0),
+            _ => self.distance_to(other),
+        }
+    }
+}
+
+/// All robots, by id, with a grid over their positions.
+#[derive(Resource, Debug, Default)]
+pub struct RobotIndex {
+    /// `slots[id]` is the robot's rank, its place in ascending id order
+    /// (`NO_ROBOT` for ids not, or no longer, in the world).
+    slots: Vec<u32>,
+    /// Every robot's entry, in the order the rebuild received them.
+    stored: Vec<RobotEntry>,
+    /// `by_rank[r]` is the robot of rank `r`'s place in `stored`; grid item `r` is that robot.
+    by_rank: Vec<u32>,
+    /// The entries again in the grid's slot order (cell by cell), so a
+    /// neighbour query reads the robots it finds from a few contiguous runs.
+    by_slot: Vec<RobotEntry>,
+    /// `slot_of_rank[r]` is the robot of rank `r`'s place in `by_slot`.
+    slot_of_rank: Vec<u32>,
+    /// Scratch: positions by rank, for the grid rebuild.
+    positions: Vec<DVec2>,
+    grid: UniformGrid,
+    max_radius: f64,
+    /// Robots were moved back since the last rebuild and the index was left
+    /// as it was (no reader wanted it): its positions may not be the robots'.
+    stale: bool,
+}
+
+const NO_ROBOT: u32 = u32::MAX;
+
+/// Whether anything reads robot positions from the [`RobotIndex`] outside
+/// the engine's contact check: a behaviour some robot runs
+/// ([`crate::plugin::Behaviour::USES_ROBOT_INDEX`]) or a robot's sonar.
+#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct RobotIndexReaders(pub bool);
+
+impl RobotIndex {
+    pub fn new(arena: &Aabb, expected_robots: usize, max_radius: f64) -> Self {
+        let area = arena.size().x * arena.size().y;
+        let cell = (2.0 * max_radius).max((area / expected_robots.max(1) as f64).sqrt());
+        Self {
+            grid: UniformGrid::new(arena.expanded(1.0), cell),
+            ..Default::default()
+        }
+    }
+
+    /// Refuses a read of positions from an index left stale ([`RobotIndexReaders`]):
+    /// a behaviour that reads the index must not declare that it does not.
+    #[inline]
+    fn check_fresh(&self) {
+        assert!(
+            !self.stale,
+            "the robot index was read after robots were moved back without it being updated: \
+             a behaviour that reads the robot index must leave Behaviour::USES_ROBOT_INDEX true"
+        );
+    }
+
+    /// Marks the index as not following the collision response's moves (see [`RobotIndexReaders`]).
+    fn mark_stale(&mut self) {
+        self.stale = true;
+    }
+
+    pub fn get(&self, id: RobotId) -> Option<&RobotEntry> {
+        self.check_fresh();
+        match self.slots.get(id.0 as usize) {
+            Some(&r) if r != NO_ROBOT => Some(self.ranked(r)),
+            _ => None,
+        }
+    }
+
+    fn ranked(&self, rank: u32) -> &RobotEntry {
+        &self.stored[self.by_rank[rank as usize] as usize]
+    }
+
+    /// `rows` (at most one per robot, in any order) in ascending robot id
+    /// (see [`Self::id_order`]).
+    pub fn order_by_id<T>(&self, rows: Vec<(RobotId, T)>) -> Vec<T> {
+        let ids: Vec<RobotId> = rows.iter().map(|r| r.0).collect();
+        let order = self.id_order(&ids);
+        let mut rows: Vec<Option<T>> = rows.into_iter().map(|r| Some(r.1)).collect();
+        order.iter().filter_map(|&i| rows[i as usize].take()).collect()
+    }
+
+    /// The permutation that puts `ids` in ascending order (`ids[order[0]]` is
+    /// the smallest), in O(robots) rather than a sort: the index knows every
+    /// robot's rank. Ids the index cannot place (one it has not seen, or one
+    /// twice) fall back to a stable sort.
+    pub fn id_order(&self, ids: &[RobotId]) -> Vec<u32> {
+        // Behaviours that no robot runs still ask every step: no robot-sized scratch for them.
+        if ids.is_empty() {
+            return Vec::new();
+        }
+        let mut by_rank = vec![NO_ROBOT; self.len()];
+        let placed = ids
+            .iter()
+            .enumerate()
+            .all(|(i, id)| match self.slots.get(id.0 as usize) {
+                Some(&r) if r != NO_ROBOT && by_rank[r as usize] == NO_ROBOT => {
+                    by_rank[r as usize] = i as u32;
+                    true
+                }
+                _ => false,
+            });
+        if placed {
+            by_rank.retain(|&i| i != NO_ROBOT);
+            return by_rank;
+        }
+        let mut order: Vec<u32> = (0..ids.len() as u32).collect();
+        order.sort_by_key(|&i| ids[i as usize]);
+        order
+    }
+
+    /// Robots in ascending id order.
+    pub fn iter(&self) -> impl Iterator<Item = &RobotEntry> + '_ {
+        self.check_fresh();
+        self.by_rank.iter().map(|&k| &self.stored[k as usize])
+    }
+
+    pub fn len(&self) -> usize {
+        self.by_rank.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.by_rank.is_empty()
+    }
+
+    /// The largest body circumradius among the robots.
+    pub fn max_radius(&self) -> f64 {
+        self.max_radius
+    }
+
+    /// Calls `f` for each robot whose centre lies within `reach` of `p` in
+    /// both axes, or a little further (a box query; callers check their own distance).
+    pub fn for_each_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry)) {
+        self.check_fresh();
+        self.grid.for_each_in(Aabb::around(p, reach), |r| f(self.ranked(r)));
+    }
+
+    /// Calls `f(robot, squared centre distance)` for each robot whose centre
+    /// lies within `reach` of `p`: the test runs on positions stored in cell
+    /// order, so robots out of reach cost no visit to their entry.
+    pub fn for_each_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry, f64)) {
+        self.check_fresh();
+        self.grid
+            .for_each_slot_within(p, reach, |slot, d2| f(&self.by_slot[slot], d2));
+    }
+
+    /// Replaces the contents with `robots` (the engine does this after every move).
+    pub fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
+        // Queries come in storage order, which need not be id order (robots
+        // are spawned in spatial order). Ids are unique and dense, so robots
+        // are ranked in id order by one pass over the ids, not a sort, and
+        // the entries stay where they arrived.
+        self.stale = false;
+        self.stored.clear();
+        self.stored.extend(robots);
+        self.slots.iter_mut().for_each(|s| *s = NO_ROBOT);
+        self.max_radius = 0.0;
+        for (k, entry) in self.stored.iter().enumerate() {
+            let i = entry.id.0 as usize;
+            if i >= self.slots.len() {
+                self.slots.resize(i + 1, NO_ROBOT);
+            }
+            self.slots[i] = k as u32;
+            self.max_radius = self.max_radius.max(entry.radius);
+        }
+        self.by_rank.clear();
+        for slot in self.slots.iter_mut().filter(|s| **s != NO_ROBOT) {
+            self.by_rank.push(*slot);
+            *slot = self.by_rank.len() as u32 - 1;
+        }
+        self.regrid();
+    }
+
+    fn regrid(&mut self) {
+        self.positions.clear();
+        self.positions
+            .extend(self.by_rank.iter().map(|&k| self.stored[k as usize].pose.position));
+        self.grid.rebuild_points(&self.positions);
+        self.by_slot.clear();
+        let (stored, by_rank) = (&self.stored, &self.by_rank);
+        self.by_slot.extend(
+            self.grid
+                .entries()
+                .iter()
+                .map(|&r| stored[by_rank[r as usize] as usize]),
+        );
+        self.slot_of_rank.resize(self.by_rank.len(), 0);
+        for (slot, &r) in self.grid.entries().iter().enumerate() {
+            self.slot_of_rank[r as usize] = slot as u32;
+        }
+    }
+
+    /// The robots in slot order (grid cell by cell): what [`Self::for_each_pair_within`] indexes.
+    pub fn by_slot(&self) -> &[RobotEntry] {
+        self.check_fresh();
+        &self.by_slot
+    }
+
+    /// A robot's place in [`Self::by_slot`].
+    pub fn slot_of(&self, id: RobotId) -> Option<usize> {
+        self.check_fresh();
+        match self.slots.get(id.0 as usize) {
+            Some(&r) if r != NO_ROBOT => Some(self.slot_of_rank[r as usize] as usize),
+            _ => None,
+        }
+    }
+
+    /// Calls `f(slot_a, slot_b, squared centre distance)` once for every pair
+    /// of robots whose centres are at most `reach` apart (slots index [`Self::by_slot`]).
+    pub fn for_each_pair_within(&self, reach: f64, f: impl FnMut(usize, usize, f64)) {
+        self.check_fresh();
+        self.grid.for_each_pair_within(reach, f);
+    }
+
+    /// Puts robots back where the collision response left them, then re-grids.
+    fn move_back(&mut self, moved: &[MovedBack]) {
+        for m in moved {
+            if let Some(&k) = self.slots.get(m.id.0 as usize)
+                && k != NO_ROBOT
+            {
+                let entry = &mut self.stored[self.by_rank[k as usize] as usize];
+                entry.set_pose(m.pose);
+                entry.halted |= m.halted;
+            }
+        }
+        self.regrid();
+    }
+}
+
+/// A robot the collision response put back this step: where it now is, and whether it was halted.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MovedBack {
+    pub id: RobotId,
+    pub pose: Pose,
+    pub halted: bool,
+}
+
+/// The robots the collision response put back this step (the robot index is then stale for them).
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct RobotsMovedBack(pub Vec<MovedBack>);
+
+/// Rebuilds the robot index from the current poses.
+pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>) {
+    index.rebuild(
+        robots
+            .iter()
+            .map(|(entity, id, pose, body, halted)| RobotEntry::new(entity, *id, *pose, body.0, halted)),
+    );
+}
+
+/// Updates the robot index when the collision response moved robots back,
+/// so the next step's behaviours see where robots really are. When nothing
+/// reads the index before the next step rebuilds it, that re-grid is skipped
+/// (in a jam most robots are moved back every step) and the index marked stale.
+pub fn reindex_after_collisions(
+    moved_back: Res<RobotsMovedBack>,
+    readers: Res<RobotIndexReaders>,
+    mut index: ResMut<RobotIndex>,
+) {
+    if moved_back.0.is_empty() {
+        return;
+    }
+    if readers.0 {
+        index.move_back(&moved_back.0);
+    } else {
+        index.mark_stale();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::seq::SliceRandom;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    #[should_panic(expected = "USES_ROBOT_INDEX")]
+    fn a_stale_index_refuses_to_be_read() {
+        let arena = Aabb::around(DVec2::splat(5.0), 5.0);
+        let mut index = RobotIndex::new(&arena, 1, 0.2);
+        let pose = Pose::default();
+        let entry = RobotEntry::new(
+            Entity::from_raw_u32(1).unwrap(),
+            RobotId(0),
+            pose,
+            Footprint::Disc { radius: 0.2 },
+            false,
+        );
+        index.rebuild(std::iter::once(entry));
+        index.mark_stale();
+        // Ranks do not depend on positions: still answered.
+        assert_eq!(index.id_order(&[RobotId(0)]), vec![0]);
+        index.for_each_near(DVec2::ZERO, 1.0, |_| {});
+    }
+
+    #[test]
+    fn rows_come_back_in_id_order_whatever_order_they_arrive_in() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(9);
+        let arena = Aabb::around(DVec2::splat(10.0), 10.0); // [0, 20]^2
+        // Ids with gaps, handed to the index in a shuffled order.
+        let mut ids: Vec<u32> = (0..60).filter(|i| i % 7 != 3).collect();
+        ids.shuffle(&mut rng);
+        let mut index = RobotIndex::new(&arena, ids.len(), 0.2);
+        index.rebuild(ids.iter().map(|&i| {
+            let pose = Pose {
+                position: DVec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)),
+                heading: 0.0,
+            };
+            RobotEntry::new(
+                Entity::from_raw_u32(i + 1).unwrap(),
+                RobotId(i),
+                pose,
+                Footprint::Disc { radius: 0.2 },
+                false,
+            )
+        }));
+        let sorted = |rows: &[(RobotId, u32)]| {
+            let mut rows = rows.to_vec();
+            rows.sort_by_key(|r| r.0);
+            rows.into_iter().map(|r| r.1).collect::<Vec<_>>()
+        };
+        // All robots, a subset, and rows the index cannot place (an unknown id, a repeat).
+        let mut all: Vec<(RobotId, u32)> = ids.iter().map(|&i| (RobotId(i), i * 10)).collect();
+        all.shuffle(&mut rng);
+        let subset: Vec<(RobotId, u32)> = all.iter().copied().filter(|r| r.0.0 % 3 == 0).collect();
+        let mut odd = subset.clone();
+        odd.push((RobotId(3), 1)); // not in the index
+        odd.push((RobotId(500), 2));
+        odd.push(subset[0]); // twice
+        for rows in [all, subset, odd] {
+            assert_eq!(index.order_by_id(rows.clone()), sorted(&rows));
+        }
+    }
+
+    #[test]
+    fn one_cell_reach_queries_find_everything_within_reach() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let arena = Aabb::around(DVec2::splat(15.0), 15.0); // [0, 30]^2
+        let shapes: Vec<ObstacleShape> = (0..300)
+            .map(|_| ObstacleShape::Disc {
+                centre: DVec2::new(rng.random_range(0.0..30.0), rng.random_range(0.0..30.0)),
+                radius: rng.random_range(0.05..1.5),
+            })
+            .collect();
+        let index = ObstacleIndex::new(&arena, shapes.clone()).with_reach(1.2);
+        for _ in 0..500 {
+            let p = DVec2::new(rng.random_range(-1.0..31.0), rng.random_range(-1.0..31.0));
+            let reach = rng.random_range(0.0..1.2);
+            let mut found = Vec::new();
+            index.for_each_within(p, reach, |id, _| found.push(id.0));
+            for (i, s) in shapes.iter().enumerate() {
+                if s.distance_to_point(p) <= reach {
+                    assert!(found.contains(&(i as u32)), "missed obstacle {i} at {p}");
+                }
+            }
+            let mut unique = found.clone();
+            unique.sort();
+            unique.dedup();
+            assert_eq!(unique.len(), found.len());
+        }
+    }
+}

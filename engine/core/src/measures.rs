@@ -1,0 +1,107 @@
+//! Per-robot measures, updated every step after collisions are resolved.
+
+use bevy_ecs::prelude::*;
+
+use crate::components::{Goal, GoalRef, Pose, PreviousPose, RobotId};
+use crate::events::{EventKind, SimEvent, StepEvents};
+use crate::schedule::SimClock;
+
+/// Distances from a robot's body to its surroundings after the last move.
+#[derive(Component, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Proximity {
+    /// Smallest distance to any obstacle (infinite when there are none).
+    pub clearance: f64,
+    /// Smallest distance to any other robot (infinite when alone).
+    pub separation: f64,
+}
+
+impl Default for Proximity {
+    fn default() -> Self {
+        Self {
+            clearance: f64::INFINITY,
+            separation: f64::INFINITY,
+        }
+    }
+}
+
+#[derive(Component, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct RobotMeasures {
+    /// True distance travelled, m (sum of step displacements).
+    pub path_length: f64,
+    /// Straight-line distance from start to goal, m (0 without a goal).
+    pub straight_line: f64,
+    /// Current distance from the robot's origin to its goal, m.
+    pub distance_to_goal: f64,
+    /// The step on which the robot first came within its goal tolerance.
+    pub steps_to_goal: Option<u64>,
+    /// Smallest body-to-obstacle distance so far, m.
+    pub min_clearance: f64,
+    /// Smallest body-to-robot distance so far, m.
+    pub min_separation: f64,
+    /// Contacts begun (with obstacles, robots or the arena wall).
+    pub collisions: u32,
+    pub reached: bool,
+}
+
+impl RobotMeasures {
+    pub fn new(straight_line: f64) -> Self {
+        Self {
+            path_length: 0.0,
+            straight_line,
+            distance_to_goal: straight_line,
+            steps_to_goal: None,
+            min_clearance: f64::INFINITY,
+            min_separation: f64::INFINITY,
+            collisions: 0,
+            reached: false,
+        }
+    }
+
+    /// Danger index: 1 / smallest clearance (0 when no obstacle was ever seen).
+    pub fn danger_index(&self) -> f64 {
+        1.0 / self.min_clearance
+    }
+
+    /// Path length over straight-line distance (1 is a straight drive).
+    pub fn path_ratio(&self) -> f64 {
+        if self.straight_line > 0.0 {
+            self.path_length / self.straight_line
+        } else {
+            f64::NAN
+        }
+    }
+}
+
+/// Updates path length, goal distance and clearances, and reports goals reached.
+pub fn update_measures(
+    clock: Res<SimClock>,
+    mut events: ResMut<StepEvents>,
+    goals: Query<&Goal>,
+    mut robots: Query<(
+        &RobotId,
+        &Pose,
+        &PreviousPose,
+        &Proximity,
+        Option<&GoalRef>,
+        &mut RobotMeasures,
+    )>,
+) {
+    for (id, pose, previous, proximity, goal, mut m) in &mut robots {
+        m.path_length += (pose.position - previous.0.position).length();
+        m.min_clearance = m.min_clearance.min(proximity.clearance);
+        m.min_separation = m.min_separation.min(proximity.separation);
+        let Some(goal) = goal.and_then(|g| goals.get(g.0).ok()) else {
+            continue;
+        };
+        m.distance_to_goal = (goal.position - pose.position).length();
+        if !m.reached && m.distance_to_goal <= goal.tolerance {
+            m.reached = true;
+            m.steps_to_goal = Some(clock.step);
+            events.push(SimEvent {
+                step: clock.step,
+                robot: *id,
+                kind: EventKind::GoalReached,
+            });
+        }
+    }
+}

@@ -1,0 +1,490 @@
+//! A uniform grid over the arena for neighbour and obstacle queries.
+//!
+//! Robots move every step, so their index is rebuilt every step; a counting
+//! sort into flat arrays does that in two linear passes with no allocation
+//! after the first step, which is why this is hand-written rather than an
+//! R-tree: on the robot index's job rstar is 10-22x slower, mostly its bulk
+//! load's sort (docs/benchmarks.md; `engine/core/benches/alternatives`). Items
+//! are reported in ascending item order within a cell, so a query's visiting
+//! order depends only on the inputs.
+
+use glam::DVec2;
+
+use crate::geometry::Aabb;
+
+/// Most cells a grid will allocate; past that the cells grow instead.
+const MAX_CELLS: usize = 1 << 22;
+
+#[derive(Clone, Debug, Default)]
+pub struct UniformGrid {
+    origin: DVec2,
+    cell: f64,
+    inv_cell: f64,
+    nx: usize,
+    ny: usize,
+    /// `starts[c]..starts[c + 1]` indexes `entries` for cell `c`.
+    starts: Vec<u32>,
+    entries: Vec<u32>,
+    /// Cell range (x0, y0, x1, y1) of each item.
+    ranges: Vec<[u32; 4]>,
+    /// Whether every item sits in a single cell (points), so queries need no de-duplication.
+    single_cell_items: bool,
+    /// For grids of points: `entry_points[k]` is the position of item `entries[k]`,
+    /// so a radius query reads positions in cell order, contiguously.
+    entry_points: Vec<DVec2>,
+    /// Scratch for point rebuilds: each point's cell.
+    scratch: Vec<u32>,
+}
+
+impl UniformGrid {
+    /// A grid covering `bounds` with cells of about `cell` metres (grown if the
+    /// count would exceed [`MAX_CELLS`]).
+    pub fn new(bounds: Aabb, cell: f64) -> Self {
+        let size = bounds.size().max(DVec2::splat(1e-9));
+        let mut cell = if cell.is_finite() && cell > 0.0 {
+            cell
+        } else {
+            size.x.max(size.y)
+        };
+        while ((size.x / cell).ceil() * (size.y / cell).ceil()) as usize > MAX_CELLS {
+            cell *= 2.0;
+        }
+        let nx = ((size.x / cell).ceil() as usize).max(1);
+        let ny = ((size.y / cell).ceil() as usize).max(1);
+        Self {
+            origin: bounds.min,
+            cell,
+            inv_cell: 1.0 / cell,
+            nx,
+            ny,
+            starts: vec![0; nx * ny + 1],
+            entries: Vec::new(),
+            ranges: Vec::new(),
+            single_cell_items: true,
+            entry_points: Vec::new(),
+            scratch: Vec::new(),
+        }
+    }
+
+    pub fn cell_size(&self) -> f64 {
+        self.cell
+    }
+
+    pub fn len(&self) -> usize {
+        self.ranges.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.ranges.is_empty()
+    }
+
+    fn cell_of(&self, p: DVec2) -> (u32, u32) {
+        // Clamping at 0 first makes truncation act as floor (and maps NaN to 0);
+        // the cast saturates, so no position can index out of range.
+        let fx = ((p.x - self.origin.x) * self.inv_cell).max(0.0) as u32;
+        let fy = ((p.y - self.origin.y) * self.inv_cell).max(0.0) as u32;
+        (fx.min(self.nx as u32 - 1), fy.min(self.ny as u32 - 1))
+    }
+
+    fn range_of(&self, b: &Aabb) -> [u32; 4] {
+        let (x0, y0) = self.cell_of(b.min);
+        let (x1, y1) = self.cell_of(b.max);
+        [x0, y0, x1, y1]
+    }
+
+    /// Replaces the contents with `items` (item `i` is the i-th box), reusing buffers.
+    pub fn rebuild(&mut self, items: impl IntoIterator<Item = Aabb>) {
+        self.ranges.clear();
+        for b in items {
+            let r = self.range_of(&b);
+            self.ranges.push(r);
+        }
+        self.single_cell_items = self.ranges.iter().all(|r| r[0] == r[2] && r[1] == r[3]);
+        self.starts.iter_mut().for_each(|s| *s = 0);
+        for r in &self.ranges {
+            for cy in r[1]..=r[3] {
+                for cx in r[0]..=r[2] {
+                    self.starts[cy as usize * self.nx + cx as usize + 1] += 1;
+                }
+            }
+        }
+        for c in 1..self.starts.len() {
+            self.starts[c] += self.starts[c - 1];
+        }
+        let total = *self.starts.last().unwrap_or(&0) as usize;
+        self.entry_points.clear();
+        self.entries.clear();
+        self.entries.resize(total, 0);
+        // Fill with a moving cursor per cell; items go in ascending order.
+        let mut cursor: Vec<u32> = self.starts[..self.starts.len() - 1].to_vec();
+        for (i, r) in self.ranges.iter().enumerate() {
+            for cy in r[1]..=r[3] {
+                for cx in r[0]..=r[2] {
+                    let c = cy as usize * self.nx + cx as usize;
+                    self.entries[cursor[c] as usize] = i as u32;
+                    cursor[c] += 1;
+                }
+            }
+        }
+    }
+
+    /// Replaces the contents with points (item `i` at `points[i]`), reusing
+    /// buffers; such a grid also answers [`Self::for_each_slot_within`].
+    pub fn rebuild_points(&mut self, points: &[DVec2]) {
+        let n = points.len();
+        self.ranges.clear();
+        self.single_cell_items = true;
+        let mut cells = std::mem::take(&mut self.scratch);
+        cells.clear();
+        cells.extend(points.iter().map(|p| {
+            let (cx, cy) = self.cell_of(*p);
+            self.ranges.push([cx, cy, cx, cy]);
+            cy * self.nx as u32 + cx
+        }));
+        self.entries.resize(n, 0);
+        self.entry_points.resize(n, DVec2::ZERO);
+        let (entries, entry_points) = (&mut self.entries, &mut self.entry_points);
+        counting_sort(&cells, self.nx * self.ny, &mut self.starts, |i, slot| {
+            entries[slot] = i as u32;
+            entry_points[slot] = points[i];
+        });
+        self.scratch = cells;
+    }
+
+    /// Calls `f(slot, squared distance)` for every point item within `reach`
+    /// of `p`, where item `self.entries()[slot]` is the one found: callers that
+    /// keep per-item data in slot order read it contiguously too. Only for
+    /// grids built by [`Self::rebuild_points`].
+    pub fn for_each_slot_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(usize, f64)) {
+        debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
+        let q = self.range_of(&Aabb::around(p, reach));
+        let reach2 = reach * reach;
+        for cy in q[1]..=q[3] {
+            // Cells of one row are contiguous in `entries`.
+            let row = cy as usize * self.nx;
+            let from = self.starts[row + q[0] as usize] as usize;
+            let to = self.starts[row + q[2] as usize + 1] as usize;
+            for (slot, &point) in self.entry_points[from..to].iter().enumerate() {
+                let d2 = (point - p).length_squared();
+                if d2 <= reach2 {
+                    f(from + slot, d2);
+                }
+            }
+        }
+    }
+
+    /// Calls `f(slot_a, slot_b, squared distance)` once for every pair of
+    /// point items at most `reach` apart, sweeping the grid cell by cell so
+    /// each pair is tested once and neighbours are read in runs. The order
+    /// depends only on the items. Only for grids built by [`Self::rebuild_points`].
+    pub fn for_each_pair_within(&self, reach: f64, mut f: impl FnMut(usize, usize, f64)) {
+        debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
+        if reach.is_nan() || reach < 0.0 {
+            return;
+        }
+        let reach2 = reach * reach;
+        // Two points within reach are at most this many cells apart on each axis.
+        let m = ((reach * self.inv_cell).ceil() as usize).min(self.nx.max(self.ny));
+        let points = &self.entry_points;
+        // Each cell's close pairs are gathered first and handed to `f` after:
+        // whether a candidate is close is unpredictable, and recording it
+        // without a branch (always written, kept by advancing the count) costs
+        // less than the mispredictions. The order is the same as testing in place.
+        let mut close: Vec<(u32, u32, f64)> = Vec::new();
+        let mut rows = Vec::with_capacity(m + 1);
+        for cy in 0..self.ny {
+            for cx in 0..self.nx {
+                let c = cy * self.nx + cx;
+                let (a0, a1) = (self.starts[c] as usize, self.starts[c + 1] as usize);
+                if a0 == a1 {
+                    continue;
+                }
+                // The forward half of the neighbourhood: the rest of this row, then the rows above.
+                rows.clear();
+                for dy in 0..=m.min(self.ny - 1 - cy) {
+                    let row = (cy + dy) * self.nx;
+                    let x0 = if dy == 0 { cx + 1 } else { cx.saturating_sub(m) };
+                    let x1 = (cx + m).min(self.nx - 1);
+                    if x0 <= x1 {
+                        rows.push(self.starts[row + x0] as usize..self.starts[row + x1 + 1] as usize);
+                    }
+                }
+                let n = a1 - a0;
+                let candidates = n * (n - 1) / 2 + n * rows.iter().map(|r| r.len()).sum::<usize>();
+                if close.len() < candidates {
+                    close.resize(candidates, (0, 0, 0.0));
+                }
+                let mut kept = 0;
+                let mut test = |i: usize, j: usize, q: DVec2, p: DVec2| {
+                    let d2 = (q - p).length_squared();
+                    close[kept] = (i as u32, j as u32, d2);
+                    kept += usize::from(d2 <= reach2);
+                };
+                // The rest of this cell.
+                for i in a0..a1 {
+                    let p = points[i];
+                    for (j, q) in points[i + 1..a1].iter().enumerate() {
+                        test(i, i + 1 + j, *q, p);
+                    }
+                }
+                for b in &rows {
+                    for i in a0..a1 {
+                        let p = points[i];
+                        for (j, q) in points[b.clone()].iter().enumerate() {
+                            test(i, b.start + j, *q, p);
+                        }
+                    }
+                }
+                for &(i, j, d2) in &close[..kept] {
+                    f(i as usize, j as usize, d2);
+                }
+            }
+        }
+    }
+
+    /// Items in slot order: cell by cell, ascending within a cell.
+    pub fn entries(&self) -> &[u32] {
+        &self.entries
+    }
+
+    fn cell_items(&self, cx: u32, cy: u32) -> &[u32] {
+        let c = cy as usize * self.nx + cx as usize;
+        &self.entries[self.starts[c] as usize..self.starts[c + 1] as usize]
+    }
+
+    /// The area the grid covers (positions outside are clamped into its edge cells).
+    pub fn bounds(&self) -> Aabb {
+        Aabb {
+            min: self.origin,
+            max: self.origin + DVec2::new(self.nx as f64, self.ny as f64) * self.cell,
+        }
+    }
+
+    /// Calls `f` for every item listed in the cell containing `p`.
+    pub fn for_each_at(&self, p: DVec2, f: impl FnMut(u32)) {
+        let (cx, cy) = self.cell_of(p);
+        self.cell_items(cx, cy).iter().copied().for_each(f);
+    }
+
+    /// Calls `f` once for every item whose box may overlap `query`.
+    pub fn for_each_in(&self, query: Aabb, mut f: impl FnMut(u32)) {
+        let q = self.range_of(&query);
+        for cy in q[1]..=q[3] {
+            // Cells of one row are contiguous in `entries`: a sparse grid's
+            // query mostly finds whole rows empty, at two reads a row.
+            let row = cy as usize * self.nx;
+            let from = self.starts[row + q[0] as usize] as usize;
+            let to = self.starts[row + q[2] as usize + 1] as usize;
+            if self.single_cell_items {
+                self.entries[from..to].iter().for_each(|&item| f(item));
+                continue;
+            }
+            let mut cx = q[0];
+            let mut cell_end = self.starts[row + cx as usize + 1] as usize;
+            for (k, &item) in self.entries[from..to].iter().enumerate() {
+                while from + k >= cell_end {
+                    cx += 1;
+                    cell_end = self.starts[row + cx as usize + 1] as usize;
+                }
+                // An item spanning several cells is reported only from the
+                // first cell that both it and the query cover.
+                let r = self.ranges[item as usize];
+                if cx == r[0].max(q[0]) && cy == r[1].max(q[1]) {
+                    f(item);
+                }
+            }
+        }
+    }
+
+    /// The item nearest to `p` by `distance`, among those within `max_distance`,
+    /// searching outwards ring by ring. `distance` must never be less than the
+    /// distance from `p` to the item's box.
+    pub fn nearest(&self, p: DVec2, max_distance: f64, mut distance: impl FnMut(u32) -> f64) -> Option<(u32, f64)> {
+        let (pcx, pcy) = self.cell_of(p);
+        let mut best: Option<(u32, f64)> = None;
+        let max_ring = self.nx.max(self.ny) as i64;
+        for ring in 0..=max_ring {
+            let x0 = pcx as i64 - ring;
+            let x1 = pcx as i64 + ring;
+            let y0 = pcy as i64 - ring;
+            let y1 = pcy as i64 + ring;
+            for cy in y0.max(0)..=y1.min(self.ny as i64 - 1) {
+                let on_edge_row = cy == y0 || cy == y1;
+                let mut cx = x0.max(0);
+                while cx <= x1.min(self.nx as i64 - 1) {
+                    for &item in self.cell_items(cx as u32, cy as u32) {
+                        let d = distance(item);
+                        let better = match best {
+                            None => true,
+                            Some((bi, bd)) => d < bd || (d == bd && item < bi),
+                        };
+                        if better && d <= max_distance {
+                            best = Some((item, d));
+                        }
+                    }
+                    // Inside rows only the two ends belong to this ring.
+                    cx = if on_edge_row || cx == x1 { cx + 1 } else { x1 };
+                }
+            }
+            // Every cell of the next ring is at least `ring` cells from `p`.
+            let reach = ring as f64 * self.cell;
+            if best.is_some_and(|(_, d)| d <= reach) || reach > max_distance {
+                break;
+            }
+        }
+        best
+    }
+}
+
+/// Groups items by key with a counting sort: `place(item, slot)` is called
+/// once per item, items ascending within a key, and afterwards
+/// `starts[k]..starts[k + 1]` are key `k`'s slots. `starts` is reused.
+pub fn counting_sort(keys: &[u32], buckets: usize, starts: &mut Vec<u32>, mut place: impl FnMut(usize, usize)) {
+    starts.clear();
+    starts.resize(buckets + 1, 0);
+    for &k in keys {
+        starts[k as usize + 1] += 1;
+    }
+    for b in 1..starts.len() {
+        starts[b] += starts[b - 1];
+    }
+    // Each key's start is its fill cursor; once full it is the next key's start, so shift back.
+    for (item, &k) in keys.iter().enumerate() {
+        let at = &mut starts[k as usize];
+        place(item, *at as usize);
+        *at += 1;
+    }
+    starts.rotate_right(1);
+    starts[0] = 0;
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    fn random_boxes(n: usize, seed: u64) -> Vec<Aabb> {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| {
+                let c = DVec2::new(rng.random_range(-5.0..25.0), rng.random_range(-5.0..25.0));
+                Aabb::around(c, rng.random_range(0.0..2.0))
+            })
+            .collect()
+    }
+
+    /// A grid over [0, side]^2.
+    fn square_grid(side: f64, cell: f64) -> UniformGrid {
+        UniformGrid::new(
+            Aabb {
+                min: DVec2::ZERO,
+                max: DVec2::splat(side),
+            },
+            cell,
+        )
+    }
+
+    fn overlaps(a: &Aabb, b: &Aabb) -> bool {
+        a.min.x <= b.max.x && b.min.x <= a.max.x && a.min.y <= b.max.y && b.min.y <= a.max.y
+    }
+
+    #[test]
+    fn box_query_finds_each_overlapping_item_once() {
+        let items = random_boxes(500, 1);
+        let mut grid = square_grid(20.0, 1.3);
+        grid.rebuild(items.iter().copied());
+        for q in random_boxes(200, 2) {
+            let mut found = Vec::new();
+            grid.for_each_in(q, |i| found.push(i));
+            let mut sorted = found.clone();
+            sorted.sort();
+            sorted.dedup();
+            assert_eq!(sorted.len(), found.len(), "an item was reported twice");
+            for (i, b) in items.iter().enumerate() {
+                if overlaps(b, &q) {
+                    assert!(found.contains(&(i as u32)), "missed item {i}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn point_radius_query_matches_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+        // Some points outside the grid's bounds: they live in its edge cells.
+        let points: Vec<DVec2> = (0..400)
+            .map(|_| DVec2::new(rng.random_range(-3.0..23.0), rng.random_range(-3.0..23.0)))
+            .collect();
+        let mut grid = square_grid(20.0, 1.1);
+        grid.rebuild(random_boxes(50, 9)); // a box build first: buffers are reused
+        grid.rebuild_points(&points);
+        for _ in 0..300 {
+            let q = DVec2::new(rng.random_range(-4.0..24.0), rng.random_range(-4.0..24.0));
+            let reach = rng.random_range(0.0..3.0);
+            let mut found = Vec::new();
+            grid.for_each_slot_within(q, reach, |slot, d2| {
+                let i = grid.entries()[slot];
+                assert_eq!(d2, (points[i as usize] - q).length_squared());
+                found.push(i);
+            });
+            found.sort();
+            let want: Vec<u32> = (0..points.len() as u32)
+                .filter(|&i| (points[i as usize] - q).length_squared() <= reach * reach)
+                .collect();
+            assert_eq!(found, want);
+        }
+    }
+
+    #[test]
+    fn pair_sweep_finds_each_close_pair_once() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
+        let points: Vec<DVec2> = (0..300)
+            .map(|_| DVec2::new(rng.random_range(-2.0..12.0), rng.random_range(-2.0..12.0)))
+            .collect();
+        // Cells both smaller and larger than the reach.
+        for (cell, reach) in [(1.0, 0.7), (0.4, 1.3), (3.0, 2.0), (1.0, 1.0)] {
+            let mut grid = square_grid(10.0, cell);
+            grid.rebuild_points(&points);
+            let mut found = Vec::new();
+            grid.for_each_pair_within(reach, |a, b, d2| {
+                let (i, j) = (grid.entries()[a], grid.entries()[b]);
+                assert_eq!(d2, (points[i as usize] - points[j as usize]).length_squared());
+                found.push((i.min(j), i.max(j)));
+            });
+            let n = found.len();
+            found.sort();
+            found.dedup();
+            assert_eq!(found.len(), n, "a pair was reported twice");
+            let mut want = Vec::new();
+            for i in 0..points.len() as u32 {
+                for j in i + 1..points.len() as u32 {
+                    if (points[i as usize] - points[j as usize]).length_squared() <= reach * reach {
+                        want.push((i, j));
+                    }
+                }
+            }
+            assert_eq!(found, want, "cell {cell}, reach {reach}");
+        }
+    }
+
+    #[test]
+    fn nearest_matches_brute_force() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let points: Vec<DVec2> = (0..300)
+            .map(|_| DVec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)))
+            .collect();
+        let mut grid = square_grid(20.0, 0.7);
+        grid.rebuild(points.iter().map(|p| Aabb::around(*p, 0.0)));
+        for _ in 0..200 {
+            let q = DVec2::new(rng.random_range(-2.0..22.0), rng.random_range(-2.0..22.0));
+            let got = grid.nearest(q, f64::INFINITY, |i| (points[i as usize] - q).length());
+            let want = points.iter().map(|p| (*p - q).length()).fold(f64::INFINITY, f64::min);
+            assert_eq!(got.map(|g| g.1), Some(want));
+        }
+        assert!(
+            grid.nearest(DVec2::splat(10.0), 1e-6, |i| (points[i as usize] - DVec2::splat(10.0))
+                .length())
+                .is_none()
+        );
+    }
+}

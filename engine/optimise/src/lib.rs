@@ -1,0 +1,180 @@
+//! Optimisers over any objective function: PSO (Clerc constriction by default)
+//! and MOPSO after Coello, Pulido and Lechuga (2004), both seeded and with
+//! their evaluations spread over a rayon pool, so a seed gives the same result
+//! on any thread count.
+//!
+//! Nothing here knows about robots: a [`Problem`] is a box of decision
+//! variables and a function returning objective values to minimise. Crates
+//! checked first (see docs/tuning.md): `argmin` and `pso-rs` offer single-objective
+//! PSO only (`pso-rs` draws from an unseeded thread RNG, so runs do not repeat);
+//! `heuropt` and `turboswarm-core` have MOPSO modules we did not evaluate in depth.
+
+mod mopso;
+mod pareto;
+mod pso;
+
+use rayon::prelude::*;
+
+pub use mopso::{Mopso, MopsoConfig, MopsoResult, MutationRule, VelocityRule};
+pub use pareto::{Solution, dominates, hypervolume_2d, non_dominated};
+pub use pso::{Pso, PsoConfig, PsoResult, Topology};
+
+/// What an optimiser refuses to start with.
+#[derive(Debug, thiserror::Error)]
+pub enum OptimiseError {
+    /// The lower and upper bounds differ in length, or are empty.
+    #[error("bounds need the same, non-zero number of lower ({lower}) and upper ({upper}) values")]
+    BoundsLength {
+        /// Lower bounds given.
+        lower: usize,
+        /// Upper bounds given.
+        upper: usize,
+    },
+    /// One variable's bounds are not a finite interval.
+    #[error("variable {variable}: bounds [{lower}, {upper}] are not a finite interval")]
+    Interval {
+        /// The variable's index.
+        variable: usize,
+        /// Its lower bound.
+        lower: f64,
+        /// Its upper bound.
+        upper: f64,
+    },
+    /// The evaluation thread pool could not be started.
+    #[error("cannot start {threads} worker threads: {source}")]
+    Threads {
+        /// Threads asked for.
+        threads: usize,
+        /// What rayon said.
+        #[source]
+        source: rayon::ThreadPoolBuildError,
+    },
+}
+
+/// The box the decision variables live in.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Bounds {
+    pub lower: Vec<f64>,
+    pub upper: Vec<f64>,
+}
+
+impl Bounds {
+    /// `lower[i] <= upper[i]` for every variable; panics are the caller's to avoid, so this checks.
+    pub fn new(lower: Vec<f64>, upper: Vec<f64>) -> Result<Self, OptimiseError> {
+        if lower.len() != upper.len() || lower.is_empty() {
+            return Err(OptimiseError::BoundsLength {
+                lower: lower.len(),
+                upper: upper.len(),
+            });
+        }
+        for (variable, (&lo, &hi)) in lower.iter().zip(&upper).enumerate() {
+            if !(lo.is_finite() && hi.is_finite() && lo <= hi) {
+                return Err(OptimiseError::Interval {
+                    variable,
+                    lower: lo,
+                    upper: hi,
+                });
+            }
+        }
+        Ok(Self { lower, upper })
+    }
+
+    /// The same interval for `n` variables.
+    pub fn uniform(n: usize, lower: f64, upper: f64) -> Result<Self, OptimiseError> {
+        Self::new(vec![lower; n], vec![upper; n])
+    }
+
+    pub fn dimensions(&self) -> usize {
+        self.lower.len()
+    }
+
+    pub fn range(&self, i: usize) -> f64 {
+        self.upper[i] - self.lower[i]
+    }
+}
+
+/// A minimisation problem: decision bounds and the objective vector at a point.
+pub trait Problem: Sync {
+    fn bounds(&self) -> &Bounds;
+    /// How many objectives [`Problem::evaluate`] returns.
+    fn objectives(&self) -> usize;
+    /// The objective values at `x` (inside the bounds). NaN counts as worst.
+    fn evaluate(&self, x: &[f64]) -> Vec<f64>;
+}
+
+/// What an optimiser reports after each iteration (iteration 0 is the initial swarm).
+pub struct IterationView<'a> {
+    pub iteration: usize,
+    pub evaluations: usize,
+    pub positions: &'a [Vec<f64>],
+    pub objectives: &'a [Vec<f64>],
+    /// PSO: the best point so far (one); MOPSO: the repository.
+    pub best: &'a [Solution],
+}
+
+/// Evaluates every point, in parallel on `pool` when given; the order of the
+/// results is the order of `points` whatever the thread count.
+pub(crate) fn evaluate_all<P: Problem + ?Sized>(
+    problem: &P,
+    points: &[Vec<f64>],
+    pool: Option<&rayon::ThreadPool>,
+) -> Vec<Vec<f64>> {
+    let sanitise = |f: Vec<f64>| {
+        f.into_iter()
+            .map(|v| if v.is_nan() { f64::INFINITY } else { v })
+            .collect()
+    };
+    match pool {
+        Some(pool) => pool.install(|| points.par_iter().map(|x| sanitise(problem.evaluate(x))).collect()),
+        None => points.iter().map(|x| sanitise(problem.evaluate(x))).collect(),
+    }
+}
+
+/// A pool of `threads` workers, or none for 1 (evaluate on the calling thread).
+pub fn worker_pool(threads: usize) -> Result<Option<rayon::ThreadPool>, OptimiseError> {
+    if threads <= 1 {
+        return Ok(None);
+    }
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .map(Some)
+        .map_err(|source| OptimiseError::Threads { threads, source })
+}
+
+/// The starting swarm: the given points first (clamped into the bounds), the rest uniform.
+pub(crate) fn initial_swarm(
+    initial: &[Vec<f64>],
+    bounds: &Bounds,
+    n: usize,
+    rng: &mut impl rand::Rng,
+) -> Vec<Vec<f64>> {
+    (0..n)
+        .map(|i| match initial.get(i) {
+            Some(p) => p
+                .iter()
+                .enumerate()
+                .map(|(d, v)| v.clamp(bounds.lower[d], bounds.upper[d]))
+                .collect(),
+            None => random_point(bounds, rng),
+        })
+        .collect()
+}
+
+/// Pairs each point with its objectives.
+pub(crate) fn solutions(x: &[Vec<f64>], f: &[Vec<f64>]) -> Vec<Solution> {
+    x.iter()
+        .zip(f)
+        .map(|(x, f)| Solution {
+            x: x.clone(),
+            f: f.clone(),
+        })
+        .collect()
+}
+
+/// A uniform point in the bounds.
+pub(crate) fn random_point(bounds: &Bounds, rng: &mut impl rand::Rng) -> Vec<f64> {
+    (0..bounds.dimensions())
+        .map(|i| bounds.lower[i] + rng.random::<f64>() * bounds.range(i))
+        .collect()
+}

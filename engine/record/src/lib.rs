@@ -1,0 +1,135 @@
+//! # swarmsim-record
+//!
+//! Recording: every step to MCAP (full fidelity, for replay and analysis) and
+//! to Rerun (for viewing), plus the readers that replay and resume from MCAP.
+
+pub mod error;
+pub mod foxglove;
+pub mod mcap_sink;
+pub mod reader;
+pub mod rerun_sink;
+pub mod scene;
+mod worker;
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+pub use mcap_sink::{McapSink, RunInfo};
+pub use rerun_sink::{RerunSink, RerunTarget, recording_id};
+pub use scene::SceneInfo;
+
+pub use error::{RecordError, Result};
+use swarmsim_core::capture::{FrameCapture, capture_keyframe};
+use swarmsim_core::layers::LayersWanted;
+use swarmsim_core::sim::Simulation;
+
+/// Keyframes every this many steps unless configured otherwise.
+pub const DEFAULT_KEYFRAME_EVERY: u64 = 100;
+
+/// What to record and where.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RecordConfig {
+    pub mcap: Option<PathBuf>,
+    pub rerun: Option<RerunTarget>,
+    pub keyframe_every: u64,
+    pub resumed_from: Option<u64>,
+}
+
+/// The files a finished recording wrote.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct RecordedFiles {
+    pub mcap: Option<PathBuf>,
+    pub rrd: Option<PathBuf>,
+}
+
+/// Records a simulation step by step into the configured sinks.
+pub struct Recorder {
+    capture: FrameCapture,
+    mcap: Option<McapSink>,
+    rerun: Option<RerunSink>,
+    rrd_path: Option<PathBuf>,
+    keyframe_every: u64,
+    last_keyframe: Option<u64>,
+}
+
+impl Recorder {
+    pub fn start(sim: &mut Simulation, config: &RecordConfig) -> Result<Self> {
+        let scenario = sim.scenario().clone();
+        let scene = Arc::new(SceneInfo::from_scenario(&scenario));
+        let keyframe_every = config.keyframe_every.max(1);
+        // The Rerun sink first: if spawning or connecting fails, no MCAP has been started.
+        let rerun = match &config.rerun {
+            Some(target) => Some(RerunSink::create(
+                target,
+                scene.clone(),
+                recording_id(&scenario.source.text, scenario.seed),
+                scenario.proximity_horizon,
+            )?),
+            None => None,
+        };
+        let mcap = match &config.mcap {
+            Some(path) => Some(McapSink::create(
+                path,
+                scene,
+                RunInfo {
+                    scenario_name: scenario.name.clone(),
+                    scenario_file: scenario.source.file.clone(),
+                    seed: scenario.seed,
+                    max_steps: scenario.max_steps,
+                    resumed_from: config.resumed_from,
+                },
+                scenario.source.text.clone(),
+                keyframe_every,
+            )?),
+            None => None,
+        };
+        let rrd_path = match &config.rerun {
+            Some(RerunTarget::Save(p)) => Some(p.clone()),
+            _ => None,
+        };
+        sim.world_mut().insert_resource(LayersWanted(true));
+        let capture = FrameCapture::new(sim.world_mut());
+        Ok(Self {
+            capture,
+            mcap,
+            rerun,
+            rrd_path,
+            keyframe_every,
+            last_keyframe: None,
+        })
+    }
+
+    /// Records the step the simulation just completed.
+    pub fn record(&mut self, sim: &mut Simulation) -> Result<()> {
+        let frame = Arc::new(self.capture.capture(sim.world()));
+        let step = frame.step;
+        if let Some(rerun) = &mut self.rerun {
+            rerun.write_frame(frame.clone())?;
+        }
+        if let Some(mcap) = &mut self.mcap {
+            mcap.write_frame(frame)?;
+            if step.is_multiple_of(self.keyframe_every) {
+                mcap.write_keyframe(capture_keyframe(sim.world_mut()))?;
+                self.last_keyframe = Some(step);
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes a last keyframe and closes every sink. `complete` is false when the run was cut short.
+    pub fn finish(mut self, sim: &mut Simulation, complete: bool) -> Result<RecordedFiles> {
+        let step = sim.step_count();
+        let mut files = RecordedFiles::default();
+        if let Some(mut mcap) = self.mcap.take() {
+            if self.last_keyframe != Some(step) {
+                mcap.write_keyframe(capture_keyframe(sim.world_mut()))?;
+            }
+            files.mcap = Some(mcap.finish(complete, step, sim.state_hash())?);
+        }
+        if let Some(rerun) = self.rerun.take() {
+            rerun.finish()?;
+            files.rrd = self.rrd_path.clone();
+        }
+        Ok(files)
+    }
+}

@@ -1,0 +1,329 @@
+//! The MCAP recorder: the full-fidelity record of a run.
+//!
+//! Channels:
+//! - `/world/state` (CBOR, schemaless): every step's [`StepFrame`]. CBOR keeps
+//!   every f64 bit-exact, is self-describing (Python's `cbor2` reads it with no
+//!   schema file) and costs one pass to write. Between keyframe steps a
+//!   frame's robot columns are stored XORed with the previous step's
+//!   (`xor_base` names that step), which zstd compresses about three times faster.
+//! - `/world/keyframe` (CBOR): the restorable state every `keyframe_every` steps.
+//! - `/scene` (`foxglove.SceneUpdate`, protobuf): arena, obstacles, goals,
+//!   robot bodies and headings, and behaviours' layers.
+//! - `/tf` (`foxglove.FrameTransforms`, protobuf): `world` -> `robot_<id>`.
+//! - `/events` (`foxglove.Log`, protobuf): goal reached, collisions, mode switches.
+//!
+//! The protobuf schemas are the descriptor sets Foxglove's SDK ships.
+//!
+//! Log times are simulation time (step x dt), never the wall clock, and the
+//! writer runs zstd single-threaded, so the bytes depend only on the run.
+//! Writing happens on a thread of its own; the file is written as
+//! `<name>.mcap.partial` and renamed when finalised.
+
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::Receiver;
+
+use mcap::records::{MessageHeader, Metadata};
+use mcap::{Attachment, Compression, WriteOptions, Writer};
+
+use super::foxglove::{self as fg, MESSAGE_ENCODING};
+use super::scene::SceneInfo;
+use crate::error::{RecordError, Result};
+use crate::worker::Worker;
+use swarmsim_core::capture::frame::{StepFrame, StoredFrame};
+use swarmsim_core::capture::keyframe::Keyframe;
+
+pub const STATE_TOPIC: &str = "/world/state";
+pub const KEYFRAME_TOPIC: &str = "/world/keyframe";
+pub const SCENE_TOPIC: &str = "/scene";
+pub const TF_TOPIC: &str = "/tf";
+pub const EVENTS_TOPIC: &str = "/events";
+/// Metadata record names.
+pub const RUN_METADATA: &str = "swarmsim.run";
+pub const RESULT_METADATA: &str = "swarmsim.result";
+/// The recording format this build writes and replays: the layout of every
+/// channel and record, and what the state hash covers. It changes whenever a
+/// file written before could not be replayed to the same hashes; the engine
+/// version (`engine_version`) is recorded beside it for information only.
+pub const FORMAT_VERSION: u32 = 1;
+/// Attachment holding the exact scenario text.
+pub const SCENARIO_ATTACHMENT: &str = "scenario.toml";
+
+/// Run facts stored in the `swarmsim.run` metadata record.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct RunInfo {
+    pub scenario_name: String,
+    pub scenario_file: String,
+    pub seed: u64,
+    pub max_steps: u64,
+    /// Set when this recording continues another from a step.
+    pub resumed_from: Option<u64>,
+}
+
+impl RunInfo {
+    fn metadata(&self, dt: f64, keyframe_every: u64) -> BTreeMap<String, String> {
+        let mut m = BTreeMap::new();
+        m.insert("format_version".into(), FORMAT_VERSION.to_string());
+        m.insert("engine_version".into(), env!("CARGO_PKG_VERSION").into());
+        m.insert("scenario_name".into(), self.scenario_name.clone());
+        m.insert("scenario_file".into(), self.scenario_file.clone());
+        m.insert("seed".into(), self.seed.to_string());
+        m.insert("max_steps".into(), self.max_steps.to_string());
+        m.insert("dt".into(), format!("{dt:?}"));
+        m.insert("keyframe_every".into(), keyframe_every.to_string());
+        if let Some(k) = self.resumed_from {
+            m.insert("resumed_from".into(), k.to_string());
+        }
+        m
+    }
+}
+
+/// Nanoseconds of simulation time at the end of `step`.
+pub fn sim_nanos(step: u64, dt: f64) -> u64 {
+    (step as f64 * dt * 1e9).round() as u64
+}
+
+enum Message {
+    Frame(Arc<StepFrame>),
+    Keyframe(Box<Keyframe>),
+    Finish {
+        complete: bool,
+        steps: u64,
+        final_hash: u64,
+    },
+}
+
+/// Writes one run's MCAP on a background thread.
+pub struct McapSink {
+    worker: Worker<Message>,
+    partial: PathBuf,
+    path: PathBuf,
+}
+
+impl McapSink {
+    /// Creates `path` (as `path.partial` until finished) and writes the header,
+    /// metadata and scenario attachment.
+    pub fn create(
+        path: &Path,
+        scene: Arc<SceneInfo>,
+        run: RunInfo,
+        scenario_text: String,
+        keyframe_every: u64,
+    ) -> Result<Self> {
+        let partial = path.with_extension("mcap.partial");
+        let file = File::create(&partial).map_err(|e| io_error(&partial, e))?;
+        let options = WriteOptions::new()
+            .compression(Some(Compression::Zstd))
+            .compression_threads(0)
+            // zstd level 1: twice the speed of the default for a few per cent more bytes.
+            .compression_level(1)
+            .chunk_size(Some(1 << 20))
+            .library(concat!("swarmsim/", env!("CARGO_PKG_VERSION")));
+        let mut writer = options
+            .create(BufWriter::new(file))
+            .map_err(|e| mcap_error(&partial, e))?;
+        let channels = Channels::add(&mut writer).map_err(|e| mcap_error(&partial, e))?;
+        writer
+            .write_metadata(&Metadata {
+                name: RUN_METADATA.into(),
+                metadata: run.metadata(scene.dt, keyframe_every),
+            })
+            .map_err(|e| mcap_error(&partial, e))?;
+        writer
+            .attach(&Attachment {
+                log_time: 0,
+                create_time: 0,
+                name: SCENARIO_ATTACHMENT.into(),
+                media_type: "application/toml".into(),
+                data: std::borrow::Cow::Owned(scenario_text.into_bytes()),
+            })
+            .map_err(|e| mcap_error(&partial, e))?;
+        let worker_path = partial.clone();
+        let worker = Worker::start("MCAP", move |receiver| {
+            write_loop(writer, channels, scene, receiver, &worker_path, keyframe_every)
+        })?;
+        Ok(Self {
+            worker,
+            partial,
+            path: path.to_owned(),
+        })
+    }
+
+    pub fn write_frame(&mut self, frame: Arc<StepFrame>) -> Result<()> {
+        self.worker.send(Message::Frame(frame))
+    }
+
+    pub fn write_keyframe(&mut self, keyframe: Keyframe) -> Result<()> {
+        self.worker.send(Message::Keyframe(Box::new(keyframe)))
+    }
+
+    /// Writes the result record and the summary, and renames the file into place.
+    pub fn finish(mut self, complete: bool, steps: u64, final_hash: u64) -> Result<PathBuf> {
+        self.worker.send(Message::Finish {
+            complete,
+            steps,
+            final_hash,
+        })?;
+        self.worker.join()?;
+        std::fs::rename(&self.partial, &self.path).map_err(|e| io_error(&self.path, e))?;
+        Ok(self.path.clone())
+    }
+}
+
+impl Drop for McapSink {
+    /// A sink dropped without `finish` (an error elsewhere) still closes a readable file.
+    fn drop(&mut self) {
+        if self.worker.is_running() {
+            let _ = self.worker.join();
+        }
+    }
+}
+
+fn io_error(path: &Path, source: std::io::Error) -> RecordError {
+    RecordError::Io {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+fn mcap_error(path: &Path, source: mcap::McapError) -> RecordError {
+    RecordError::Mcap {
+        path: path.to_owned(),
+        source,
+    }
+}
+
+struct Channels {
+    state: u16,
+    keyframe: u16,
+    scene: u16,
+    tf: u16,
+    events: u16,
+}
+
+impl Channels {
+    fn add(w: &mut Writer<BufWriter<File>>) -> mcap::McapResult<Self> {
+        let none = BTreeMap::new();
+        let mut add_schema = |s: foxglove::Schema| w.add_schema(&s.name, &s.encoding, &s.data);
+        let scene_schema = add_schema(fg::schema::<fg::SceneUpdate>())?;
+        let tf_schema = add_schema(fg::schema::<fg::FrameTransforms>())?;
+        let log_schema = add_schema(fg::schema::<fg::Log>())?;
+        Ok(Self {
+            state: w.add_channel(0, STATE_TOPIC, "cbor", &none)?,
+            keyframe: w.add_channel(0, KEYFRAME_TOPIC, "cbor", &none)?,
+            scene: w.add_channel(scene_schema, SCENE_TOPIC, MESSAGE_ENCODING, &none)?,
+            tf: w.add_channel(tf_schema, TF_TOPIC, MESSAGE_ENCODING, &none)?,
+            events: w.add_channel(log_schema, EVENTS_TOPIC, MESSAGE_ENCODING, &none)?,
+        })
+    }
+}
+
+fn write_loop(
+    mut w: Writer<BufWriter<File>>,
+    ch: Channels,
+    scene: Arc<SceneInfo>,
+    receiver: Receiver<Message>,
+    path: &Path,
+    keyframe_every: u64,
+) -> Result<()> {
+    let err = |e: mcap::McapError| mcap_error(path, e);
+    let mut sequence = 0u32;
+    let mut put = |w: &mut Writer<BufWriter<File>>, channel: u16, time: u64, data: &[u8]| {
+        sequence = sequence.wrapping_add(1);
+        w.write_to_known_channel(
+            &MessageHeader {
+                channel_id: channel,
+                sequence,
+                log_time: time,
+                publish_time: time,
+            },
+            data,
+        )
+    };
+    let mut buffer = Vec::with_capacity(1 << 16);
+    let mut wrote_static = false;
+    let visual_every = scene.visual_every();
+    let mut last_step = 0;
+    let mut previous: Option<Arc<StepFrame>> = None;
+    for message in receiver {
+        match message {
+            Message::Frame(frame) => {
+                let time = sim_nanos(frame.step, scene.dt);
+                last_step = frame.step;
+                // Stored raw at keyframe steps, so a reader can start there.
+                let xored = previous
+                    .as_ref()
+                    .filter(|p| p.step + 1 == frame.step && !frame.step.is_multiple_of(keyframe_every))
+                    .and_then(|p| Some((p.step, frame.robots.xor(&p.robots)?)));
+                let stored = match &xored {
+                    Some((base, robots)) => StoredFrame::new(&frame, robots, Some(*base)),
+                    None => StoredFrame::new(&frame, &frame.robots, None),
+                };
+                buffer.clear();
+                ciborium::into_writer(&stored, &mut buffer)
+                    .map_err(|source| RecordError::Encode { what: "state", source })?;
+                put(&mut w, ch.state, time, &buffer).map_err(err)?;
+                let stamp = fg::time_from_nanos(time);
+                if !wrote_static {
+                    let update = scene.static_update(stamp);
+                    put(&mut w, ch.scene, time, fg::encode(&update, &mut buffer)).map_err(err)?;
+                    wrote_static = true;
+                }
+                if frame.step.is_multiple_of(visual_every) {
+                    let update = scene.dynamic_update(&frame, stamp);
+                    put(&mut w, ch.scene, time, fg::encode(&update, &mut buffer)).map_err(err)?;
+                    let tf = scene.transforms(&frame, stamp);
+                    put(&mut w, ch.tf, time, fg::encode(&tf, &mut buffer)).map_err(err)?;
+                }
+                for event in &frame.events {
+                    let log = fg::Log {
+                        timestamp: Some(stamp),
+                        level: if event.kind == "collision" {
+                            fg::LogLevel::Warning
+                        } else {
+                            fg::LogLevel::Info
+                        } as i32,
+                        message: event.text.clone(),
+                        name: format!("robot_{}", event.robot),
+                        file: String::new(),
+                        line: 0,
+                    };
+                    put(&mut w, ch.events, time, fg::encode(&log, &mut buffer)).map_err(err)?;
+                }
+                previous = Some(frame);
+            }
+            Message::Keyframe(keyframe) => {
+                buffer.clear();
+                ciborium::into_writer(&*keyframe, &mut buffer).map_err(|source| RecordError::Encode {
+                    what: "keyframe",
+                    source,
+                })?;
+                put(&mut w, ch.keyframe, sim_nanos(keyframe.step, scene.dt), &buffer).map_err(err)?;
+            }
+            Message::Finish {
+                complete,
+                steps,
+                final_hash,
+            } => {
+                let mut m = BTreeMap::new();
+                m.insert("complete".into(), complete.to_string());
+                m.insert("steps".into(), steps.max(last_step).to_string());
+                m.insert("final_hash".into(), format!("{final_hash:016x}"));
+                w.write_metadata(&Metadata {
+                    name: RESULT_METADATA.into(),
+                    metadata: m,
+                })
+                .map_err(err)?;
+                break;
+            }
+        }
+    }
+    // Reached on Finish, or when the sink was dropped: either way close a valid file.
+    w.finish().map_err(err)?;
+    let mut inner = w.into_inner();
+    std::io::Write::flush(&mut inner).map_err(|e| io_error(path, e))?;
+    Ok(())
+}

@@ -1,0 +1,318 @@
+//! Reading swarmsim's MCAP recordings back: run metadata, the scenario text,
+//! per-step frames and keyframes. A file that is not an MCAP, is truncated or
+//! is corrupt gives an error naming the file, never a panic.
+
+use std::collections::BTreeMap;
+use std::path::Path;
+
+use crate::error::{RecordError, Result};
+use crate::mcap_sink::{
+    FORMAT_VERSION, KEYFRAME_TOPIC, RESULT_METADATA, RUN_METADATA, SCENARIO_ATTACHMENT, STATE_TOPIC,
+};
+use swarmsim_core::capture::frame::StepFrame;
+use swarmsim_core::capture::keyframe::Keyframe;
+
+/// One channel's facts, for `swarmsim info`.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ChannelInfo {
+    pub topic: String,
+    pub message_encoding: String,
+    pub schema: String,
+    pub messages: u64,
+}
+
+/// A recording loaded in memory and checked.
+pub struct RecordingFile {
+    file: String,
+    bytes: Vec<u8>,
+    summary: mcap::Summary,
+}
+
+impl RecordingFile {
+    pub fn open(path: &Path) -> Result<Self> {
+        let file = path.display().to_string();
+        let bytes = std::fs::read(path).map_err(|source| RecordError::Unreadable {
+            file: file.clone(),
+            source,
+        })?;
+        let bad = |reason: String| RecordError::BadRecording {
+            file: file.clone(),
+            reason,
+        };
+        if !bytes.starts_with(mcap::MAGIC) {
+            return Err(bad(
+                "not an MCAP file (it does not start with the MCAP magic bytes)".into()
+            ));
+        }
+        check_records(&bytes).map_err(|reason| bad(format!("corrupt MCAP: {reason}")))?;
+        let summary = match mcap::Summary::read(&bytes) {
+            Ok(Some(summary)) => summary,
+            Ok(None) => return Err(bad("the MCAP has no summary section (was it finalised?)".into())),
+            Err(e) => return Err(bad(format!("truncated or corrupt MCAP: {e}"))),
+        };
+        Ok(Self { file, bytes, summary })
+    }
+
+    pub fn file(&self) -> &str {
+        &self.file
+    }
+
+    pub fn size(&self) -> u64 {
+        self.bytes.len() as u64
+    }
+
+    /// The mcap crate slices `offset..offset + length` unchecked: check it first.
+    fn check_span(&self, offset: u64, length: u64, what: &str) -> Result<()> {
+        match offset.checked_add(length) {
+            Some(end) if offset >= 8 && end <= self.size() => Ok(()),
+            _ => Err(self.bad(format!("{what} points outside the file"))),
+        }
+    }
+
+    fn bad(&self, reason: impl Into<String>) -> RecordError {
+        RecordError::BadRecording {
+            file: self.file.clone(),
+            reason: reason.into(),
+        }
+    }
+
+    fn metadata(&self, name: &str) -> Result<Option<BTreeMap<String, String>>> {
+        for index in &self.summary.metadata_indexes {
+            if index.name == name {
+                self.check_span(index.offset, index.length, "metadata index")?;
+                let record = mcap::read::metadata(&self.bytes, index)
+                    .map_err(|e| self.bad(format!("metadata `{name}`: {e}")))?;
+                return Ok(Some(record.metadata));
+            }
+        }
+        Ok(None)
+    }
+
+    /// The `swarmsim.run` record: engine version, scenario, seed, max_steps, dt.
+    pub fn run_metadata(&self) -> Result<BTreeMap<String, String>> {
+        self.metadata(RUN_METADATA)?
+            .ok_or_else(|| self.bad("not a swarmsim recording (no `swarmsim.run` metadata)"))
+    }
+
+    /// The `swarmsim.result` record, absent when the writer never finished.
+    pub fn result_metadata(&self) -> Result<Option<BTreeMap<String, String>>> {
+        self.metadata(RESULT_METADATA)
+    }
+
+    /// The recording format the file was written in (0 when it names none:
+    /// files from before the format was versioned).
+    pub fn format_version(&self) -> Result<u32> {
+        match self.run_metadata()?.get("format_version") {
+            None => Ok(0),
+            Some(v) => v
+                .parse()
+                .map_err(|_| self.bad(format!("metadata field `format_version` is not a number: `{v}`"))),
+        }
+    }
+
+    /// Refuses a file of another format version than this build's, before
+    /// any replay or resume could mistake the difference for a divergence.
+    pub fn require_current_format(&self) -> Result<()> {
+        let found = self.format_version()?;
+        if found == FORMAT_VERSION {
+            Ok(())
+        } else {
+            Err(RecordError::FormatVersion {
+                file: self.file.clone(),
+                found,
+                expected: FORMAT_VERSION,
+            })
+        }
+    }
+
+    /// A numeric field of the run metadata.
+    pub fn run_number(&self, key: &str) -> Result<u64> {
+        let meta = self.run_metadata()?;
+        meta.get(key)
+            .and_then(|v| v.parse().ok())
+            .ok_or_else(|| self.bad(format!("metadata field `{key}` is missing or not a number")))
+    }
+
+    /// The exact scenario text the run was made from.
+    pub fn scenario_text(&self) -> Result<String> {
+        for index in &self.summary.attachment_indexes {
+            if index.name == SCENARIO_ATTACHMENT {
+                self.check_span(index.offset, index.length, "attachment index")?;
+                let a = mcap::read::attachment(&self.bytes, index).map_err(|e| self.bad(format!("attachment: {e}")))?;
+                return String::from_utf8(a.data.into_owned())
+                    .map_err(|_| self.bad("the scenario attachment is not UTF-8"));
+            }
+        }
+        Err(self.bad("no scenario attachment"))
+    }
+
+    fn messages_on(&self, topic: &'static str) -> impl Iterator<Item = Result<Vec<u8>>> + '_ {
+        let stream = mcap::MessageStream::new(&self.bytes);
+        let file = self.file.clone();
+        let bad = move |e: mcap::McapError| RecordError::BadRecording {
+            file: file.clone(),
+            reason: format!("reading messages: {e}"),
+        };
+        let (first_error, stream) = match stream {
+            Ok(s) => (None, Some(s)),
+            Err(e) => (Some(Err(bad.clone()(e))), None),
+        };
+        first_error
+            .into_iter()
+            .chain(stream.into_iter().flatten().filter_map(move |m| match m {
+                Ok(m) if m.channel.topic == topic => Some(Ok(m.data.into_owned())),
+                Ok(_) => None,
+                Err(e) => Some(Err(bad(e))),
+            }))
+    }
+
+    /// Every recorded step, in order, with stored differences undone
+    /// (see [`StepFrame::xor_base`]).
+    pub fn frames(&self) -> impl Iterator<Item = Result<StepFrame>> + '_ {
+        let mut previous: Option<(u64, swarmsim_core::capture::frame::RobotColumns)> = None;
+        self.messages_on(STATE_TOPIC).map(move |data| {
+            let mut frame: StepFrame = ciborium::from_reader(data?.as_slice())
+                .map_err(|e| self.bad(format!("a state message does not decode: {e}")))?;
+            if let Some(base) = frame.xor_base.take() {
+                let restored = match &previous {
+                    Some((step, robots)) if *step == base => frame.robots.xor(robots),
+                    _ => None,
+                };
+                frame.robots = restored.ok_or_else(|| {
+                    self.bad(format!(
+                        "the state at step {} is stored as a difference from step {base}, \
+                         which is not the state message before it",
+                        frame.step
+                    ))
+                })?;
+            }
+            previous = Some((frame.step, frame.robots.clone()));
+            Ok(frame)
+        })
+    }
+
+    /// The latest keyframe at or before `step`.
+    pub fn keyframe_at_or_before(&self, step: u64) -> Result<Option<Keyframe>> {
+        let mut best: Option<Keyframe> = None;
+        for data in self.messages_on(KEYFRAME_TOPIC) {
+            let data = data?;
+            let k: Keyframe = ciborium::from_reader(data.as_slice())
+                .map_err(|e| self.bad(format!("a keyframe does not decode: {e}")))?;
+            if k.step <= step && best.as_ref().is_none_or(|b| k.step > b.step) {
+                best = Some(k);
+            }
+        }
+        Ok(best)
+    }
+
+    /// Channels with their message counts, by topic.
+    pub fn channels(&self) -> Vec<ChannelInfo> {
+        let counts = self
+            .summary
+            .stats
+            .as_ref()
+            .map(|s| s.channel_message_counts.clone())
+            .unwrap_or_default();
+        let mut out: Vec<ChannelInfo> = self
+            .summary
+            .channels
+            .values()
+            .map(|c| ChannelInfo {
+                topic: c.topic.clone(),
+                message_encoding: c.message_encoding.clone(),
+                schema: c.schema.as_ref().map_or(String::new(), |s| s.name.clone()),
+                messages: counts.get(&c.id).copied().unwrap_or(0),
+            })
+            .collect();
+        out.sort_by(|a, b| a.topic.cmp(&b.topic));
+        out
+    }
+
+    /// Total messages in the file.
+    pub fn message_count(&self) -> u64 {
+        self.summary.stats.as_ref().map_or(0, |s| s.message_count)
+    }
+}
+
+/// Largest chunk swarmsim writes is 1 MiB uncompressed; anything claiming far
+/// more is corrupt.
+const MAX_CHUNK_BYTES: u64 = 64 << 20;
+
+/// Walks the data section's records before the mcap crate reads them. The
+/// crate trusts the lengths it finds and reserves memory for them, so one
+/// flipped bit in a chunk could ask for exabytes and abort the process: each
+/// chunk is decompressed here, its CRC checked and its inner records walked.
+fn check_records(bytes: &[u8]) -> Result<(), String> {
+    const CHUNK: u8 = 0x06;
+    const DATA_END: u8 = 0x0F;
+    let mut at = mcap::MAGIC.len();
+    loop {
+        let (opcode, body) = record_at(bytes, at)?;
+        if opcode == CHUNK {
+            check_chunk(body).map_err(|e| format!("chunk at byte {at}: {e}"))?;
+        }
+        if opcode == DATA_END {
+            return Ok(());
+        }
+        at += 9 + body.len();
+    }
+}
+
+/// The opcode and body of the record at `at`, if it fits in `bytes`.
+fn record_at(bytes: &[u8], at: usize) -> Result<(u8, &[u8]), String> {
+    let (Some(&opcode), Some(length)) = (bytes.get(at), u64_at(bytes, at + 1)) else {
+        return Err(format!("truncated at byte {at}"));
+    };
+    let body = at + 9;
+    if length > (bytes.len() - body) as u64 {
+        return Err(format!(
+            "record at byte {at} claims {length} bytes, past the end of the file"
+        ));
+    }
+    Ok((opcode, &bytes[body..body + length as usize]))
+}
+
+fn u64_at(bytes: &[u8], at: usize) -> Option<u64> {
+    bytes
+        .get(at..at + 8)
+        .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
+}
+
+fn check_chunk(body: &[u8]) -> Result<(), String> {
+    // start time, end time, uncompressed size, CRC, compression string, records.
+    let uncompressed = u64_at(body, 16).ok_or("cut short")?;
+    let crc = body
+        .get(24..28)
+        .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
+        .ok_or("cut short")?;
+    let name_len = body
+        .get(28..32)
+        .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
+        .ok_or("cut short")? as usize;
+    let name = body.get(32..32 + name_len).ok_or("cut short")?;
+    let records_len = u64_at(body, 32 + name_len).ok_or("cut short")?;
+    let records = body
+        .get(40 + name_len..)
+        .filter(|r| r.len() as u64 == records_len)
+        .ok_or("records length is wrong")?;
+    if uncompressed > MAX_CHUNK_BYTES {
+        return Err(format!("claims {uncompressed} uncompressed bytes"));
+    }
+    let data = match name {
+        b"" => records.to_vec(),
+        b"zstd" => zstd::bulk::decompress(records, uncompressed as usize).map_err(|e| format!("zstd: {e}"))?,
+        other => return Err(format!("unexpected compression `{}`", String::from_utf8_lossy(other))),
+    };
+    if data.len() as u64 != uncompressed {
+        return Err("decompressed size differs from the header".into());
+    }
+    if crc != 0 && crc32fast::hash(&data) != crc {
+        return Err("CRC mismatch".into());
+    }
+    let mut at = 0;
+    while at < data.len() {
+        let (_, inner) = record_at(&data, at)?;
+        at += 9 + inner.len();
+    }
+    Ok(())
+}

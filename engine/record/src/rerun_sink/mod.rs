@@ -1,0 +1,228 @@
+//! The Rerun recorder: the viewing record of a run.
+//!
+//! Timelines `step` (sequence) and `sim_time` (duration) only; the wall-clock
+//! `log_time` is switched off and the recording id comes from the scenario and
+//! seed, so two runs of one seed compare equal with `rerun rrd compare`.
+//! Everything is logged from one background thread (Rerun's time cursor is
+//! per thread), a whole swarm per archetype per step; per-robot scalar series
+//! are buffered and sent as columns.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::sync::mpsc::Receiver;
+
+use glam::{DVec2, Vec2};
+use rerun::{RecordingStream, RecordingStreamBuilder};
+
+use crate::error::{RecordError, Result};
+use crate::scene::{self, SceneInfo};
+use crate::worker::Worker;
+use swarmsim_core::capture::frame::StepFrame;
+
+mod blueprint;
+mod columns;
+mod layers;
+mod robots;
+mod series;
+mod static_scene;
+
+use blueprint::default_blueprint;
+use columns::{BodyBlock, Timeline};
+use swarmsim_core::geometry::ObstacleShape;
+use swarmsim_core::hashing::{StableHasher, hash_str};
+
+/// Where the Rerun record goes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum RerunTarget {
+    /// Write an `.rrd` file.
+    Save(PathBuf),
+    /// Start a viewer (the `rerun` binary on PATH) and stream to it.
+    Spawn,
+    /// Stream to a running viewer at this URL (`rerun+http://127.0.0.1:9876/proxy` by default).
+    Connect(String),
+}
+
+/// Per-robot scalar series are logged for at most this many robots; swarm aggregates always.
+pub const MAX_ROBOT_SERIES: usize = 64;
+/// Trails are re-sent every this many steps.
+const TRAIL_EVERY: u64 = 20;
+/// Longest trail kept per robot (older points are thinned out, never dropped at the start).
+const TRAIL_POINTS: usize = 128;
+/// Trail points re-sent per update across the whole swarm: big swarms get
+/// shorter (coarser) trails, so trails cost about as much as the bodies.
+const TRAIL_BUDGET: usize = 32_000;
+/// Shortest trail a robot gets, however big the swarm.
+const MIN_TRAIL_POINTS: usize = 16;
+/// Scalar columns are flushed after this many steps.
+const SERIES_BLOCK: usize = 256;
+/// Robot bodies are sent as columns of about this many instances (a few
+/// steps of a big swarm, more of a small one), at most [`MAX_BODY_STEPS`] steps.
+const BODY_BLOCK_INSTANCES: usize = 65_536;
+const MAX_BODY_STEPS: usize = 64;
+
+const METRICS: [&str; 4] = ["distance_travelled", "clearance", "danger_index", "speed"];
+
+enum Message {
+    Frame(Arc<StepFrame>),
+}
+
+/// Logs one run to Rerun on a background thread.
+pub struct RerunSink {
+    worker: Worker<Message>,
+}
+
+/// A stable recording id: the same scenario text and seed give the same id.
+pub fn recording_id(scenario_text: &str, seed: u64) -> String {
+    let h = StableHasher::new(seed).write_u64(hash_str(scenario_text)).finish();
+    format!("swarmsim-{h:016x}")
+}
+
+fn rerun_error(e: impl std::error::Error + Send + Sync + 'static) -> RecordError {
+    RecordError::rerun(e)
+}
+
+impl RerunSink {
+    pub fn create(target: &RerunTarget, scene: Arc<SceneInfo>, recording_id: String, horizon: f64) -> Result<Self> {
+        let builder = RecordingStreamBuilder::new("swarmsim")
+            .recording_id(recording_id)
+            // A fixed start time keeps the properties chunk the same on every run.
+            .recording_name(scene.name.clone())
+            .send_properties(true)
+            .recording_started(0_i64)
+            .with_blueprint(default_blueprint())
+            .batcher_config(rerun::log::ChunkBatcherConfig {
+                flush_tick: std::time::Duration::MAX,
+                flush_num_rows: 4096,
+                ..rerun::log::ChunkBatcherConfig::DEFAULT
+            });
+        let rec = match target {
+            RerunTarget::Save(path) => builder.save(path),
+            RerunTarget::Spawn => builder.spawn(),
+            RerunTarget::Connect(url) => builder.connect_grpc_opts(url.clone()),
+        }
+        .map_err(rerun_error)?;
+        rec.set_log_time_enabled(false);
+        let worker = Worker::start("Rerun", move |receiver| {
+            let result = Logger::new(rec.clone(), scene, horizon).run(receiver);
+            // Dropping the last handle writes the file's footer.
+            rec.disconnect();
+            result
+        })?;
+        Ok(Self { worker })
+    }
+
+    /// Queues a step for logging.
+    pub fn write_frame(&mut self, frame: Arc<StepFrame>) -> Result<()> {
+        self.worker.send(Message::Frame(frame))
+    }
+
+    /// Logs what is queued, sends the last columns and closes the stream.
+    pub fn finish(mut self) -> Result<()> {
+        self.worker.join()
+    }
+}
+
+impl Drop for RerunSink {
+    fn drop(&mut self) {
+        let _ = self.worker.join();
+    }
+}
+
+fn v2(p: DVec2) -> Vec2 {
+    p.as_vec2()
+}
+
+fn ring(points: &[DVec2]) -> Vec<Vec2> {
+    let mut out: Vec<Vec2> = points.iter().map(|p| v2(*p)).collect();
+    if let Some(first) = out.first().copied() {
+        out.push(first);
+    }
+    out
+}
+
+struct Logger {
+    rec: RecordingStream,
+    scene: Arc<SceneInfo>,
+    horizon: f64,
+    trails: Vec<Vec<Vec2>>,
+    trail_stride: Vec<u64>,
+    /// Points per trail before it is thinned.
+    trail_points: usize,
+    /// Steps of the buffered scalar series.
+    series_times: Timeline,
+    /// series[metric][robot] values for the current block.
+    series: Vec<Vec<Vec<f64>>>,
+    aggregates: Vec<(String, Vec<f64>)>,
+    bodies: BodyBlock,
+    /// Steps per body block.
+    body_steps: usize,
+    /// Robot colours as last sent (they change only when a robot arrives or halts).
+    colours_sent: Option<Vec<[u8; 4]>>,
+    /// By robot id: drawn as a disc (else as an outline). Footprints never change.
+    is_disc: Vec<bool>,
+}
+
+const DISCS: &str = "world/robots/discs";
+const BODIES: &str = "world/robots/bodies";
+const HEADINGS: &str = "world/robots/headings";
+
+impl Logger {
+    fn new(rec: RecordingStream, scene: Arc<SceneInfo>, horizon: f64) -> Self {
+        let n = scene.robots.len();
+        let per_robot = n.min(MAX_ROBOT_SERIES);
+        Self {
+            rec,
+            horizon,
+            trails: vec![Vec::new(); n],
+            trail_stride: vec![1; n],
+            trail_points: (TRAIL_BUDGET / n.max(1)).clamp(MIN_TRAIL_POINTS, TRAIL_POINTS),
+            series_times: Timeline::default(),
+            series: vec![vec![Vec::new(); per_robot]; METRICS.len()],
+            aggregates: [
+                "swarm/mean_speed",
+                "swarm/reached",
+                "swarm/collisions",
+                "swarm/min_clearance",
+            ]
+            .iter()
+            .map(|n| (n.to_string(), Vec::new()))
+            .collect(),
+            bodies: BodyBlock::default(),
+            body_steps: (BODY_BLOCK_INSTANCES / n.max(1)).clamp(1, MAX_BODY_STEPS),
+            colours_sent: None,
+            is_disc: (scene.robots.iter())
+                .map(|r| matches!(r.footprint, swarmsim_core::components::Footprint::Disc { .. }))
+                .collect(),
+            scene,
+        }
+    }
+
+    fn run(mut self, receiver: Receiver<Message>) -> Result<()> {
+        self.log_static()?;
+        // The queue closes when the sink finishes or is dropped.
+        for Message::Frame(frame) in receiver {
+            self.log_frame(&frame)?;
+        }
+        self.send_columns(true)?;
+        self.rec.flush_blocking().map_err(rerun_error)
+    }
+
+    /// Sends the buffered columns (bodies; series too when their block is
+    /// full or at the end). Rows logged so far are flushed to the sink first:
+    /// columns go straight to the sink while rows pass through Rerun's
+    /// batcher thread, so without the flush the two would interleave in the
+    /// file by thread timing, and two runs of one seed would differ in order.
+    fn send_columns(&mut self, at_end: bool) -> Result<()> {
+        self.rec.flush_blocking().map_err(rerun_error)?;
+        self.bodies.send(&self.rec)?;
+        if at_end || self.series_times.len() >= SERIES_BLOCK {
+            self.flush_series()?;
+        }
+        Ok(())
+    }
+}
+
+/// Default `.rrd` path beside an `.mcap`.
+pub fn rrd_beside(mcap: &Path) -> PathBuf {
+    mcap.with_extension("rrd")
+}

@@ -1,0 +1,238 @@
+//! What the recorders draw that does not change during a run (arena, obstacles,
+//! goals, bodies), and the shapes both recorders use.
+
+use glam::DVec2;
+use swarmsim_core::math;
+
+use super::foxglove::{self as fg, LineType};
+use swarmsim_core::capture::frame::StepFrame;
+use swarmsim_core::components::Footprint;
+use swarmsim_core::geometry::{Aabb, ObstacleShape, rotate};
+use swarmsim_core::scenario::Scenario;
+
+/// Robots that get a frame of their own on `/tf` (the first by id, as Rerun's
+/// per-robot series): a frame per robot of a big swarm would be most of the
+/// Foxglove data, and nobody follows a thousand frames.
+pub const MAX_ROBOT_FRAMES: usize = 64;
+
+/// One robot's fixed facts.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RobotInfo {
+    pub id: u32,
+    pub name: String,
+    pub footprint: Footprint,
+    pub goal: Option<DVec2>,
+}
+
+/// The static part of a scene.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SceneInfo {
+    pub name: String,
+    pub dt: f64,
+    pub arena: Aabb,
+    pub obstacles: Vec<ObstacleShape>,
+    /// `robots[id]`.
+    pub robots: Vec<RobotInfo>,
+}
+
+/// Colours, RGBA.
+pub const ROBOT_COLOR: [u8; 4] = [60, 140, 230, 255];
+pub const HALTED_COLOR: [u8; 4] = [220, 60, 50, 255];
+pub const REACHED_COLOR: [u8; 4] = [60, 180, 90, 255];
+pub const OBSTACLE_COLOR: [u8; 4] = [120, 120, 120, 255];
+pub const GOAL_COLOR: [u8; 4] = [250, 190, 40, 255];
+pub const ARENA_COLOR: [u8; 4] = [200, 200, 200, 255];
+
+impl SceneInfo {
+    pub fn from_scenario(s: &Scenario) -> Self {
+        Self {
+            name: s.name.clone(),
+            dt: s.dt,
+            arena: s.arena,
+            obstacles: s.obstacles.clone(),
+            robots: s
+                .robots
+                .iter()
+                .map(|r| RobotInfo {
+                    id: r.id,
+                    name: r.name.clone(),
+                    footprint: r.footprint,
+                    goal: r.goal.map(|g| g.position),
+                })
+                .collect(),
+        }
+    }
+
+    /// Steps between pictures on the Foxglove channels: 10 Hz of simulation
+    /// time for up to 200 robots, then fewer, so a big swarm's scene messages stay at
+    /// about 2,000 robot poses per simulated second. The state channel keeps every step.
+    pub fn visual_every(&self) -> u64 {
+        let hz = (2000.0 / self.robots.len().max(1) as f64).min(10.0);
+        ((1.0 / hz / self.dt).round() as u64).max(1)
+    }
+
+    /// Colour of a robot in a frame: halted red, arrived green, else blue.
+    pub fn robot_color(frame: &StepFrame, k: usize) -> [u8; 4] {
+        if frame.robots.halted[k] {
+            HALTED_COLOR
+        } else if frame.robots.reached[k] {
+            REACHED_COLOR
+        } else {
+            ROBOT_COLOR
+        }
+    }
+
+    /// The arena edge as a closed ring.
+    pub fn arena_ring(&self) -> Vec<DVec2> {
+        let (a, b) = (self.arena.min, self.arena.max);
+        vec![a, DVec2::new(b.x, a.y), b, DVec2::new(a.x, b.y)]
+    }
+
+    fn static_entity(&self, time: fg::Timestamp) -> fg::SceneEntity {
+        let mut e = fg::entity("static", time);
+        let line = |points: &[DVec2], closed: bool, color: [u8; 4], thickness: f64| {
+            let kind = if closed {
+                LineType::LineLoop
+            } else {
+                LineType::LineStrip
+            };
+            fg::line(kind, points, 0.0, thickness, color)
+        };
+        e.lines.push(line(&self.arena_ring(), true, ARENA_COLOR, 0.03));
+        for shape in &self.obstacles {
+            match shape {
+                ObstacleShape::Point(p) => e
+                    .spheres
+                    .push(fg::sphere(*p, fg::vector(0.08, 0.08, 0.08), OBSTACLE_COLOR)),
+                ObstacleShape::Disc { centre, radius } => e.cylinders.push(fg::cylinder(
+                    fg::planar_pose(centre.x, centre.y, 0.15, 0.0),
+                    2.0 * radius,
+                    0.3,
+                    fg::rgba(OBSTACLE_COLOR),
+                )),
+                ObstacleShape::Polygon(ring) => e.lines.push(line(ring, true, OBSTACLE_COLOR, 0.05)),
+                ObstacleShape::Segment(a, b) => e.lines.push(line(&[*a, *b], false, OBSTACLE_COLOR, 0.05)),
+            }
+        }
+        for robot in &self.robots {
+            if let Some(g) = robot.goal {
+                e.spheres.push(fg::sphere(g, fg::vector(0.12, 0.12, 0.02), GOAL_COLOR));
+            }
+        }
+        e
+    }
+
+    /// The arena, obstacles and goals, sent once.
+    pub fn static_update(&self, time: fg::Timestamp) -> fg::SceneUpdate {
+        fg::SceneUpdate {
+            deletions: Vec::new(),
+            entities: vec![self.static_entity(time)],
+        }
+    }
+
+    /// Robot bodies, headings and behaviour layers at one step.
+    pub fn dynamic_update(&self, frame: &StepFrame, time: fg::Timestamp) -> fg::SceneUpdate {
+        let mut robots = fg::entity("robots", time);
+        let mut headings = fg::line(LineType::LineList, &[], 0.0, 0.03, [255, 255, 255, 255]);
+        let r = &frame.robots;
+        for k in 0..r.len() {
+            let info = &self.robots[r.id[k] as usize];
+            let color = fg::rgba(Self::robot_color(frame, k));
+            let (x, y, h) = (r.x[k], r.y[k], r.heading[k]);
+            let reach = match info.footprint {
+                Footprint::Disc { radius } => {
+                    robots
+                        .cylinders
+                        .push(fg::cylinder(fg::planar_pose(x, y, 0.1, h), 2.0 * radius, 0.2, color));
+                    radius
+                }
+                Footprint::Rect {
+                    front,
+                    back,
+                    half_width,
+                } => {
+                    let centre = DVec2::new(x, y) + rotate(DVec2::new(0.5 * (front - back), 0.0), h);
+                    robots.cubes.push(fg::CubePrimitive {
+                        pose: Some(fg::planar_pose(centre.x, centre.y, 0.1, h)),
+                        size: Some(fg::vector(front + back, 2.0 * half_width, 0.2)),
+                        color: Some(color),
+                    });
+                    front
+                }
+            };
+            // Headings as one line list for the whole swarm: a tick from the centre forwards.
+            let tip = DVec2::new(x, y) + swarmsim_core::geometry::unit(h) * (1.3 * reach);
+            headings.points.push(fg::point(x, y, 0.22));
+            headings.points.push(fg::point(tip.x, tip.y, 0.22));
+        }
+        robots.lines.push(headings);
+        let mut entities = vec![robots];
+        for (name, layer) in &frame.layers.0 {
+            let mut e = fg::entity(&format!("layers/{name}"), time);
+            for (origin, vector, color) in &layer.arrows {
+                let length = vector.length();
+                if length > 0.0 && length.is_finite() {
+                    e.arrows.push(fg::ArrowPrimitive {
+                        pose: Some(fg::planar_pose(
+                            origin.x,
+                            origin.y,
+                            0.25,
+                            math::atan2(vector.y, vector.x),
+                        )),
+                        shaft_length: 0.8 * length,
+                        shaft_diameter: 0.02,
+                        head_length: 0.2 * length,
+                        head_diameter: 0.06,
+                        color: Some(fg::rgba(*color)),
+                    });
+                }
+            }
+            for (points, closed, color) in &layer.strips {
+                let kind = if *closed {
+                    LineType::LineLoop
+                } else {
+                    LineType::LineStrip
+                };
+                e.lines.push(fg::line(kind, points, 0.02, 0.02, *color));
+            }
+            for (p, radius, color) in &layer.points {
+                let d = 2.0 * radius;
+                e.spheres.push(fg::sphere(*p, fg::vector(d, d, d), *color));
+            }
+            entities.push(e);
+        }
+        fg::SceneUpdate {
+            deletions: Vec::new(),
+            entities,
+        }
+    }
+
+    /// `world` -> `robot_<id>` for the first [`MAX_ROBOT_FRAMES`] robots by id.
+    pub fn transforms(&self, frame: &StepFrame, time: fg::Timestamp) -> fg::FrameTransforms {
+        let r = &frame.robots;
+        fg::FrameTransforms {
+            transforms: (0..r.len().min(MAX_ROBOT_FRAMES))
+                .map(|k| fg::FrameTransform {
+                    timestamp: Some(time),
+                    parent_frame_id: "world".into(),
+                    child_frame_id: format!("robot_{}", r.id[k]),
+                    translation: Some(fg::vector(r.x[k], r.y[k], 0.0)),
+                    rotation: Some(fg::yaw(r.heading[k])),
+                })
+                .collect(),
+        }
+    }
+}
+
+/// A robot's outline in the world (a ring of points), for viewers without oriented shapes.
+pub fn outline(footprint: &Footprint, position: DVec2, heading: f64) -> Vec<DVec2> {
+    match footprint.corners(position, heading) {
+        Some(c) => c.to_vec(),
+        None => {
+            let r = footprint.circumradius();
+            (0..16)
+                .map(|i| position + r * swarmsim_core::geometry::unit(std::f64::consts::TAU * i as f64 / 16.0))
+                .collect()
+        }
+    }
+}

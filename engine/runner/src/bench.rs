@@ -1,0 +1,260 @@
+//! `swarmsim bench`: throughput of whole simulation steps on generated scenes,
+//! in robot-steps per second. Timing lives here, not in tests.
+
+use std::time::Instant;
+
+use crate::error::Result;
+use swarmsim_core::scenario::Overrides;
+use swarmsim_core::sim::{SimOptions, Simulation};
+use swarmsim_record::{DEFAULT_KEYFRAME_EVERY, RecordConfig, Recorder, RerunTarget};
+
+use crate::config::{BenchConfig, Sinks};
+use crate::engine;
+
+/// One benchmark scene.
+#[derive(Clone, Debug)]
+pub struct BenchScene {
+    pub robots: u32,
+    pub obstacles: u32,
+    /// Behaviour table, e.g. `{ type = "go_to_goal" }`.
+    pub behaviour: String,
+    /// `collision_response`: "block" (robots jam, as real ones would) or "ignore"
+    /// (collisions are still detected and counted, robots pass through).
+    pub collisions: String,
+    /// Robot preset: `disc` (r = 0.2 m, no sonar), `p3dx` (16 sonars) or `amigo` (8).
+    pub preset: String,
+}
+
+impl BenchScene {
+    /// Scenario text: robots at a constant density of one per 4 m^2 among
+    /// random disc obstacles, each driving to a random goal, collisions on.
+    pub fn scenario_text(&self, steps: u64) -> String {
+        let side = (4.0 * f64::from(self.robots.max(self.obstacles)))
+            .sqrt()
+            .max(10.0)
+            .ceil();
+        let obstacles = if self.obstacles > 0 {
+            format!(
+                "[[obstacle_groups]]\ntype = \"random_discs\"\ncount = {}\nradius = [0.2, 0.5]\nmin = [0.0, 0.0]\nmax = [{side}, {side}]\n",
+                self.obstacles
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            r#"name = "bench_{robots}x{obs}"
+seed = 1
+dt = 0.05
+max_steps = {steps}
+end_when = "max_steps"
+collision_response = "{collisions}"
+
+[arena]
+min = [0.0, 0.0]
+max = [{side}, {side}]
+
+[defaults]
+preset = "{preset}"
+{radius}behaviour = {behaviour}
+
+[[robot_groups]]
+count = {robots}
+layout = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
+goals = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
+
+{obstacles}"#,
+            robots = self.robots,
+            obs = self.obstacles,
+            behaviour = self.behaviour,
+            collisions = self.collisions,
+            preset = self.preset,
+            radius = if self.preset == "disc" { "radius = 0.2\n" } else { "" },
+            inner = side - 0.5,
+        )
+    }
+}
+
+/// Measured throughput of one scene.
+#[derive(Clone, Debug)]
+pub struct BenchResult {
+    pub robots: u32,
+    pub steps: u64,
+    pub seconds: f64,
+    /// Sizes of the recordings written (0 when not recording).
+    pub mcap_bytes: u64,
+    pub rrd_bytes: u64,
+    /// Sonar rays cast per step (every sonar's every ray; 0 without sonar).
+    pub rays_per_step: u64,
+    /// Time of the sonar system alone over the same number of steps, s (0 without sonar).
+    pub sonar_seconds: f64,
+}
+
+impl BenchResult {
+    pub fn robot_steps_per_second(&self) -> f64 {
+        f64::from(self.robots) * self.steps as f64 / self.seconds
+    }
+
+    /// Sonar rays per second of whole steps (the rest of the step included).
+    pub fn rays_per_second(&self) -> f64 {
+        self.rays_per_step as f64 * self.steps as f64 / self.seconds
+    }
+
+    /// Sonar rays per second of the sonar system alone.
+    pub fn sonar_rays_per_second(&self) -> f64 {
+        self.rays_per_step as f64 * self.steps as f64 / self.sonar_seconds.max(1e-12)
+    }
+}
+
+/// Runs `warmup` untimed steps, then times `steps` steps. With `record`, every
+/// step also goes to the chosen recordings in that folder (the time includes
+/// finalising them), and their sizes are reported.
+pub fn measure(
+    scene: &BenchScene,
+    warmup: u64,
+    steps: u64,
+    threads: usize,
+    record: Option<(&std::path::Path, Sinks)>,
+) -> Result<BenchResult> {
+    let engine = engine();
+    let text = scene.scenario_text(warmup + steps);
+    let scenario = engine.parse(&text, "bench", Overrides::default())?;
+    let rays_per_step = scenario
+        .robots
+        .iter()
+        .map(|r| r.sonar.len() as u64 * u64::from(r.sonar_model.rays) / u64::from(r.sonar_model.period.max(1)))
+        .sum();
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads))?;
+    for _ in 0..warmup {
+        sim.step();
+    }
+    let config = record.map(|(dir, sinks)| RecordConfig {
+        mcap: sinks.mcap.then(|| dir.join("bench.mcap")),
+        rerun: sinks.rerun.then(|| RerunTarget::Save(dir.join("bench.rrd"))),
+        keyframe_every: DEFAULT_KEYFRAME_EVERY,
+        resumed_from: None,
+    });
+    let started = Instant::now();
+    let mut recorder = config.as_ref().map(|c| Recorder::start(&mut sim, c)).transpose()?;
+    for _ in 0..steps {
+        sim.step();
+        if let Some(r) = &mut recorder {
+            r.record(&mut sim)?;
+        }
+    }
+    let files = recorder.map(|r| r.finish(&mut sim, true)).transpose()?;
+    let seconds = started.elapsed().as_secs_f64();
+    let size = |p: &Option<std::path::PathBuf>| {
+        p.as_ref()
+            .and_then(|p| std::fs::metadata(p).ok())
+            .map_or(0, |m| m.len())
+    };
+    let (mcap_bytes, rrd_bytes) = files.map_or((0, 0), |f| (size(&f.mcap), size(&f.rrd)));
+    // The sonar system alone, on the final state, as many times as steps were timed.
+    let mut sonar_seconds = 0.0;
+    if rays_per_step > 0 {
+        let started = Instant::now();
+        for _ in 0..steps {
+            sim.world_mut().run_system_cached(swarmsim_core::sensing::read_sonars)?;
+        }
+        sonar_seconds = started.elapsed().as_secs_f64();
+    }
+    Ok(BenchResult {
+        robots: scene.robots,
+        steps,
+        seconds,
+        mcap_bytes,
+        rrd_bytes,
+        rays_per_step,
+        sonar_seconds,
+    })
+}
+
+/// Steps to time for `robots`: about two million robot-steps, at least 20 steps.
+pub fn default_steps(robots: u32) -> u64 {
+    (2_000_000 / u64::from(robots.max(1))).clamp(20, 2000)
+}
+
+/// One recorded run of `scene` into a scratch folder, removed afterwards.
+fn measure_recorded(scene: &BenchScene, config: &BenchConfig, steps: u64, sinks: Sinks) -> Result<BenchResult> {
+    let dir = std::env::temp_dir().join(format!("swarmsim-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).map_err(|e| crate::error::RunError::output(&dir, e))?;
+    let recorded = measure(scene, config.warmup, steps, config.threads, Some((&dir, sinks)));
+    let _ = std::fs::remove_dir_all(&dir);
+    recorded
+}
+
+/// Times every configured scene and prints one table row each.
+pub fn run(config: &BenchConfig) -> Result<()> {
+    println!(
+        "threads {}, behaviour {}, {} obstacles, preset {}{}",
+        config.threads,
+        config.behaviour,
+        config.obstacles,
+        config.preset,
+        if config.repeat > 1 {
+            format!(", fastest of {} runs each", config.repeat)
+        } else {
+            String::new()
+        }
+    );
+    let mut header = format!(
+        "{:>8}  {:>6}  {:>9}  {:>14}",
+        "robots", "steps", "seconds", "robot-steps/s"
+    );
+    if config.record.is_some() {
+        header += &format!(
+            "  {:>11}  {:>9}  {:>12}  {:>12}",
+            "rec seconds", "overhead", "mcap B/r-step", "rrd B/r-step"
+        );
+    }
+    println!("{header}");
+    for &robots in &config.robots {
+        let scene = BenchScene {
+            robots,
+            obstacles: config.obstacles,
+            behaviour: config.behaviour.clone(),
+            collisions: config.collisions.clone(),
+            preset: config.preset.clone(),
+        };
+        let steps = config.steps.unwrap_or_else(|| default_steps(robots));
+        let sinks = config.record;
+        let fastest = |best: Option<BenchResult>, next: BenchResult| match best {
+            Some(b) if b.seconds <= next.seconds => Some(b),
+            _ => Some(next),
+        };
+        let (mut plain, mut recorded) = (None, None);
+        for _ in 0..config.repeat {
+            plain = fastest(plain, measure(&scene, config.warmup, steps, config.threads, None)?);
+            if let Some(sinks) = sinks {
+                recorded = fastest(recorded, measure_recorded(&scene, config, steps, sinks)?);
+            }
+        }
+        let plain = plain.expect("at least one run");
+        let mut line = format!(
+            "{:>8}  {:>6}  {:>9.3}  {:>14.0}",
+            robots,
+            plain.steps,
+            plain.seconds,
+            plain.robot_steps_per_second()
+        );
+        if plain.rays_per_step > 0 {
+            line += &format!(
+                "  {:>12.0} rays/s (sonar system alone: {:.0} rays/s)",
+                plain.rays_per_second(),
+                plain.sonar_rays_per_second()
+            );
+        }
+        if let Some(recorded) = recorded {
+            let robot_steps = f64::from(robots) * steps as f64;
+            line += &format!(
+                "  {:>11.3}  {:>8.2}x  {:>12.1}  {:>12.1}",
+                recorded.seconds,
+                recorded.seconds / plain.seconds,
+                recorded.mcap_bytes as f64 / robot_steps,
+                recorded.rrd_bytes as f64 / robot_steps
+            );
+        }
+        println!("{line}");
+    }
+    Ok(())
+}

@@ -1,0 +1,281 @@
+//! Commands over a recording: `replay`, `resume`, `export-rerun` and `info`.
+
+use std::path::Path;
+use std::sync::Arc;
+
+use crate::error::Result;
+use swarmsim_core::scenario::{Overrides, Scenario};
+use swarmsim_core::sim::{SimOptions, Simulation};
+use swarmsim_record::RecordError;
+use swarmsim_record::reader::RecordingFile;
+use swarmsim_record::{RerunSink, RerunTarget, SceneInfo, recording_id};
+
+use crate::config::ResumeConfig;
+use crate::{engine, run};
+
+/// The scenario a recording was made from, with its seed and step limit.
+fn recorded_scenario(file: &RecordingFile) -> Result<Scenario> {
+    let meta = file.run_metadata()?;
+    let overrides = Overrides {
+        seed: Some(file.run_number("seed")?),
+        max_steps: Some(file.run_number("max_steps")?),
+    };
+    let name = meta
+        .get("scenario_file")
+        .cloned()
+        .unwrap_or_else(|| file.file().to_owned());
+    Ok(engine().parse(
+        &file.scenario_text()?,
+        &format!("{name} (recorded in {})", file.file()),
+        overrides,
+    )?)
+}
+
+/// Result of checking a simulation against a recording's hashes.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    Matches {
+        steps: u64,
+    },
+    Differs {
+        step: u64,
+        recorded: u64,
+        replayed: u64,
+    },
+    /// The replay ended (or went on) at a different step than the recording.
+    LengthDiffers {
+        recorded: u64,
+        replayed: u64,
+    },
+}
+
+/// Steps `sim` alongside the recording's frames after `from_step`, comparing hashes.
+pub fn compare(sim: &mut Simulation, file: &RecordingFile, from_step: u64) -> Result<Verdict> {
+    let mut checked = 0;
+    let mut last = from_step;
+    for frame in file.frames() {
+        let frame = frame?;
+        if frame.step <= from_step {
+            continue;
+        }
+        if sim.is_finished() {
+            return Ok(Verdict::LengthDiffers {
+                recorded: frame.step,
+                replayed: sim.step_count(),
+            });
+        }
+        sim.step();
+        if sim.step_count() != frame.step || sim.state_hash() != frame.hash {
+            return Ok(Verdict::Differs {
+                step: frame.step,
+                recorded: frame.hash,
+                replayed: sim.state_hash(),
+            });
+        }
+        checked += 1;
+        last = frame.step;
+    }
+    let _ = last;
+    Ok(Verdict::Matches { steps: checked })
+}
+
+pub fn replay(path: &Path, threads: usize) -> Result<Verdict> {
+    let file = RecordingFile::open(path)?;
+    file.require_current_format()?;
+    let scenario = recorded_scenario(&file)?;
+    let mut sim = Simulation::new(&engine(), &scenario, SimOptions::with_threads(threads))?;
+    let verdict = compare(&mut sim, &file, 0)?;
+    match verdict {
+        Verdict::Matches { steps } => println!("{}: replay matches the recording at all {steps} steps", file.file()),
+        Verdict::Differs {
+            step,
+            recorded,
+            replayed,
+        } => println!(
+            "{}: replay differs first at step {step} (recorded hash {recorded:016x}, replayed {replayed:016x})",
+            file.file()
+        ),
+        Verdict::LengthDiffers { recorded, replayed } => {
+            println!(
+                "{}: replay length differs (recording has step {recorded}, replay ended at {replayed})",
+                file.file()
+            )
+        }
+    }
+    Ok(verdict)
+}
+
+/// Restores the recorded state at `from_step` and runs on to the end, recording the continuation.
+pub fn resume(config: &ResumeConfig) -> Result<run::RunReport> {
+    let ResumeConfig {
+        file: path,
+        from_step,
+        out,
+        record,
+        threads,
+        quiet,
+    } = config;
+    let (from_step, threads, quiet) = (*from_step, *threads, *quiet);
+    let file = RecordingFile::open(path)?;
+    file.require_current_format()?;
+    let scenario = recorded_scenario(&file)?;
+    let engine = engine();
+    let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads))?;
+    // Step 0 is the scenario's own start; later steps start from the nearest keyframe.
+    let keyframe_step = match file.keyframe_at_or_before(from_step)? {
+        Some(keyframe) => {
+            sim.restore(&keyframe)?;
+            keyframe.step
+        }
+        None if from_step == 0 => 0,
+        None => {
+            return Err(crate::RunError::from(RecordError::BadRecording {
+                file: file.file().to_owned(),
+                reason: format!("no keyframe at or before step {from_step}"),
+            }));
+        }
+    };
+    // From the keyframe to the requested step, the recording's hashes must be met exactly.
+    for frame in file.frames() {
+        let frame = frame?;
+        if frame.step <= keyframe_step || frame.step > from_step {
+            continue;
+        }
+        sim.step();
+        if sim.state_hash() != frame.hash {
+            return Err(crate::RunError::from(RecordError::BadRecording {
+                file: file.file().to_owned(),
+                reason: format!("restored state diverges from the recording at step {}", frame.step),
+            }));
+        }
+    }
+    if sim.step_count() != from_step {
+        return Err(crate::RunError::from(RecordError::BadRecording {
+            file: file.file().to_owned(),
+            reason: format!("the recording has no step {from_step} (last step {})", sim.step_count()),
+        }));
+    }
+    let stem = format!("{}_seed{}_from{}", scenario.name, scenario.seed, from_step);
+    let mut recording = record.config(out, &stem);
+    recording.resumed_from = Some(from_step);
+    run::prepare_out(out, &recording)?;
+    let report = run::drive(&mut sim, &recording, quiet)?;
+    if !quiet {
+        println!(
+            "resumed {} from step {from_step} (keyframe at step {keyframe_step})",
+            file.file()
+        );
+        run::print_report(&sim, &report);
+        if let Some(continuation) = &report.files.mcap {
+            let original = file
+                .frames()
+                .filter_map(|f| f.ok())
+                .filter(|f| f.step > from_step)
+                .map(|f| (f.step, f.hash));
+            let resumed = RecordingFile::open(continuation)?;
+            let mine: Vec<(u64, u64)> = resumed
+                .frames()
+                .filter_map(|f| f.ok())
+                .map(|f| (f.step, f.hash))
+                .collect();
+            let theirs: Vec<(u64, u64)> = original.collect();
+            if mine == theirs {
+                println!(
+                    "the continuation is identical to the original run at all {} steps after {from_step}",
+                    mine.len()
+                );
+            } else {
+                println!("the continuation differs from the original run");
+            }
+        }
+    }
+    Ok(report)
+}
+
+pub fn export_rerun(path: &Path, out: Option<&Path>) -> Result<std::path::PathBuf> {
+    let file = RecordingFile::open(path)?;
+    let scenario = recorded_scenario(&file)?;
+    let target = out.map_or_else(|| path.with_extension("rrd"), Path::to_path_buf);
+    let scene = Arc::new(SceneInfo::from_scenario(&scenario));
+    let mut sink = RerunSink::create(
+        &RerunTarget::Save(target.clone()),
+        scene,
+        recording_id(&scenario.source.text, scenario.seed),
+        scenario.proximity_horizon,
+    )?;
+    let mut frames = 0;
+    for frame in file.frames() {
+        let frame = frame?;
+        let robots = scenario.robots.len();
+        if frame.robots.len() > robots || frame.robots.id.iter().any(|&id| id as usize >= robots) {
+            return Err(crate::RunError::from(RecordError::BadRecording {
+                file: file.file().to_owned(),
+                reason: format!("step {} names robots the recorded scenario does not have", frame.step),
+            }));
+        }
+        sink.write_frame(Arc::new(frame))?;
+        frames += 1;
+    }
+    sink.finish()?;
+    println!("wrote {} ({frames} steps from {})", target.display(), file.file());
+    Ok(target)
+}
+
+pub fn info(path: &Path) -> Result<()> {
+    let shown = path.display().to_string();
+    let is_rrd = path.extension().is_some_and(|e| e == "rrd");
+    if is_rrd {
+        let meta = std::fs::metadata(path).map_err(|source| RecordError::Unreadable {
+            file: shown.clone(),
+            source,
+        })?;
+        let mut head = [0u8; 4];
+        let ok = std::fs::File::open(path)
+            .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+            .is_ok();
+        if !ok || &head[..3] != b"RRF" {
+            return Err(crate::RunError::from(RecordError::BadRecording {
+                file: shown,
+                reason: "not a Rerun .rrd file".into(),
+            }));
+        }
+        println!(
+            "{shown}: Rerun recording, {} bytes (open it with `rerun {shown}`)",
+            meta.len()
+        );
+        return Ok(());
+    }
+    let file = RecordingFile::open(path)?;
+    let meta = file.run_metadata()?;
+    println!(
+        "{shown}: swarmsim MCAP recording, {} bytes, {} messages",
+        file.size(),
+        file.message_count()
+    );
+    if !meta.contains_key("format_version") {
+        println!(
+            "  {:<16} 0 (not stored: written before recording formats were versioned)",
+            "format_version"
+        );
+    }
+    for (key, value) in &meta {
+        println!("  {key:<16} {value}");
+    }
+    match file.result_metadata()? {
+        Some(result) => {
+            for (key, value) in &result {
+                println!("  {key:<16} {value}");
+            }
+        }
+        None => println!("  (no result record: the writer did not finish)"),
+    }
+    println!("  channels:");
+    for c in file.channels() {
+        let schema = if c.schema.is_empty() { "-".to_owned() } else { c.schema };
+        println!(
+            "    {:<18} {:>8} messages  {:<5} {schema}",
+            c.topic, c.messages, c.message_encoding
+        );
+    }
+    Ok(())
+}
