@@ -86,11 +86,7 @@ fn leaving_the_robot_index_unread_after_collisions_changes_nothing() {
         while !sim.is_finished() {
             sim.step();
             hashes.push(sim.state_hash());
-            moved_back += sim
-                .world()
-                .resource::<swarmsim_core::collision::RobotsMovedBack>()
-                .0
-                .len();
+            moved_back += sim.world().resource::<swarmsim_core::index::RobotsMovedBack>().0.len();
         }
         (hashes, moved_back)
     };

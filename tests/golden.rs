@@ -11,7 +11,110 @@ use swarmsim_core::sim::{SimOptions, Simulation};
 type Golden = (&'static str, &'static [(u64, u64)], (u64, u64));
 
 const GOLDEN: &[Golden] = &[
-    // GOLDEN-TABLE
+    (
+        "seed_case_1",
+        &[
+            (1, 0xc05cf848eb7eae1e),
+            (100, 0x5938924e80971844),
+            (500, 0x19388048c4e71cca),
+        ],
+        (565, 0xd5b1033ecae81d88),
+    ),
+    (
+        "seed_case_4",
+        &[
+            (1, 0x88cf52d8d3049998),
+            (100, 0x84f9984b8c3232c9),
+            (500, 0xa6431a5669874026),
+        ],
+        (525, 0x39c315222a75e019),
+    ),
+    (
+        "showcase",
+        &[(1, 0x88d7ccd10fd57f97), (100, 0xdbf01eec20a8b72c)],
+        (243, 0xaa35ab5ed353fa2a),
+    ),
+    (
+        "circle_swap_20",
+        &[
+            (1, 0xe1658212d9211379),
+            (100, 0xb7904c309777933f),
+            (500, 0x717bab1ab3315ff7),
+        ],
+        (957, 0x52cad83896959769),
+    ),
+    (
+        "u_trap",
+        &[
+            (1, 0xaa4faeeb670fd75f),
+            (100, 0x859bdff4bcf9385b),
+            (500, 0x82bd0fe1ee84c747),
+        ],
+        (812, 0x26512a5f3d20911c),
+    ),
+    (
+        "sonar_room",
+        &[
+            (1, 0x58e5a606332ccc7c),
+            (100, 0x6fdead776c585f8e),
+            (500, 0x8f8e9a39647aafbf),
+        ],
+        (572, 0xa5a7fee9b32b3a43),
+    ),
+    (
+        "sonar_platoon_copy",
+        &[
+            (1, 0x2a08ce34b8a5e2fc),
+            (100, 0x4b11c8386f995178),
+            (500, 0xa95afcf9aaa45a5a),
+        ],
+        (2400, 0xbc353280de99566b),
+    ),
+    (
+        "sonar_platoon_rigid",
+        &[
+            (1, 0x08fad37beae82718),
+            (100, 0x4046ac0303a220e3),
+            (500, 0xa748f93b1b9f0086),
+        ],
+        (1854, 0xe75910e06c29e2c7),
+    ),
+    (
+        "grits_60",
+        &[
+            (1, 0xd88b368c07ce120c),
+            (100, 0x6b627a215544faaa),
+            (500, 0x166d4678e45e2f06),
+        ],
+        (3000, 0xa078dc25a562f2b4),
+    ),
+    (
+        "coverage_obstacles",
+        &[
+            (1, 0x9f942893927ed12d),
+            (100, 0xf7c770612389978b),
+            (500, 0xc983cabbc8fe6410),
+        ],
+        (2000, 0x201767b54901409f),
+    ),
+    (
+        "convergence_50",
+        &[
+            (1, 0xa3251d2b68e4310e),
+            (100, 0xecaa5a94077dbd52),
+            (500, 0x301f592158834d58),
+        ],
+        (1600, 0xe3817549851d8f6c),
+    ),
+    (
+        "platoon_figure_eight",
+        &[
+            (1, 0xf10668f7cd84f89e),
+            (100, 0xf445b7b122911de5),
+            (500, 0xfda330cb900ee524),
+        ],
+        (2400, 0xad7691a77f734773),
+    ),
 ];
 
 /// The hash at every checkpoint of a full run of `name`, and the last step's.

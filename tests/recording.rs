@@ -10,6 +10,7 @@ use std::sync::atomic::AtomicBool;
 use swarmsim_core::sim::{SimOptions, Simulation};
 use swarmsim_record::reader::RecordingFile;
 use swarmsim_record::{RecordConfig, RerunTarget};
+use swarmsim_runner::config::{RecordOptions, RerunOutput, ResumeConfig};
 use swarmsim_runner::recordings::{Verdict, compare};
 use swarmsim_runner::run::drive_until;
 
@@ -89,7 +90,7 @@ fn the_mcap_crate_reads_every_step_back() {
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
         if message.channel.topic == "/world/state" {
-            let frame: swarmsim_record::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+            let frame: swarmsim_core::capture::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
             assert_eq!(message.log_time, (frame.step as f64 * 0.05 * 1e9).round() as u64);
             assert_eq!(frame.robots.len(), 60);
             assert_eq!(frame.hash, live[frame.step as usize - 1], "step {}", frame.step);
@@ -257,7 +258,7 @@ fn a_state_stored_against_a_missing_step_is_an_error_and_the_rest_decode_exactly
     while !sim.is_finished() {
         sim.step();
     }
-    let end = swarmsim_record::FrameCapture::new(sim.world_mut()).capture(sim.world());
+    let end = swarmsim_core::capture::FrameCapture::new(sim.world_mut()).capture(sim.world());
     assert_eq!(
         frames.last().unwrap().robots,
         end.robots,
@@ -273,7 +274,7 @@ fn a_state_stored_against_a_missing_step_is_an_error_and_the_rest_decode_exactly
             let message = message.unwrap();
             let ch = &message.channel;
             if ch.topic == "/world/state" {
-                let frame: swarmsim_record::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+                let frame: swarmsim_core::capture::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
                 differenced += usize::from(frame.xor_base.is_some());
                 if frame.step == 40 {
                     assert_eq!(

@@ -9,10 +9,15 @@ use crate::point_control::cap_length;
 /// The law's settings (w = -1 coverage, w = +1 convergence).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Law {
+    /// The sign w: -1 spreads the swarm (coverage), +1 gathers it (convergence).
     pub w: f64,
+    /// The kernel phi(d) weighting each offset to another robot.
     pub phi: Phi,
+    /// c in the law: the step is c times the weighted sum of offsets, before the v_max dt cap.
     pub gain: f64,
+    /// Neighbours within this distance count for the local kernel (walls within half of it), m.
     pub sensing_radius: f64,
+    /// Smallest gap to keep to other bodies, obstacles and walls, m.
     pub separation: f64,
     /// Gather here, not at the centroid (convergence only).
     pub rendezvous: Option<DVec2>,
@@ -22,7 +27,9 @@ pub struct Law {
 
 /// What one robot sees this step.
 pub struct Neighbourhood<'a> {
+    /// This robot's centre, m.
     pub position: DVec2,
+    /// This robot's body circumradius, m.
     pub radius: f64,
     /// Every robot under this law (self included), in id order: for phi = d.
     pub all: &'a [DVec2],

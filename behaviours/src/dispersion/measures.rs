@@ -19,6 +19,7 @@ pub struct CoverageGrid {
     free: Vec<u64>,
     free_count: usize,
     covered: Vec<u64>,
+    /// Sensing radius a robot covers around its centre, m.
     pub radius: f64,
 }
 
@@ -101,10 +102,12 @@ impl CoverageGrid {
             .map(|c| self.origin + DVec2::new((c % self.nx) as f64 + 0.5, (c / self.nx) as f64 + 0.5) * self.cell)
     }
 
+    /// Number of cells in the grid, free or not.
     pub fn cells(&self) -> usize {
         self.nx * self.ny
     }
 
+    /// Side of one square cell, m.
     pub fn cell(&self) -> f64 {
         self.cell
     }

@@ -37,6 +37,7 @@ pub enum Phi {
 #[derive(Component, Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Coverage {
+    /// The kernel phi(d) of the law.
     pub phi: Phi,
     /// c in the law.
     pub gain: f64,
@@ -45,6 +46,7 @@ pub struct Coverage {
     pub sensing_radius: f64,
     /// Smallest gap to keep to other bodies, obstacles and walls, m.
     pub separation: f64,
+    /// How far ahead of the robot's centre the steered point sits, m.
     pub lookahead: f64,
 }
 
@@ -64,13 +66,17 @@ impl Default for Coverage {
 #[derive(Component, Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Convergence {
+    /// The kernel phi(d) of the law.
     pub phi: Phi,
+    /// c in the law.
     pub gain: f64,
     /// Go here instead of the centroid.
     pub rendezvous: Option<[f64; 2]>,
+    /// Neighbours within this distance count for the local phi, m.
     pub sensing_radius: f64,
     /// Smallest gap to keep between bodies, m.
     pub separation: f64,
+    /// How far ahead of the robot's centre the steered point sits, m.
     pub lookahead: f64,
 }
 
@@ -138,6 +144,7 @@ impl Behaviour for Convergence {
 }
 
 impl Coverage {
+    /// The law's settings for coverage: w = -1, walls pushing.
     pub fn law(&self) -> Law {
         Law {
             w: -1.0,
@@ -152,6 +159,7 @@ impl Coverage {
 }
 
 impl Convergence {
+    /// The law's settings for convergence: w = +1, towards the rendezvous point if set.
     pub fn law(&self) -> Law {
         Law {
             w: 1.0,

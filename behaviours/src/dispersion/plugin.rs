@@ -6,6 +6,7 @@ use super::measures::{CoverageGrid, nearest_neighbour_spread};
 use super::{Convergence, Coverage};
 use crate::point_control::{command_for_point_velocity, hold_off};
 
+/// Registers `coverage` and `convergence`, their stepping and their swarm measures.
 pub struct DispersionPlugin;
 
 impl SimPlugin for DispersionPlugin {

@@ -6,6 +6,7 @@ use swarmsim_core::math;
 /// A robot's field at one instant.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Field {
+    /// The robot's centre, the field's focus, m.
     pub position: DVec2,
     /// Unit vector of the heading.
     pub direction: DVec2,
@@ -15,9 +16,13 @@ pub struct Field {
     pub priority: f64,
     /// Er = |v| / (c v_max), kept below 1.
     pub er: f64,
+    /// Dmin / Dmax, in (0, 1).
     pub rho0: f64,
+    /// Reach of the field at rest, m: the least Dmax in any direction.
     pub rest_field: f64,
+    /// Repulsion at Dmin.
     pub p: f64,
+    /// Repulsion at contact, >> P.
     pub fmax: f64,
     /// The largest Dmax (straight ahead), worked out once by [`Self::shaped`]:
     /// every neighbour's push asks for it, and it costs a division.

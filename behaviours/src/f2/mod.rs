@@ -122,8 +122,10 @@ impl Behaviour for F2 {
 /// The forces F2 computed for a robot this step (for layers and tests).
 #[derive(Component, Clone, Debug, Default, PartialEq)]
 pub struct F2Forces {
+    /// The goal's pull on the robot (magnitude Q).
     pub attraction: DVec2,
     /// Each repulsion as (obstacle point, force on the robot).
     pub repulsions: Vec<(DVec2, DVec2)>,
+    /// Attraction plus every repulsion: the force that sets the heading.
     pub resultant: DVec2,
 }

@@ -4,6 +4,7 @@ use super::field::Field;
 use super::neighbours::NeighbourPushes;
 use super::{F2, F2Forces};
 
+/// Registers `f2`: shapes every robot's field, then steers each robot by it.
 pub struct F2Plugin;
 
 impl SimPlugin for F2Plugin {
@@ -18,7 +19,9 @@ impl SimPlugin for F2Plugin {
 /// Every F2 robot's field this step, by robot id, and the largest reach.
 #[derive(Resource, Default, Debug)]
 pub struct F2Fields {
+    /// Each robot's field, indexed by robot id (`None` for robots without F2).
     pub by_id: Vec<Option<Field>>,
+    /// The largest reach of any field this step, m.
     pub max_reach: f64,
     /// How many robots have a field (none: the sweep over robots is skipped).
     pub count: usize,

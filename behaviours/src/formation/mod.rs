@@ -21,6 +21,7 @@ use swarmsim_core::prelude::*;
 pub use plan::{FormationPlan, shapes_of};
 pub use plugin::FormationPlugin;
 
+/// Formation parameters: the shapes to form and how robots drive to their targets.
 #[derive(Component, Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Formation {
@@ -42,6 +43,7 @@ pub struct Formation {
     pub tolerance: f64,
     /// A robot no nearer its target after this long is blocked and reassigned, s.
     pub block_after: f64,
+    /// How far ahead of the robot's centre the steered point sits, m.
     pub lookahead: f64,
 }
 
@@ -105,10 +107,14 @@ impl Behaviour for Formation {
 /// A robot's current target: the shape index and target slot it was given.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct FormationTarget {
+    /// Index of the shape the target belongs to (`None` before the first assignment).
     pub shape: Option<u32>,
+    /// Index of the target within that shape (`None` when the robot got no target).
     pub slot: Option<u32>,
+    /// The target's position, m (`None` when the robot got no target).
     pub point: Option<DVec2>,
     /// Progress watch for blocking: the nearest it has been, and since when (step).
     pub best_distance: f64,
+    /// The step `best_distance` was last improved (or the target given).
     pub since_step: u64,
 }

@@ -34,28 +34,36 @@ pub fn shapes_of(params: &Formation, robots: usize) -> Vec<(String, Vec<DVec2>)>
 /// The plan: shapes, which one is up, who holds which target.
 #[derive(Resource, Clone, Debug, Default)]
 pub struct FormationPlan {
+    /// Every shape in order: its name (the character, or "points") and its target points, m.
     pub shapes: Vec<(String, Vec<DVec2>)>,
+    /// Seconds each shape is held before the next.
     pub shape_time: f64,
+    /// Index of the shape currently assigned (`None` before the first).
     pub current: Option<usize>,
     /// Robots in the assignment's row order (ascending id, halted robots left out).
     pub members: Vec<RobotId>,
     /// Costs when the shape was assigned, updated for blocked robots.
     pub cost: Option<CostMatrix>,
+    /// The current robot-to-target assignment, with its duals for warm-started re-solves.
     pub assignment: Option<Assignment>,
     /// The step the current shape was assigned, and whether it has formed.
     pub assigned_step: u64,
+    /// Whether every robot has come within tolerance of its target for the current shape.
     pub formed: bool,
+    /// How many times blocked robots have been reassigned.
     pub reassignments: u32,
     /// (row, slot) pairs found blocked for the current shape: they keep their penalty.
     pub blocked: Vec<(usize, usize)>,
 }
 
 impl FormationPlan {
+    /// Index of the shape that is up at `time` seconds (the last one once all have had their turn).
     pub fn shape_at(&self, time: f64) -> usize {
         let k = (time / self.shape_time).floor().max(0.0) as usize;
         k.min(self.shapes.len().saturating_sub(1))
     }
 
+    /// Target points of the current shape, m (empty before the first assignment).
     pub fn targets(&self) -> &[DVec2] {
         self.current.map_or(&[], |k| &self.shapes[k].1)
     }

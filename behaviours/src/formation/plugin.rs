@@ -6,6 +6,7 @@ use super::{Formation, FormationTarget};
 use crate::point_control::{cap_length, command_for_point_velocity, control_point, hold_off};
 use swarmsim_assignment::{Assignment, CostMatrix, resolve, solve};
 
+/// Registers `formation` and adds its assignment, planning and steering systems.
 pub struct FormationPlugin;
 
 impl SimPlugin for FormationPlugin {

@@ -11,6 +11,7 @@ use swarmsim_core::prelude::*;
 
 pub use plugin::{GoToGoalPlugin, command_towards, steer_to_goal};
 
+/// Go-to-goal gains, settable per robot.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct GoToGoal {

@@ -2,6 +2,7 @@ use swarmsim_core::prelude::*;
 
 use super::GoToGoal;
 
+/// Registers `go_to_goal` and its steering system.
 pub struct GoToGoalPlugin;
 
 impl SimPlugin for GoToGoalPlugin {

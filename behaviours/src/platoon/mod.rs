@@ -15,10 +15,13 @@ use swarmsim_core::prelude::*;
 
 pub use plugin::{PlatoonPlugin, SlotErrorSums, slot_offsets, slot_position, track_slot};
 
+/// A platoon member's part.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
+    /// Follows a route or drives to its goal; the others hold slots of its frame.
     Leader,
+    /// Holds a slot of its leader's frame.
     Follower,
 }
 
@@ -27,14 +30,19 @@ pub enum Role {
 #[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct FigureEight {
+    /// Centre of the figure eight, where its straights cross, m.
     pub centre: [f64; 2],
+    /// Distance from the centre to either loop's centre along x, m (more than `radius`).
     pub half_distance: f64,
+    /// Radius of each loop, m.
     pub radius: f64,
 }
 
+/// Platoon parameters, settable per robot: the role, and a leader's route or a follower's slot.
 #[derive(Component, Clone, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Platoon {
+    /// Whether this robot leads the platoon or follows a leader.
     pub role: Role,
     /// Leader: waypoints to follow, m (without one it drives to its goal).
     pub route: Option<Vec<[f64; 2]>>,
@@ -52,6 +60,7 @@ pub struct Platoon {
     pub spacing: f64,
     /// Follower: correction per metre of slot error, 1/s.
     pub gain: f64,
+    /// How far ahead of the robot's centre the steered point sits, m.
     pub lookahead: f64,
 }
 
@@ -130,7 +139,10 @@ impl Behaviour for Platoon {
 /// a leader's route segment.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PlatoonState {
+    /// Follower: the robot it follows (`None` until slots are assigned).
     pub leader: Option<RobotId>,
+    /// Follower: its slot offset in the leader's frame, m (`None` until assigned).
     pub offset: Option<DVec2>,
+    /// Leader: index of the route segment pure pursuit has reached.
     pub segment: usize,
 }

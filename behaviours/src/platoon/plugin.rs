@@ -6,6 +6,7 @@ use crate::go_to_goal::{GoToGoal, command_towards};
 use crate::point_control::{command_for_point_velocity, control_point};
 use swarmsim_assignment::{CostMatrix, solve};
 
+/// Registers `platoon`: assigns slots, drives leaders and followers, and measures the slot error.
 pub struct PlatoonPlugin;
 
 impl SimPlugin for PlatoonPlugin {
@@ -184,7 +185,9 @@ pub fn drive_followers(
 /// Running sums for the whole-run RMS slot error.
 #[derive(Resource, Default, Debug)]
 pub struct SlotErrorSums {
+    /// Sum of squared slot errors over every robot and step so far, m^2.
     pub squares: f64,
+    /// Number of slot errors summed into `squares`.
     pub samples: u64,
 }
 

@@ -19,6 +19,7 @@ use swarmsim_core::rng::ChaCha8Rng;
 
 pub use plugin::{PotentialFieldPlugin, field_force};
 
+/// Potential-field gains and local-minimum escape settings, settable per robot.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PotentialField {
@@ -28,12 +29,17 @@ pub struct PotentialField {
     pub k_r: f64,
     /// Obstacles farther than this from the robot's centre do not repel, m.
     pub influence: f64,
+    /// Turn rate per radian of heading error, 1/s.
     pub k_omega: f64,
+    /// Within this distance of the goal the robot slows down linearly, m.
     pub slow_radius: f64,
     /// Whether to escape local minima with a random walk.
     pub escape: bool,
+    /// Steps over which progress towards the goal is measured.
     pub stall_window: u32,
+    /// Less progress than this over a window (and not at the goal) is a stall, m.
     pub stall_progress: f64,
+    /// Steps an escape lasts before descending the field again.
     pub escape_steps: u32,
 }
 
@@ -85,12 +91,15 @@ impl Behaviour for PotentialField {
 /// Whether the robot descends the field or escapes a local minimum.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Mode {
+    /// Follows the field's force towards the goal.
     #[default]
     Descend,
+    /// Backs out of a local minimum on a random heading.
     Escape,
 }
 
 impl Mode {
+    /// The mode's name in events: `descend` or `escape`.
     pub fn name(self) -> &'static str {
         match self {
             Mode::Descend => "descend",
@@ -102,11 +111,13 @@ impl Mode {
 /// Per-robot escape bookkeeping (saved in keyframes, so `resume` continues exactly).
 #[derive(Component, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct EscapeState {
+    /// Whether the robot descends the field or escapes.
     pub mode: Mode,
     /// Steps counted in the current window or escape.
     pub steps: u32,
     /// Distance to the goal when the window started.
     pub window_start_distance: f64,
+    /// Heading of the current escape, radians.
     pub escape_heading: f64,
     /// Seeded from (seed, robot id, "potential_field_escape") on first use.
     pub rng: Option<ChaCha8Rng>,

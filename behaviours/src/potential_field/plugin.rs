@@ -3,6 +3,7 @@ use swarmsim_core::prelude::*;
 
 use super::{EscapeState, Mode, PotentialField};
 
+/// Registers `potential_field`: watches for local minima and steers by the field.
 pub struct PotentialFieldPlugin;
 
 impl SimPlugin for PotentialFieldPlugin {

@@ -20,40 +20,55 @@ pub use plugin::{MasterCommand, SonarPlatoonPlugin, slot_offset, watched_sonars}
 
 use crate::threshold::{AvoidGains, Avoider};
 
+/// A sonar-platoon member's part.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Role {
+    /// Reads the slaves' sonars, decides the platoon's command and broadcasts it.
     Master,
+    /// Follows the master's broadcast from its slot.
     Slave,
 }
 
+/// How slaves follow the master.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Mode {
+    /// Apply the master's (v, omega) as is (the report's way).
     Copy,
+    /// Track the slot in the master's frame, with the master's velocity fed forward.
     Rigid,
 }
 
+/// Sonar-platoon parameters, settable per robot.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct SonarPlatoon {
+    /// Whether this robot is the master or a slave.
     pub role: Role,
     /// A slave's position, 1..=4 (pos1 front-left, pos2 rear-left, pos3 rear-right, pos4 front-right).
     pub slot: Option<u8>,
+    /// Slaves: copy the master's command, or hold their slot rigidly.
     pub mode: Mode,
     /// Half the square's side: slots sit at (+-spacing, +-spacing) in the master's frame, m.
     pub spacing: f64,
     /// Master: the threshold rule on the watched sonars, m.
     pub threshold: f64,
+    /// Master: stop avoiding when the smallest watched reading reaches this, m (default: the threshold).
     pub release: Option<f64>,
     /// Master: the platoon's top speed towards the goal (slaves need headroom in turns), m/s.
     pub cruise: f64,
+    /// Master: speed per metre of distance to the goal, 1/s (capped by `cruise`).
     pub k_v: f64,
+    /// Master: turn rate per radian of heading error, 1/s.
     pub k_omega: f64,
+    /// Master: forward speed while avoiding, at the threshold (less nearer), m/s.
     pub avoid_speed: f64,
+    /// Master: turn rate while avoiding, rad/s.
     pub avoid_turn: f64,
     /// Rigid slaves: correction per metre of slot error, 1/s.
     pub gain: f64,
+    /// Rigid slaves: how far ahead of the robot's centre the steered point sits, m.
     pub lookahead: f64,
 }
 
@@ -78,6 +93,7 @@ impl Default for SonarPlatoon {
 }
 
 impl SonarPlatoon {
+    /// The master's avoider settings from these parameters.
     pub fn gains(&self) -> AvoidGains {
         AvoidGains {
             threshold: self.threshold,
@@ -86,6 +102,7 @@ impl SonarPlatoon {
         }
     }
 
+    /// The master's avoider: always `turn_away`.
     pub fn avoider(&self) -> Avoider {
         Avoider::TurnAway
     }

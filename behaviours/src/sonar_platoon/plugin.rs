@@ -6,6 +6,7 @@ use crate::go_to_goal::{GoToGoal, command_towards};
 use crate::platoon::{SlotErrorSums, slot_position, track_slot};
 use crate::threshold::{AvoidMode, SideReadings, avoid_command};
 
+/// Registers `sonar_platoon`: the master decides, the slaves follow, and the slot error is measured.
 pub struct SonarPlatoonPlugin;
 
 impl SimPlugin for SonarPlatoonPlugin {
@@ -23,7 +24,9 @@ impl SimPlugin for SonarPlatoonPlugin {
 /// What the master broadcast this step.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq)]
 pub struct MasterCommand {
+    /// The master that broadcast (`None` when there is none).
     pub master: Option<RobotId>,
+    /// The master's (v, omega) this step.
     pub command: VelocityCommand,
 }
 

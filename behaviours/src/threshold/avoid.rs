@@ -4,6 +4,7 @@ use serde::Deserialize;
 use swarmsim_core::prelude::*;
 use swarmsim_core::scenario::SonarPose;
 
+/// How a robot steers while avoiding.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Avoider {
@@ -14,10 +15,14 @@ pub enum Avoider {
     Braitenberg,
 }
 
+/// The avoiders' settings.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct AvoidGains {
+    /// The switching threshold, m: speed falls below it, and Braitenberg senses out to twice it.
     pub threshold: f64,
+    /// Forward speed while avoiding, at the threshold (less nearer), m/s.
     pub speed: f64,
+    /// Turn rate while avoiding (turn_away), rad/s; Braitenberg's turn gain.
     pub turn: f64,
 }
 
@@ -26,10 +31,12 @@ pub struct AvoidGains {
 pub struct SideReadings {
     /// (range, mount heading) of every considered sonar.
     pub readings: Vec<(f64, f64)>,
+    /// The sonars' maximum range, m: the reading when nothing echoes.
     pub max_range: f64,
 }
 
 impl SideReadings {
+    /// The smallest considered reading, m (`max_range` when there is none).
     pub fn smallest(&self) -> f64 {
         self.readings.iter().map(|r| r.0).fold(self.max_range, f64::min)
     }

@@ -14,6 +14,7 @@ use swarmsim_core::prelude::*;
 pub use avoid::{AvoidGains, Avoider, SideReadings, avoid_command, split_sides};
 pub use plugin::ThresholdPlugin;
 
+/// Threshold-switch parameters, settable per robot.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct Threshold {
@@ -21,11 +22,13 @@ pub struct Threshold {
     pub threshold: f64,
     /// Resume going to the goal when the smallest reading reaches this, m (>= threshold).
     pub release: Option<f64>,
+    /// How the robot steers while avoiding.
     pub avoider: Avoider,
     /// Only sonars facing within this of straight ahead count, degrees.
     pub field_of_view: f64,
     /// Go-to-goal gains (as `go_to_goal`).
     pub k_v: f64,
+    /// Turn rate per radian of heading error, 1/s (as `go_to_goal`).
     pub k_omega: f64,
     /// Forward speed while avoiding, at the threshold (less nearer), m/s.
     pub avoid_speed: f64,
@@ -49,10 +52,12 @@ impl Default for Threshold {
 }
 
 impl Threshold {
+    /// The reading at which avoiding ends, m: `release`, or the threshold when unset.
     pub fn release(&self) -> f64 {
         self.release.unwrap_or(self.threshold)
     }
 
+    /// The avoider's settings from these parameters.
     pub fn gains(&self) -> AvoidGains {
         AvoidGains {
             threshold: self.threshold,
@@ -92,6 +97,7 @@ impl Behaviour for Threshold {
 /// Whether the robot is avoiding (kept in keyframes).
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct AvoidMode {
+    /// Whether the robot is avoiding (rather than going to its goal).
     pub avoiding: bool,
 }
 
@@ -106,6 +112,7 @@ impl AvoidMode {
         std::mem::replace(&mut self.avoiding, next) != next
     }
 
+    /// The mode's name in events: `avoid` or `go_to_goal`.
     pub fn name(avoiding: bool) -> &'static str {
         if avoiding { "avoid" } else { "go_to_goal" }
     }

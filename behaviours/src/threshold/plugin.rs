@@ -5,6 +5,7 @@ use super::avoid::{avoid_command, split_sides};
 use super::{AvoidMode, Threshold};
 use crate::go_to_goal::{GoToGoal, command_towards};
 
+/// Registers `threshold`: switches each robot between going to its goal and avoiding.
 pub struct ThresholdPlugin;
 
 impl SimPlugin for ThresholdPlugin {

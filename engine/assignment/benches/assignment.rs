@@ -1,7 +1,10 @@
-//! Assignment timings (issue #6): our solver against `lsap` (SciPy's
+//! Assignment timings: our solver against `lsap` (SciPy's
 //! algorithm in Rust) on 100, 500 and 1,000 square instances, uniform and
 //! Euclidean, and our warm-started re-solve after one robot is blocked or
-//! one target moves. `cargo bench -p swarmsim-behaviours --bench assignment`.
+//! one target moves. `cargo bench -p swarmsim-assignment --bench assignment`.
+
+// criterion_group! defines an undocumented public function.
+#![allow(missing_docs)]
 
 use criterion::{BenchmarkId, Criterion, criterion_group, criterion_main};
 use rand::{Rng, SeedableRng};

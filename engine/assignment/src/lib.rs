@@ -31,17 +31,47 @@ const NONE: usize = usize::MAX;
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum AssignmentError {
     /// `rows * cols` does not fit in `usize`.
-    SizeOverflow { rows: usize, cols: usize },
+    SizeOverflow {
+        /// Rows asked for.
+        rows: usize,
+        /// Columns asked for.
+        cols: usize,
+    },
     /// `actual` values were given where `expected` were needed.
-    LengthMismatch { expected: usize, actual: usize },
+    LengthMismatch {
+        /// Number of values the shape needs.
+        expected: usize,
+        /// Number of values given.
+        actual: usize,
+    },
     /// The entry at (`row`, `col`) is NaN or infinite.
-    NonFinite { row: usize, col: usize },
+    NonFinite {
+        /// Row of the bad entry.
+        row: usize,
+        /// Column of the bad entry.
+        col: usize,
+    },
     /// The entry at (`row`, `col`) has magnitude above [`MAX_ABS_COST`].
-    TooLarge { row: usize, col: usize },
+    TooLarge {
+        /// Row of the bad entry.
+        row: usize,
+        /// Column of the bad entry.
+        col: usize,
+    },
     /// Row index `row` is not below `rows`.
-    RowOutOfBounds { row: usize, rows: usize },
+    RowOutOfBounds {
+        /// The row index given.
+        row: usize,
+        /// Number of rows in the matrix.
+        rows: usize,
+    },
     /// Column index `col` is not below `cols`.
-    ColOutOfBounds { col: usize, cols: usize },
+    ColOutOfBounds {
+        /// The column index given.
+        col: usize,
+        /// Number of columns in the matrix.
+        cols: usize,
+    },
 }
 
 impl fmt::Display for AssignmentError {
@@ -840,7 +870,7 @@ fn locate(dist: &[f64], lowest: f64, row4col: &[usize]) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use swarmsim_math;
+    use swarmsim_math as math;
 
     /// SplitMix64: tiny, deterministic, good enough for test data.
     struct Rng(u64);

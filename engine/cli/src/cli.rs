@@ -10,13 +10,16 @@ use swarmsim_runner::config::{
 };
 use swarmsim_runner::{Result, RunError, bench, catalogue, recordings, run, tune};
 
+/// The `swarmsim` command line.
 #[derive(Parser, Debug)]
 #[command(name = "swarmsim", version, about = "Deterministic multi-robot simulation", long_about = None)]
 pub struct Cli {
+    /// The subcommand to run (none: `run` with its defaults).
     #[command(subcommand)]
     pub command: Option<Command>,
 }
 
+/// The subcommands of `swarmsim`.
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Run a scenario (the showcase when none is given) and print a per-robot summary.
@@ -31,12 +34,15 @@ pub enum Command {
     List,
     /// Re-run the scenario recorded in an MCAP and check every step's state hash against it.
     Replay {
+        /// The MCAP recording to replay.
         file: PathBuf,
+        /// Worker threads for the simulation's systems.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
         threads: u64,
     },
     /// Restore the recorded state at a step and continue the run from there.
     Resume {
+        /// The MCAP recording to continue.
         file: PathBuf,
         /// The step to continue from (0 is the start).
         #[arg(long)]
@@ -44,22 +50,29 @@ pub enum Command {
         /// Folder for the continuation's recordings.
         #[arg(long, default_value = "recordings")]
         out: PathBuf,
+        /// How the continuation is recorded.
         #[command(flatten)]
         record: RecordArgs,
+        /// Worker threads for the simulation's systems.
         #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=256))]
         threads: u64,
+        /// Print nothing but errors.
         #[arg(long, short)]
         quiet: bool,
     },
     /// Write a Rerun .rrd from an MCAP recording.
     ExportRerun {
+        /// The MCAP recording to convert.
         file: PathBuf,
         /// The .rrd to write (default: beside the MCAP).
         #[arg(long)]
         out: Option<PathBuf>,
     },
     /// Print what a recording holds: scenario, seed, steps, channels, size.
-    Info { file: PathBuf },
+    Info {
+        /// The recording to describe, an .mcap or an .rrd.
+        file: PathBuf,
+    },
     /// Measure step throughput (robot-steps per second) on generated scenes.
     Bench(BenchArgs),
     /// Tune F2's (k, P, Q, c, rho0) with PSO or MOPSO, each evaluation a whole headless run.
@@ -75,15 +88,19 @@ pub enum TuneMethod {
     Mopso,
 }
 
+/// The flags of `swarmsim tune`.
 #[derive(Args, Debug, Clone)]
 pub struct TuneArgs {
     /// Scenario files or shipped names; the objectives are averaged over them.
     #[arg(required = true)]
     pub scenarios: Vec<String>,
+    /// The optimiser to use.
     #[arg(long, value_enum, default_value_t = TuneMethod::Pso)]
     pub method: TuneMethod,
+    /// Particles in the swarm.
     #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(1..=100_000).map(|v| v as usize))]
     pub particles: usize,
+    /// Iterations after the initial swarm (each evaluates every particle once).
     #[arg(long, default_value_t = 30, value_parser = clap::value_parser!(u32).range(0..=1_000_000).map(|v| v as usize))]
     pub iterations: usize,
     /// Seed of the optimiser (the scenarios keep their own).
@@ -101,8 +118,10 @@ pub struct TuneArgs {
     /// Write no files: print the table only.
     #[arg(long)]
     pub no_files: bool,
+    /// Print nothing but errors.
     #[arg(long, short)]
     pub quiet: bool,
+    /// How the tuned runs (and front members) are recorded.
     #[command(flatten)]
     pub record: RecordArgs,
 }
@@ -112,6 +131,7 @@ fn default_threads() -> u64 {
     std::thread::available_parallelism().map_or(1, |n| n.get() as u64)
 }
 
+/// The flags of `swarmsim bench`.
 #[derive(Args, Debug, Clone)]
 pub struct BenchArgs {
     /// Robot counts to measure, comma-separated.
@@ -149,6 +169,7 @@ pub struct BenchArgs {
     pub repeat: u64,
 }
 
+/// The flags of `swarmsim run`.
 #[derive(Args, Debug, Clone)]
 pub struct RunArgs {
     /// A scenario file, or the name of a shipped scenario.
@@ -172,6 +193,7 @@ pub struct RunArgs {
     /// On a seed case, print our figures beside the report's Table 6.1.
     #[arg(long)]
     pub compare_seed_table: bool,
+    /// How the run is recorded.
     #[command(flatten)]
     pub record: RecordArgs,
 }
@@ -189,6 +211,7 @@ pub enum RerunMode {
     Off,
 }
 
+/// Recording flags shared by `run`, `resume` and `tune`.
 #[derive(Args, Debug, Clone)]
 pub struct RecordArgs {
     /// The Rerun record: save an .rrd, spawn a viewer, connect to one, or off.
@@ -289,6 +312,7 @@ impl BenchArgs {
     }
 }
 
+/// Runs the command `cli` asks for (`run` with its defaults when none is given).
 pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command.unwrap_or_else(|| Command::Run(RunArgs::default())) {
         Command::Run(args) => run::run(&args.config()).map(|_| ()),

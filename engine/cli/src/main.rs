@@ -1,3 +1,5 @@
+//! The `swarmsim` binary: runs [`swarmsim::main_with`] on the process's arguments, after tuning the allocator.
+
 fn main() -> std::process::ExitCode {
     keep_freed_memory();
     swarmsim::main_with(std::env::args_os())

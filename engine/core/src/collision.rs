@@ -15,7 +15,9 @@ use crate::spatial::counting_sort;
 /// What each robot is touching now, sorted; a collision is a contact that was not there last step.
 #[derive(Component, Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Contacts {
+    /// What the robot touches after this step's move, sorted.
     pub current: Vec<ContactWith>,
+    /// What it touched the step before, sorted.
     pub previous: Vec<ContactWith>,
 }
 

@@ -21,6 +21,7 @@ pub struct RobotName(pub String);
 /// Planar pose in the world frame.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Pose {
+    /// Position in the world frame, m.
     pub position: DVec2,
     /// Heading in radians, counter-clockwise from +x, kept in (-pi, pi].
     pub heading: f64,
@@ -42,7 +43,9 @@ pub struct Twist {
 /// What the behaviour asks for this step; the engine applies limits when integrating.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct VelocityCommand {
+    /// Requested forward speed, m/s.
     pub v: f64,
+    /// Requested turn rate, rad/s.
     pub omega: f64,
 }
 
@@ -53,9 +56,13 @@ pub struct Body(pub Footprint);
 /// Velocity and acceleration limits. Infinite acceleration means none.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct KinematicLimits {
+    /// Top forward speed, m/s.
     pub v_max: f64,
+    /// Top turn rate, rad/s.
     pub omega_max: f64,
+    /// Largest forward acceleration, m/s^2.
     pub accel_max: f64,
+    /// Largest angular acceleration, rad/s^2.
     pub alpha_max: f64,
     /// Whether the robot may drive backwards (unicycle robots usually may; behaviours decide).
     pub reverse: bool,
@@ -69,12 +76,16 @@ pub struct Priority(pub f64);
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum RobotModel {
+    /// The Amigo: a 0.33 m by 0.28 m box with eight sonars.
     Amigo,
+    /// The Pioneer P3-DX: a 0.511 m by 0.425 m box, origin at the wheel axle, with sixteen sonars.
     P3dx,
+    /// A disc of the scenario's `radius` (0.2 m unless given), without sonar.
     Disc,
 }
 
 impl RobotModel {
+    /// The preset's name as scenarios write it (`amigo`, `p3dx`, `disc`).
     pub fn name(self) -> &'static str {
         match self {
             RobotModel::Amigo => "amigo",
@@ -99,6 +110,7 @@ pub struct GoalId(pub u32);
 /// A place a robot should reach.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct Goal {
+    /// Goal point in the world frame, m.
     pub position: DVec2,
     /// A robot is at the goal when its origin is within this distance.
     pub tolerance: f64,
@@ -119,6 +131,7 @@ pub struct Halted;
 /// What kind of sensor a mount carries.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SensorKind {
+    /// An ultrasonic range sensor on the robot's sonar ring.
     Sonar,
 }
 
@@ -126,6 +139,7 @@ pub enum SensorKind {
 /// in the robot's frame.
 #[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct SensorMount {
+    /// The kind of sensor mounted.
     pub kind: SensorKind,
     /// Index on the robot's ring, 0-based (reports number them from 1).
     pub index: u16,

@@ -9,7 +9,9 @@ use crate::components::{ObstacleId, RobotId};
 /// What a robot touched.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash, serde::Serialize, serde::Deserialize)]
 pub enum ContactWith {
+    /// A static obstacle, by id.
     Obstacle(ObstacleId),
+    /// Another robot, by id.
     Robot(RobotId),
     /// The arena's edge (when `walls = true`).
     Arena,
@@ -25,25 +27,35 @@ impl std::fmt::Display for ContactWith {
     }
 }
 
+/// What happened in a [`SimEvent`].
 #[derive(Clone, Debug, PartialEq)]
 pub enum EventKind {
+    /// The robot came within its goal tolerance for the first time.
     GoalReached,
+    /// The robot began touching something.
     Collision {
+        /// What it touched.
         with: ContactWith,
     },
     /// A behaviour changed mode (names are the behaviour's own).
     ModeSwitch {
+        /// The mode left.
         from: String,
+        /// The mode entered.
         to: String,
     },
     /// Free text from a behaviour.
     Note(String),
 }
 
+/// Something that happened to one robot during a step.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SimEvent {
+    /// The step it happened on.
     pub step: u64,
+    /// The robot it happened to.
     pub robot: RobotId,
+    /// What happened.
     pub kind: EventKind,
 }
 
@@ -75,6 +87,7 @@ impl SimEvent {
 pub struct StepEvents(pub Vec<SimEvent>);
 
 impl StepEvents {
+    /// Adds an event (the step's events are sorted before recording).
     pub fn push(&mut self, event: SimEvent) {
         self.0.push(event);
     }

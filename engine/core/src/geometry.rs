@@ -112,11 +112,14 @@ pub fn point_in_polygon(p: DVec2, ring: &[DVec2]) -> bool {
 /// Axis-aligned bounding box.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Aabb {
+    /// Corner with the smallest x and y, m.
     pub min: DVec2,
+    /// Corner with the largest x and y, m.
     pub max: DVec2,
 }
 
 impl Aabb {
+    /// The square reaching `radius` from `centre` on every side.
     pub fn around(centre: DVec2, radius: f64) -> Self {
         Self {
             min: centre - DVec2::splat(radius),
@@ -124,6 +127,7 @@ impl Aabb {
         }
     }
 
+    /// The smallest box holding every point (an inverted, empty box for none).
     pub fn of_points(points: &[DVec2]) -> Self {
         let mut b = Self {
             min: DVec2::splat(f64::INFINITY),
@@ -136,6 +140,7 @@ impl Aabb {
         b
     }
 
+    /// The box grown by `by` on every side.
     pub fn expanded(self, by: f64) -> Self {
         Self {
             min: self.min - DVec2::splat(by),
@@ -143,10 +148,12 @@ impl Aabb {
         }
     }
 
+    /// Whether `p` lies inside the box or on its edge.
     pub fn contains(&self, p: DVec2) -> bool {
         p.x >= self.min.x && p.y >= self.min.y && p.x <= self.max.x && p.y <= self.max.y
     }
 
+    /// Width and height.
     pub fn size(&self) -> DVec2 {
         self.max - self.min
     }
@@ -156,14 +163,19 @@ impl Aabb {
 /// point the unicycle model moves (the wheel axle centre for a P3-DX).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Footprint {
+    /// A disc centred on the origin.
     Disc {
+        /// Radius, m.
         radius: f64,
     },
     /// A rectangle reaching `front` ahead of the origin, `back` behind it and
     /// `half_width` to each side.
     Rect {
+        /// Reach ahead of the origin, m.
         front: f64,
+        /// Reach behind the origin, m.
         back: f64,
+        /// Reach to each side of the origin, m.
         half_width: f64,
     },
 }
@@ -214,7 +226,9 @@ impl Footprint {
 /// and one `sin_cos` per placement (not per turn) was a tenth of a sonar step.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct PlacedBody {
+    /// The body's shape in its own frame.
     pub body: Footprint,
+    /// Where the body's origin is in the world, m.
     pub position: DVec2,
     /// (sin, cos) of the heading. A disc looks the same whichever way it
     /// faces, so it is left unturned, (0, 1), and costs no `sin_cos`.
@@ -222,6 +236,7 @@ pub struct PlacedBody {
 }
 
 impl PlacedBody {
+    /// `body` with its origin at `position`, facing `heading` radians.
     pub fn new(body: Footprint, position: DVec2, heading: f64) -> Self {
         let turn = match body {
             Footprint::Disc { .. } => (0.0, 1.0),
@@ -323,8 +338,11 @@ impl PlacedBody {
 pub enum ObstacleShape {
     /// A point on an obstacle's periphery, as the seed cases give them.
     Point(DVec2),
+    /// A solid disc.
     Disc {
+        /// Centre in the world frame, m.
         centre: DVec2,
+        /// Radius, m.
         radius: f64,
     },
     /// A closed polygon (any simple polygon; the ring is not repeated at the end).
@@ -334,6 +352,7 @@ pub enum ObstacleShape {
 }
 
 impl ObstacleShape {
+    /// The obstacle's bounding box.
     pub fn aabb(&self) -> Aabb {
         match self {
             ObstacleShape::Point(p) => Aabb::around(*p, 0.0),

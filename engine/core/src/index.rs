@@ -12,13 +12,16 @@ use crate::spatial::UniformGrid;
 /// The arena: its bounds, and whether its edges are walls.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct Arena {
+    /// The arena's extent in the world frame, m.
     pub bounds: Aabb,
+    /// Whether robots collide with the arena's edges.
     pub walls: bool,
 }
 
 /// Every obstacle, by id, with a grid over their bounding boxes.
 #[derive(Resource, Clone, Debug)]
 pub struct ObstacleIndex {
+    /// `shapes[i]` is obstacle id `i`'s shape.
     pub shapes: Vec<ObstacleShape>,
     grid: UniformGrid,
     /// Every obstacle listed in each cell within `reach` of its box, so a
@@ -80,17 +83,24 @@ impl ObstacleIndex {
 /// A robot as the index saw it after the last move.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RobotEntry {
+    /// The robot's entity.
     pub entity: Entity,
+    /// The robot's stable id.
     pub id: RobotId,
+    /// Its pose when the index was built.
     pub pose: Pose,
+    /// Its body in its own frame.
     pub body: Footprint,
+    /// The body's circumradius, m.
     pub radius: f64,
+    /// Whether a collision has stopped the robot for good.
     pub halted: bool,
     /// The body's turn at `pose`, worked out once per rebuild ([`PlacedBody::turn`]).
     turn: (f64, f64),
 }
 
 impl RobotEntry {
+    /// An entry for robot `id` at `pose`, with its body's circumradius and turn worked out.
     pub fn new(entity: Entity, id: RobotId, pose: Pose, body: Footprint, halted: bool) -> Self {
         Self {
             entity,
@@ -165,6 +175,8 @@ const NO_ROBOT: u32 = u32::MAX;
 pub struct RobotIndexReaders(pub bool);
 
 impl RobotIndex {
+    /// An empty index over `arena`: cells hold about one of `expected_robots` robots each, and are at least
+    /// `2 * max_radius` wide (the largest body circumradius, m).
     pub fn new(arena: &Aabb, expected_robots: usize, max_radius: f64) -> Self {
         let area = arena.size().x * arena.size().y;
         let cell = (2.0 * max_radius).max((area / expected_robots.max(1) as f64).sqrt());
@@ -190,6 +202,7 @@ impl RobotIndex {
         self.stale = true;
     }
 
+    /// The robot with id `id`, if it is in the index.
     pub fn get(&self, id: RobotId) -> Option<&RobotEntry> {
         self.check_fresh();
         match self.slots.get(id.0 as usize) {
@@ -246,10 +259,12 @@ impl RobotIndex {
         self.by_rank.iter().map(|&k| &self.stored[k as usize])
     }
 
+    /// Number of robots in the index.
     pub fn len(&self) -> usize {
         self.by_rank.len()
     }
 
+    /// Whether the index holds no robots.
     pub fn is_empty(&self) -> bool {
         self.by_rank.is_empty()
     }
@@ -361,8 +376,11 @@ impl RobotIndex {
 /// A robot the collision response put back this step: where it now is, and whether it was halted.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MovedBack {
+    /// The robot moved back.
     pub id: RobotId,
+    /// Its pose after the move back.
     pub pose: Pose,
+    /// Whether the collision response halted it.
     pub halted: bool,
 }
 

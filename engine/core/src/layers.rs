@@ -12,6 +12,7 @@ use serde::{Deserialize, Serialize};
 /// RGBA, 0-255.
 pub type Rgba = [u8; 4];
 
+/// One named layer's shapes for the current step, in world coordinates (m).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Layer {
     /// Arrows as (origin, vector, colour).
@@ -35,18 +36,22 @@ impl VisualLayers {
         self.0.get_mut(name).expect("inserted above")
     }
 
+    /// Adds an arrow from `origin` along `vector` to the layer called `layer`.
     pub fn arrow(&mut self, layer: &str, origin: DVec2, vector: DVec2, color: Rgba) {
         self.layer(layer).arrows.push((origin, vector, color));
     }
 
+    /// Adds a polyline through `points` (a closed loop when `closed`) to the layer called `layer`.
     pub fn strip(&mut self, layer: &str, points: Vec<DVec2>, closed: bool, color: Rgba) {
         self.layer(layer).strips.push((points, closed, color));
     }
 
+    /// Adds a point of `radius` m at `position` to the layer called `layer`.
     pub fn point(&mut self, layer: &str, position: DVec2, radius: f64, color: Rgba) {
         self.layer(layer).points.push((position, radius, color));
     }
 
+    /// Empties every layer but keeps its name, so a viewer clears a layer that draws nothing this step.
     pub fn clear(&mut self) {
         // Keep the names so a layer that draws nothing this step is cleared in the viewer too.
         for layer in self.0.values_mut() {

@@ -24,6 +24,7 @@ impl Default for Proximity {
     }
 }
 
+/// One robot's running measures: path length, goal distance, clearances and collisions.
 #[derive(Component, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RobotMeasures {
     /// True distance travelled, m (sum of step displacements).
@@ -40,10 +41,12 @@ pub struct RobotMeasures {
     pub min_separation: f64,
     /// Contacts begun (with obstacles, robots or the arena wall).
     pub collisions: u32,
+    /// Whether the robot has come within its goal tolerance (it stays set once reached).
     pub reached: bool,
 }
 
 impl RobotMeasures {
+    /// Measures at the start, for a robot `straight_line` m from its goal (0 without one).
     pub fn new(straight_line: f64) -> Self {
         Self {
             path_length: 0.0,

@@ -16,10 +16,12 @@ use crate::schedule::Phase;
 pub struct ParamError {
     /// The parameter at fault, when one is.
     pub field: Option<String>,
+    /// What is wrong, in words.
     pub message: String,
 }
 
 impl ParamError {
+    /// An error about the parameter `field`.
     pub fn field(field: &str, message: impl Into<String>) -> Self {
         Self {
             field: Some(field.to_owned()),
@@ -86,6 +88,7 @@ pub struct BehaviourRegistry {
 }
 
 impl BehaviourRegistry {
+    /// Adds behaviour `B` under its [`Behaviour::NAME`], replacing any behaviour of that name.
     pub fn register<B: Behaviour>(&mut self) {
         let parse: Arc<ParseFn> = Arc::new(|table: &toml::Table| {
             let params: B = toml::Value::Table(table.clone())
@@ -110,6 +113,7 @@ impl BehaviourRegistry {
         );
     }
 
+    /// Every registered behaviour's name and summary, by name.
     pub fn names(&self) -> impl Iterator<Item = (&'static str, &'static str)> + '_ {
         self.entries.iter().map(|(name, b)| (*name, b.summary))
     }
@@ -120,6 +124,7 @@ impl BehaviourRegistry {
         self.entries.get(name).is_none_or(|b| b.uses_robot_index)
     }
 
+    /// Whether a behaviour of that name is registered.
     pub fn contains(&self, name: &str) -> bool {
         self.entries.contains_key(name)
     }
@@ -149,6 +154,7 @@ fn field_named_in(message: &str) -> Option<String> {
 
 /// What a plugin sees while the simulation is assembled.
 pub struct SimBuilder<'a> {
+    /// The world being assembled (plugins insert their resources here).
     pub world: &'a mut World,
     pub(crate) schedule: &'a mut Schedule,
     pub(crate) registry: &'a mut BehaviourRegistry,
@@ -187,5 +193,6 @@ impl SimBuilder<'_> {
 
 /// A unit of functionality: behaviours, sensors, recorders.
 pub trait SimPlugin: Send + Sync {
+    /// Adds the plugin's behaviours, systems and resources to the simulation being assembled.
     fn build(&self, sim: &mut SimBuilder<'_>);
 }

@@ -31,11 +31,14 @@ pub enum Phase {
 /// the end of that step. Time is always `step x dt`: there is no wall clock in a run.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct SimClock {
+    /// Completed steps; while the schedule runs, the 1-based number of the step being computed.
     pub step: u64,
+    /// Step length, s.
     pub dt: f64,
 }
 
 impl SimClock {
+    /// Simulation time at the end of step `step`, s (`step x dt`).
     pub fn time(&self) -> f64 {
         self.step as f64 * self.dt
     }

@@ -88,6 +88,7 @@ impl Engine {
         Self { plugins: all, registry }
     }
 
+    /// Every behaviour the engine's plugins register.
     pub fn registry(&self) -> &BehaviourRegistry {
         &self.registry
     }
@@ -135,10 +136,12 @@ pub enum SpawnOrder {
     Shuffled(u64),
 }
 
+/// How a simulation runs: worker threads and spawn order (neither changes a result).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct SimOptions {
     /// Worker threads for systems' data parallelism (1 runs everything on the calling thread).
     pub threads: usize,
+    /// The order robots are spawned in.
     pub spawn_order: SpawnOrder,
 }
 
@@ -170,6 +173,8 @@ pub struct Simulation {
 }
 
 impl Simulation {
+    /// Builds the world for `scenario` from `engine`'s plugins and spawns its obstacles and robots.
+    /// Fails when a robot's behaviour parameters do not parse or the thread pool cannot start.
     pub fn new(engine: &Engine, scenario: &Scenario, options: SimOptions) -> Result<Self> {
         let mut world = World::new();
         let mut schedule = new_step_schedule();
@@ -270,6 +275,7 @@ impl Simulation {
         self.world.resource::<SimClock>().step
     }
 
+    /// Simulation time after the completed steps, s.
     pub fn time(&self) -> f64 {
         self.world.resource::<SimClock>().time()
     }
@@ -279,14 +285,17 @@ impl Simulation {
         self.world.resource::<StateHash>().0
     }
 
+    /// The scenario being run.
     pub fn scenario(&self) -> &Scenario {
         &self.scenario
     }
 
+    /// The world, to read its state.
     pub fn world(&self) -> &World {
         &self.world
     }
 
+    /// The world, to change its state between steps.
     pub fn world_mut(&mut self) -> &mut World {
         &mut self.world
     }
@@ -337,10 +346,15 @@ impl Simulation {
 /// One robot's results at the end of a run.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RobotSummary {
+    /// The robot's stable id.
     pub id: RobotId,
+    /// The robot's name from the scenario.
     pub name: String,
+    /// Its per-robot measures.
     pub measures: RobotMeasures,
+    /// Simulation time at which it first reached its goal, s (`None` while it has not).
     pub time_to_goal: Option<f64>,
+    /// Whether a collision has stopped it for good.
     pub halted: bool,
 }
 

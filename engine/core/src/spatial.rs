@@ -15,6 +15,7 @@ use crate::geometry::Aabb;
 /// Most cells a grid will allocate; past that the cells grow instead.
 const MAX_CELLS: usize = 1 << 22;
 
+/// Items (boxes or points) bucketed into square cells over a fixed area, in flat arrays.
 #[derive(Clone, Debug, Default)]
 pub struct UniformGrid {
     origin: DVec2,
@@ -66,14 +67,17 @@ impl UniformGrid {
         }
     }
 
+    /// Side of a cell, m.
     pub fn cell_size(&self) -> f64 {
         self.cell
     }
 
+    /// Number of items in the grid.
     pub fn len(&self) -> usize {
         self.ranges.len()
     }
 
+    /// Whether the grid holds no items.
     pub fn is_empty(&self) -> bool {
         self.ranges.is_empty()
     }

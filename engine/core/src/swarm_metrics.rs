@@ -7,10 +7,12 @@ use std::collections::BTreeMap;
 
 use bevy_ecs::prelude::*;
 
+/// Whole-swarm measures by name, as behaviours last set them.
 #[derive(Resource, Clone, Debug, Default, PartialEq)]
 pub struct SwarmMetrics(pub BTreeMap<String, f64>);
 
 impl SwarmMetrics {
+    /// Sets the measure `name` to `value`.
     pub fn set(&mut self, name: &str, value: f64) {
         match self.0.get_mut(name) {
             Some(slot) => *slot = value,
@@ -20,6 +22,7 @@ impl SwarmMetrics {
         }
     }
 
+    /// The measure `name`'s current value, if one was set.
     pub fn get(&self, name: &str) -> Option<f64> {
         self.0.get(name).copied()
     }

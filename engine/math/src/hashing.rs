@@ -17,6 +17,7 @@ pub const fn mix64(mut z: u64) -> u64 {
 pub struct StableHasher(u64);
 
 impl StableHasher {
+    /// A hasher started from `seed`.
     pub const fn new(seed: u64) -> Self {
         Self(mix64(seed ^ 0x9e37_79b9_7f4a_7c15))
     }
@@ -32,6 +33,7 @@ impl StableHasher {
         self.write_u64(value.to_bits())
     }
 
+    /// Hashes bytes as little-endian 8-byte words (the last one zero-padded), then their count.
     pub fn write_bytes(&mut self, bytes: &[u8]) -> &mut Self {
         for chunk in bytes.chunks(8) {
             let mut word = [0u8; 8];
@@ -41,6 +43,7 @@ impl StableHasher {
         self.write_u64(bytes.len() as u64)
     }
 
+    /// The hash of everything written so far (writing may go on after).
     pub fn finish(&self) -> u64 {
         mix64(self.0)
     }

@@ -27,11 +27,13 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
     fdlibm::sin_cos(x)
 }
 
+/// Sine of `x` radians.
 #[inline]
 pub fn sin(x: f64) -> f64 {
     libm::sin(x)
 }
 
+/// Cosine of `x` radians.
 #[inline]
 pub fn cos(x: f64) -> f64 {
     libm::cos(x)
@@ -43,6 +45,7 @@ pub fn atan2(y: f64, x: f64) -> f64 {
     fdlibm::atan2(y, x)
 }
 
+/// Arcsine of `x`, radians in [-pi/2, pi/2].
 #[inline]
 pub fn asin(x: f64) -> f64 {
     libm::asin(x)
@@ -54,11 +57,13 @@ pub fn ln(x: f64) -> f64 {
     libm::log(x)
 }
 
+/// `e` raised to the power `x`.
 #[inline]
 pub fn exp(x: f64) -> f64 {
     libm::exp(x)
 }
 
+/// `x` raised to the power `y`.
 #[inline]
 pub fn powf(x: f64, y: f64) -> f64 {
     libm::pow(x, y)

@@ -54,7 +54,9 @@ pub enum OptimiseError {
 /// The box the decision variables live in.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bounds {
+    /// Lower bound of each decision variable.
     pub lower: Vec<f64>,
+    /// Upper bound of each decision variable.
     pub upper: Vec<f64>,
 }
 
@@ -84,10 +86,12 @@ impl Bounds {
         Self::new(vec![lower; n], vec![upper; n])
     }
 
+    /// Number of decision variables.
     pub fn dimensions(&self) -> usize {
         self.lower.len()
     }
 
+    /// Width of variable `i`'s interval, `upper[i] - lower[i]`.
     pub fn range(&self, i: usize) -> f64 {
         self.upper[i] - self.lower[i]
     }
@@ -95,6 +99,7 @@ impl Bounds {
 
 /// A minimisation problem: decision bounds and the objective vector at a point.
 pub trait Problem: Sync {
+    /// The box the decision variables live in.
     fn bounds(&self) -> &Bounds;
     /// How many objectives [`Problem::evaluate`] returns.
     fn objectives(&self) -> usize;
@@ -104,9 +109,13 @@ pub trait Problem: Sync {
 
 /// What an optimiser reports after each iteration (iteration 0 is the initial swarm).
 pub struct IterationView<'a> {
+    /// The iteration just finished (0 for the initial swarm).
     pub iteration: usize,
+    /// Objective evaluations made so far.
     pub evaluations: usize,
+    /// Every particle's position after this iteration.
     pub positions: &'a [Vec<f64>],
+    /// Every particle's objective values at `positions` (NaN replaced by infinity).
     pub objectives: &'a [Vec<f64>],
     /// PSO: the best point so far (one); MOPSO: the repository.
     pub best: &'a [Solution],

@@ -27,33 +27,56 @@ use swarmsim_math::stream::derive_stream;
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum VelocityRule {
     /// The paper's rule: v <- W v + r1 (pbest - x) + r2 (leader - x).
-    Inertia { inertia: f64 },
+    Inertia {
+        /// W, the share of the previous velocity kept.
+        inertia: f64,
+    },
     /// SMPSO's (Nebro et al. 2009): c1, c2 drawn in [1.5, 2.5], Clerc's
     /// constriction of the sum and each step capped at half the variable's
     /// range, so particles neither stall nor fly to the bounds.
-    Constricted { inertia: f64 },
+    Constricted {
+        /// W, the share of the previous velocity kept (before the constriction).
+        inertia: f64,
+    },
 }
 
 /// How particles are perturbed.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum MutationRule {
     /// The paper's: probability and reach (1 - t / (T rate))^1.5, gone after `rate` of the run.
-    Fading { rate: f64 },
+    Fading {
+        /// Share of the run after which the mutation is gone (0.5: the first half).
+        rate: f64,
+    },
     /// The paper's fading mutation, plus polynomial mutation (distribution
     /// index `eta`, each variable with probability 1 / n) on every
     /// `every`-th particle throughout, as in SMPSO.
-    FadingAndPolynomial { rate: f64, every: usize, eta: f64 },
+    FadingAndPolynomial {
+        /// Share of the run after which the fading mutation is gone.
+        rate: f64,
+        /// Every `every`-th particle (by index) gets the polynomial mutation.
+        every: usize,
+        /// The polynomial mutation's distribution index (larger: smaller steps).
+        eta: f64,
+    },
 }
 
+/// MOPSO's settings.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MopsoConfig {
+    /// Swarm size.
     pub particles: usize,
+    /// Iterations after the initial swarm (each evaluates every particle once).
     pub iterations: usize,
+    /// Most non-dominated points the repository keeps.
     pub repository_size: usize,
     /// Grid divisions per objective.
     pub divisions: usize,
+    /// How a particle's velocity is updated.
     pub velocity: VelocityRule,
+    /// How particles are perturbed.
     pub mutation: MutationRule,
+    /// Seed of every random draw: a seed gives the same run on any thread count.
     pub seed: u64,
     /// Points placed in the initial swarm as they are.
     pub initial: Vec<Vec<f64>>,
@@ -95,19 +118,26 @@ impl Default for MopsoConfig {
 /// The final repository (sorted by the first objective) and the evaluations spent.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MopsoResult {
+    /// The non-dominated points found, sorted by the first objective.
     pub front: Vec<Solution>,
+    /// Objective evaluations spent.
     pub evaluations: usize,
 }
 
+/// The multi-objective optimiser, with its settings.
 pub struct Mopso {
+    /// The settings it runs with.
     pub config: MopsoConfig,
 }
 
 impl Mopso {
+    /// An optimiser with these settings.
     pub fn new(config: MopsoConfig) -> Self {
         Self { config }
     }
 
+    /// Minimises every objective of `problem`, evaluating on `pool` when given and calling
+    /// `observe` after every iteration; returns the final repository.
     pub fn run<P: Problem + ?Sized>(
         &self,
         problem: &P,

@@ -3,7 +3,9 @@
 /// A decision point and its objective values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Solution {
+    /// The decision variables.
     pub x: Vec<f64>,
+    /// The objective values at `x` (all minimised).
     pub f: Vec<f64>,
 }
 

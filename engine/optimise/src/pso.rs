@@ -20,18 +20,25 @@ pub enum Topology {
 /// PSO settings. The defaults are Clerc's constriction (w = 0.7298, c1 = c2 = 1.49618).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PsoConfig {
+    /// Swarm size.
     pub particles: usize,
+    /// Iterations after the initial swarm (each evaluates every particle once).
     pub iterations: usize,
+    /// w, the share of the previous velocity kept.
     pub inertia: f64,
+    /// c1, the pull towards the particle's own best.
     pub cognitive: f64,
+    /// c2, the pull towards its leader's best (per `topology`).
     pub social: f64,
     /// Largest step per iteration as a share of each variable's range.
     pub max_velocity: f64,
+    /// Whose best a particle follows.
     pub topology: Topology,
     /// Re-scatter the swarm when its best has not improved for this many
     /// iterations (the best found so far is kept): cheap insurance against a
     /// swarm that has collapsed into a local minimum.
     pub restart_after: Option<usize>,
+    /// Seed of every random draw: a seed gives the same run on any thread count.
     pub seed: u64,
     /// Points placed in the initial swarm as they are (e.g. the current defaults),
     /// so the result is never worse than them.
@@ -58,16 +65,22 @@ impl Default for PsoConfig {
 /// The best point found, and the best value after each iteration (index 0: the initial swarm).
 #[derive(Clone, Debug, PartialEq)]
 pub struct PsoResult {
+    /// The best point found, with all its objective values.
     pub best: Solution,
+    /// The best first-objective value after each iteration (index 0: the initial swarm).
     pub history: Vec<f64>,
+    /// Objective evaluations spent.
     pub evaluations: usize,
 }
 
+/// The single-objective optimiser, with its settings.
 pub struct Pso {
+    /// The settings it runs with.
     pub config: PsoConfig,
 }
 
 impl Pso {
+    /// An optimiser with these settings.
     pub fn new(config: PsoConfig) -> Self {
         Self { config }
     }

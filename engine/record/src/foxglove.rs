@@ -59,6 +59,7 @@ pub fn visual(x: f64) -> f64 {
     (finite(x) * STEP).round() / STEP
 }
 
+/// A Foxglove vector, each component rounded by [`visual`] (m).
 pub fn vector(x: f64, y: f64, z: f64) -> Vector3 {
     Vector3 {
         x: visual(x),
@@ -67,6 +68,7 @@ pub fn vector(x: f64, y: f64, z: f64) -> Vector3 {
     }
 }
 
+/// A Foxglove point, each coordinate rounded by [`visual`] (m).
 pub fn point(x: f64, y: f64, z: f64) -> Point3 {
     Point3 {
         x: visual(x),
@@ -94,6 +96,7 @@ pub fn planar_pose(x: f64, y: f64, z: f64, heading: f64) -> Pose {
     }
 }
 
+/// An 8-bit RGBA colour as Foxglove's 0-1 components.
 pub fn rgba(c: [u8; 4]) -> Color {
     let f = |v: u8| f64::from(v) / 255.0;
     Color {

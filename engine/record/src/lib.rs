@@ -29,16 +29,22 @@ pub const DEFAULT_KEYFRAME_EVERY: u64 = 100;
 /// What to record and where.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RecordConfig {
+    /// MCAP file to write, if any.
     pub mcap: Option<PathBuf>,
+    /// Where the Rerun record goes, if anywhere.
     pub rerun: Option<RerunTarget>,
+    /// Write a keyframe every this many steps (0 counts as 1).
     pub keyframe_every: u64,
+    /// The step this run resumed from, when it continues another recording.
     pub resumed_from: Option<u64>,
 }
 
 /// The files a finished recording wrote.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
 pub struct RecordedFiles {
+    /// The finished MCAP file, if one was recorded.
     pub mcap: Option<PathBuf>,
+    /// The Rerun `.rrd` file, if the record was saved to one.
     pub rrd: Option<PathBuf>,
 }
 
@@ -53,6 +59,7 @@ pub struct Recorder {
 }
 
 impl Recorder {
+    /// Opens the configured sinks for `sim` and turns on its visual layers.
     pub fn start(sim: &mut Simulation, config: &RecordConfig) -> Result<Self> {
         let scenario = sim.scenario().clone();
         let scene = Arc::new(SceneInfo::from_scenario(&scenario));

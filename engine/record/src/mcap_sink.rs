@@ -36,13 +36,19 @@ use crate::worker::Worker;
 use swarmsim_core::capture::frame::{StepFrame, StoredFrame};
 use swarmsim_core::capture::keyframe::Keyframe;
 
+/// Channel of every step's [`StepFrame`] (CBOR).
 pub const STATE_TOPIC: &str = "/world/state";
+/// Channel of the restorable keyframes (CBOR).
 pub const KEYFRAME_TOPIC: &str = "/world/keyframe";
+/// Channel of the scene drawing (`foxglove.SceneUpdate`).
 pub const SCENE_TOPIC: &str = "/scene";
+/// Channel of the robot frame transforms (`foxglove.FrameTransforms`).
 pub const TF_TOPIC: &str = "/tf";
+/// Channel of the run's events (`foxglove.Log`).
 pub const EVENTS_TOPIC: &str = "/events";
 /// Metadata record names.
 pub const RUN_METADATA: &str = "swarmsim.run";
+/// The metadata record written at finish: whether the run completed, its steps and its final state hash.
 pub const RESULT_METADATA: &str = "swarmsim.result";
 /// The recording format this build writes and replays: the layout of every
 /// channel and record, and what the state hash covers. It changes whenever a
@@ -55,9 +61,13 @@ pub const SCENARIO_ATTACHMENT: &str = "scenario.toml";
 /// Run facts stored in the `swarmsim.run` metadata record.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct RunInfo {
+    /// The scenario's name.
     pub scenario_name: String,
+    /// The scenario file name as given.
     pub scenario_file: String,
+    /// The run's seed.
     pub seed: u64,
+    /// The scenario's step limit.
     pub max_steps: u64,
     /// Set when this recording continues another from a step.
     pub resumed_from: Option<u64>,
@@ -152,10 +162,12 @@ impl McapSink {
         })
     }
 
+    /// Queues one step's frame for writing.
     pub fn write_frame(&mut self, frame: Arc<StepFrame>) -> Result<()> {
         self.worker.send(Message::Frame(frame))
     }
 
+    /// Queues a keyframe for writing.
     pub fn write_keyframe(&mut self, keyframe: Keyframe) -> Result<()> {
         self.worker.send(Message::Keyframe(Box::new(keyframe)))
     }

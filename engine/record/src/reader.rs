@@ -15,9 +15,13 @@ use swarmsim_core::capture::keyframe::Keyframe;
 /// One channel's facts, for `swarmsim info`.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ChannelInfo {
+    /// The channel's topic, e.g. `/world/state`.
     pub topic: String,
+    /// How its messages are encoded (`cbor` or `protobuf`).
     pub message_encoding: String,
+    /// Its schema's name (empty for a schemaless channel).
     pub schema: String,
+    /// Number of messages on the channel.
     pub messages: u64,
 }
 
@@ -29,6 +33,7 @@ pub struct RecordingFile {
 }
 
 impl RecordingFile {
+    /// Reads the file at `path` into memory and checks its records and summary.
     pub fn open(path: &Path) -> Result<Self> {
         let file = path.display().to_string();
         let bytes = std::fs::read(path).map_err(|source| RecordError::Unreadable {
@@ -53,10 +58,12 @@ impl RecordingFile {
         Ok(Self { file, bytes, summary })
     }
 
+    /// The file's path, as given when opened.
     pub fn file(&self) -> &str {
         &self.file
     }
 
+    /// The file's size, bytes.
     pub fn size(&self) -> u64 {
         self.bytes.len() as u64
     }

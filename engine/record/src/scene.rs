@@ -18,18 +18,26 @@ pub const MAX_ROBOT_FRAMES: usize = 64;
 /// One robot's fixed facts.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RobotInfo {
+    /// The robot's id.
     pub id: u32,
+    /// The robot's name in the scenario.
     pub name: String,
+    /// The robot's body outline.
     pub footprint: Footprint,
+    /// Where its goal is, m, if it has one.
     pub goal: Option<DVec2>,
 }
 
 /// The static part of a scene.
 #[derive(Clone, Debug, PartialEq)]
 pub struct SceneInfo {
+    /// The scenario's name.
     pub name: String,
+    /// Simulation time step, s.
     pub dt: f64,
+    /// The arena's bounds, m.
     pub arena: Aabb,
+    /// Every obstacle, in id order.
     pub obstacles: Vec<ObstacleShape>,
     /// `robots[id]`.
     pub robots: Vec<RobotInfo>,
@@ -37,13 +45,19 @@ pub struct SceneInfo {
 
 /// Colours, RGBA.
 pub const ROBOT_COLOR: [u8; 4] = [60, 140, 230, 255];
+/// Colour of a halted robot.
 pub const HALTED_COLOR: [u8; 4] = [220, 60, 50, 255];
+/// Colour of a robot that has reached its goal.
 pub const REACHED_COLOR: [u8; 4] = [60, 180, 90, 255];
+/// Colour of obstacles.
 pub const OBSTACLE_COLOR: [u8; 4] = [120, 120, 120, 255];
+/// Colour of goal markers.
 pub const GOAL_COLOR: [u8; 4] = [250, 190, 40, 255];
+/// Colour of the arena's edge.
 pub const ARENA_COLOR: [u8; 4] = [200, 200, 200, 255];
 
 impl SceneInfo {
+    /// The static facts of scenario `s`.
     pub fn from_scenario(s: &Scenario) -> Self {
         Self {
             name: s.name.clone(),

@@ -14,7 +14,9 @@ use crate::engine;
 /// One benchmark scene.
 #[derive(Clone, Debug)]
 pub struct BenchScene {
+    /// Number of robots.
     pub robots: u32,
+    /// Number of random disc obstacles.
     pub obstacles: u32,
     /// Behaviour table, e.g. `{ type = "go_to_goal" }`.
     pub behaviour: String,
@@ -77,11 +79,15 @@ goals = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
 /// Measured throughput of one scene.
 #[derive(Clone, Debug)]
 pub struct BenchResult {
+    /// Number of robots in the scene.
     pub robots: u32,
+    /// Steps timed (after the warm-up).
     pub steps: u64,
+    /// Wall-clock time of the timed steps, recording included, s.
     pub seconds: f64,
     /// Sizes of the recordings written (0 when not recording).
     pub mcap_bytes: u64,
+    /// Size of the Rerun `.rrd` file written, bytes (0 when not recording one).
     pub rrd_bytes: u64,
     /// Sonar rays cast per step (every sonar's every ray; 0 without sonar).
     pub rays_per_step: u64,
@@ -90,6 +96,7 @@ pub struct BenchResult {
 }
 
 impl BenchResult {
+    /// Throughput: robots times steps per wall-clock second.
     pub fn robot_steps_per_second(&self) -> f64 {
         f64::from(self.robots) * self.steps as f64 / self.seconds
     }

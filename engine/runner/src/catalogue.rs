@@ -64,7 +64,7 @@ pub fn validate(scenarios: &[String]) -> Result<()> {
     let engine = engine();
     let mut first_error = None;
     for arg in scenarios {
-        match resolve(arg).and_then(|path| Ok(engine.load(&path, Overrides::default())?)) {
+        match resolve(arg).and_then(|path| engine.load(&path, Overrides::default())) {
             Ok(s) => println!(
                 "{}: ok ({} robots, {} obstacles, {} steps at most)",
                 s.source.file,

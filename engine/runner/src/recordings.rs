@@ -34,17 +34,25 @@ fn recorded_scenario(file: &RecordingFile) -> Result<Scenario> {
 /// Result of checking a simulation against a recording's hashes.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Verdict {
+    /// Every recorded step's hash was met.
     Matches {
+        /// Number of steps compared.
         steps: u64,
     },
+    /// The simulation's state departs from the recording.
     Differs {
+        /// The first recorded step whose hash was not met.
         step: u64,
+        /// The recording's state hash at that step.
         recorded: u64,
+        /// The simulation's state hash at that step.
         replayed: u64,
     },
     /// The replay ended (or went on) at a different step than the recording.
     LengthDiffers {
+        /// The recorded step the simulation could not reach.
         recorded: u64,
+        /// The step the simulation ended at.
         replayed: u64,
     },
 }
@@ -79,6 +87,8 @@ pub fn compare(sim: &mut Simulation, file: &RecordingFile, from_step: u64) -> Re
     Ok(Verdict::Matches { steps: checked })
 }
 
+/// Re-runs a recording's scenario from the start, checks every step's hash against it and
+/// prints the verdict.
 pub fn replay(path: &Path, threads: usize) -> Result<Verdict> {
     let file = RecordingFile::open(path)?;
     file.require_current_format()?;
@@ -192,6 +202,8 @@ pub fn resume(config: &ResumeConfig) -> Result<run::RunReport> {
     Ok(report)
 }
 
+/// Converts an MCAP recording into a Rerun `.rrd` file at `out` (default: beside it, with
+/// the `.rrd` extension) and returns its path.
 pub fn export_rerun(path: &Path, out: Option<&Path>) -> Result<std::path::PathBuf> {
     let file = RecordingFile::open(path)?;
     let scenario = recorded_scenario(&file)?;
@@ -221,6 +233,7 @@ pub fn export_rerun(path: &Path, out: Option<&Path>) -> Result<std::path::PathBu
     Ok(target)
 }
 
+/// Prints what a recording holds: an `.rrd` file's size, or an MCAP's run and result metadata and channels.
 pub fn info(path: &Path) -> Result<()> {
     let shown = path.display().to_string();
     let is_rrd = path.extension().is_some_and(|e| e == "rrd");

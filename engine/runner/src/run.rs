@@ -17,10 +17,15 @@ use crate::{catalogue, engine, table};
 /// What a finished run reports.
 #[derive(Debug, Clone)]
 pub struct RunReport {
+    /// The step the run ended at.
     pub steps: u64,
+    /// The state hash after the last step.
     pub final_hash: u64,
+    /// Each robot's outcome, in id order.
     pub summaries: Vec<RobotSummary>,
+    /// The recordings written.
     pub files: RecordedFiles,
+    /// Whether Ctrl-C stopped the run before its end.
     pub interrupted: bool,
 }
 
@@ -135,6 +140,7 @@ pub fn drive_until(
     })
 }
 
+/// Prints the run's headline, the per-robot table and the files written.
 pub fn print_report(sim: &Simulation, report: &RunReport) {
     let scenario = sim.scenario();
     println!(

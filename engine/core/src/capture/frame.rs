@@ -20,35 +20,49 @@ use crate::state_hash::StateHash;
 /// Python with `array("d", column)` or `numpy.frombuffer(column, "<f8")`.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RobotColumns {
+    /// Robot ids, ascending.
     #[serde(with = "le::u32s")]
     pub id: Vec<u32>,
+    /// Position x in the world frame, m.
     #[serde(with = "le::f64s")]
     pub x: Vec<f64>,
+    /// Position y in the world frame, m.
     #[serde(with = "le::f64s")]
     pub y: Vec<f64>,
+    /// Heading, rad, counter-clockwise from +x, in (-pi, pi].
     #[serde(with = "le::f64s")]
     pub heading: Vec<f64>,
+    /// Forward speed after limits, m/s.
     #[serde(with = "le::f64s")]
     pub v: Vec<f64>,
+    /// Turn rate after limits, rad/s.
     #[serde(with = "le::f64s")]
     pub omega: Vec<f64>,
+    /// Forward speed the behaviour asked for, m/s.
     #[serde(with = "le::f64s")]
     pub command_v: Vec<f64>,
+    /// Turn rate the behaviour asked for, rad/s.
     #[serde(with = "le::f64s")]
     pub command_omega: Vec<f64>,
+    /// Distance travelled so far, m.
     #[serde(with = "le::f64s")]
     pub path_length: Vec<f64>,
+    /// Straight-line distance from the robot's origin to its goal, m (0 without a goal).
     #[serde(with = "le::f64s")]
     pub distance_to_goal: Vec<f64>,
     /// Current clearance to obstacles (infinite beyond the proximity horizon).
     #[serde(with = "le::f64s")]
     pub clearance: Vec<f64>,
+    /// Smallest clearance to obstacles so far, m (infinite until one is within the horizon).
     #[serde(with = "le::f64s")]
     pub min_clearance: Vec<f64>,
+    /// Contacts begun so far (with obstacles, robots or the arena wall).
     #[serde(with = "le::u32s")]
     pub collisions: Vec<u32>,
+    /// Whether the robot has come within its goal tolerance.
     #[serde(with = "le::bools")]
     pub reached: Vec<bool>,
+    /// Whether a collision has stopped the robot for good.
     #[serde(with = "le::bools")]
     pub halted: Vec<bool>,
     /// Sonars per robot (0 without a ring); robot k's readings follow robot k-1's in `sonar_ranges`.
@@ -171,6 +185,7 @@ impl RobotColumns {
         }
     }
 
+    /// Number of robots.
     pub fn len(&self) -> usize {
         self.id.len()
     }
@@ -247,6 +262,7 @@ impl RobotColumns {
         Ok(())
     }
 
+    /// Whether the columns hold no robots.
     pub fn is_empty(&self) -> bool {
         self.id.is_empty()
     }
@@ -255,9 +271,11 @@ impl RobotColumns {
 /// An event as recorded.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct EventRecord {
+    /// Id of the robot the event is about.
     pub robot: u32,
     /// `goal_reached`, `collision`, `mode_switch` or `note`.
     pub kind: String,
+    /// The event in words ([`SimEvent::describe`]).
     pub text: String,
 }
 
@@ -277,15 +295,20 @@ impl From<&SimEvent> for EventRecord {
     }
 }
 
+/// One step's complete record: the robots' columns, the step's events, picture layers and swarm measures.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct StepFrame {
+    /// The step's number: steps completed when the frame was taken.
     pub step: u64,
     /// Simulation time at the end of the step, s.
     pub time: f64,
     /// The engine's state hash after the step.
     pub hash: u64,
+    /// Every robot's state after the step.
     pub robots: RobotColumns,
+    /// The step's events, in canonical order.
     pub events: Vec<EventRecord>,
+    /// Behaviours' picture layers drawn during the step.
     pub layers: VisualLayers,
     /// Whole-swarm measures by name (see [`crate::swarm_metrics::SwarmMetrics`]).
     #[serde(default)]
@@ -304,13 +327,21 @@ pub struct StepFrame {
 /// be [`RobotColumns::xor`]ed against the message before, named by `xor_base`).
 #[derive(Serialize)]
 pub struct StoredFrame<'a> {
+    /// The step's number ([`StepFrame::step`]).
     pub step: u64,
+    /// Simulation time at the end of the step, s.
     pub time: f64,
+    /// The engine's state hash after the step.
     pub hash: u64,
+    /// The robot columns, as they are or XORed against the message named by `xor_base`.
     pub robots: &'a RobotColumns,
+    /// The step's events.
     pub events: &'a [EventRecord],
+    /// Behaviours' picture layers.
     pub layers: &'a VisualLayers,
+    /// Whole-swarm measures by name.
     pub metrics: &'a std::collections::BTreeMap<String, f64>,
+    /// Step of the message the robot columns are XORed against (`None`: stored as they are).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub xor_base: Option<u64>,
 }
@@ -355,12 +386,14 @@ pub struct FrameCapture {
 }
 
 impl FrameCapture {
+    /// Prepares the query over `world`'s robots.
     pub fn new(world: &mut World) -> Self {
         Self {
             query: world.query::<FrameQuery>(),
         }
     }
 
+    /// The world's current step as a frame, robots in ascending id.
     pub fn capture(&mut self, world: &World) -> StepFrame {
         let clock = world.resource::<SimClock>();
         let rows: Vec<_> = self.query.iter(world).collect();

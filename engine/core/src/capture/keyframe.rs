@@ -19,21 +19,34 @@ use crate::measures::RobotMeasures;
 /// One robot's engine state.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RobotState {
+    /// The robot's stable id.
     pub id: RobotId,
+    /// Pose after the step.
     pub pose: Pose,
+    /// Pose at the start of the step ([`PreviousPose`]).
     pub previous_pose: Pose,
+    /// Actual velocity after limits.
     pub twist: Twist,
+    /// The behaviour's last velocity command.
     pub command: VelocityCommand,
+    /// Per-robot measures so far.
     pub measures: RobotMeasures,
+    /// What the robot touches now and touched the step before.
     pub contacts: Contacts,
+    /// Distances to obstacles and other robots after the last move.
     pub proximity: Proximity,
+    /// Whether a collision has stopped the robot for good ([`Halted`]).
     pub halted: bool,
 }
 
+/// The whole restorable state of a world after a step.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Keyframe {
+    /// Steps completed when the keyframe was taken.
     pub step: u64,
+    /// The engine's state hash after that step.
     pub hash: u64,
+    /// Every robot's engine state, in ascending id.
     pub robots: Vec<RobotState>,
     /// Persisted behaviour components: name -> (robot id, CBOR bytes), ascending id.
     pub behaviour_state: BTreeMap<String, Vec<(u32, Vec<u8>)>>,
@@ -77,6 +90,7 @@ pub struct PersistRegistry {
 }
 
 impl PersistRegistry {
+    /// Saves component `C` of every robot in keyframes under `name`, and restores it from them.
     pub fn register<C: Component<Mutability = bevy_ecs::component::Mutable> + Serialize + DeserializeOwned>(
         &mut self,
         name: &str,

@@ -6,7 +6,9 @@ use toml::de::{DeTable, DeValue};
 /// One step of a field path.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub enum Seg {
+    /// A table key.
     Key(String),
+    /// An array index, 0-based.
     Index(usize),
 }
 
@@ -15,16 +17,19 @@ pub enum Seg {
 pub struct FieldPath(pub Vec<Seg>);
 
 impl FieldPath {
+    /// The path of the whole document.
     pub fn root() -> Self {
         Self(Vec::new())
     }
 
+    /// This path followed by the table key `k`.
     pub fn key(&self, k: &str) -> Self {
         let mut p = self.clone();
         p.0.push(Seg::Key(k.to_owned()));
         p
     }
 
+    /// This path followed by the array index `i`.
     pub fn index(&self, i: usize) -> Self {
         let mut p = self.clone();
         p.0.push(Seg::Index(i));

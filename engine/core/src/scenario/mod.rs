@@ -26,7 +26,9 @@ use crate::geometry::{Aabb, ObstacleShape};
 /// Values given on the command line that take precedence over the file.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Overrides {
+    /// Seed in place of the file's `seed`.
     pub seed: Option<u64>,
+    /// Step limit in place of the file's `max_steps`.
     pub max_steps: Option<u64>,
 }
 
@@ -42,16 +44,27 @@ pub struct ScenarioSource {
 /// A validated scenario, with groups expanded and presets applied.
 #[derive(Clone, Debug)]
 pub struct Scenario {
+    /// The scenario's name (the file's `name`, else its file stem); it names the recording files.
     pub name: String,
+    /// Free-text description (empty when the file gives none).
     pub description: String,
+    /// The file name and exact text the scenario was read from.
     pub source: ScenarioSource,
+    /// Seed of every random stream in the run (the command line's over the file's).
     pub seed: u64,
+    /// Step length, s.
     pub dt: f64,
+    /// The run ends after this many steps at the latest.
     pub max_steps: u64,
+    /// When the run stops before `max_steps`.
     pub end_when: EndCondition,
+    /// What a collision does to the robot.
     pub collision_response: CollisionResponse,
+    /// Distance up to which clearances and separations are measured exactly, m.
     pub proximity_horizon: f64,
+    /// The arena's extent in the world frame, m.
     pub arena: Aabb,
+    /// Whether the arena's edges are walls that robots collide with.
     pub arena_walls: bool,
     /// `robots[i].id == i`.
     pub robots: Vec<RobotSetup>,
@@ -62,18 +75,29 @@ pub struct Scenario {
 /// One robot, ready to spawn.
 #[derive(Clone, Debug)]
 pub struct RobotSetup {
+    /// Stable robot id: the robot's index in the scenario.
     pub id: u32,
+    /// Unique name (given, else `robot_<id>`, or `<group>_<k>` in a group).
     pub name: String,
+    /// The preset the robot is built from.
     pub model: RobotModel,
+    /// Body in the robot's own frame.
     pub footprint: Footprint,
+    /// Velocity and acceleration limits.
     pub limits: KinematicLimits,
+    /// Task priority; higher clears its way first (1 unless given).
     pub priority: f64,
+    /// Start pose, heading wrapped to (-pi, pi].
     pub start: Pose,
+    /// The goal point and tolerance, if the robot has one.
     pub goal: Option<Goal>,
+    /// Name of the registered behaviour that drives the robot.
     pub behaviour: String,
     /// The behaviour table without its `type`.
     pub behaviour_params: toml::Table,
+    /// Sonar mounts in ring order, robot frame (empty without a ring).
     pub sonar: Vec<SonarPose>,
+    /// The model every sonar on the ring shares.
     pub sonar_model: crate::sensing::SonarModel,
 }
 

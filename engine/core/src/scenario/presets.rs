@@ -9,9 +9,13 @@ use crate::sensing::SonarPose;
 /// A model's defaults before a scenario's overrides.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Preset {
+    /// The model's body.
     pub footprint: Footprint,
+    /// Top forward speed, m/s.
     pub v_max: f64,
+    /// Top turn rate, rad/s.
     pub omega_max: f64,
+    /// The model's sonar ring in ring order, robot frame (empty for `disc`).
     pub sonar: Vec<SonarPose>,
 }
 
@@ -48,6 +52,7 @@ const AMIGO_BODY: Footprint = Footprint::Rect {
     half_width: 0.14,
 };
 
+/// The body, speed limits and sonar ring of `model`.
 pub fn preset(model: RobotModel) -> Preset {
     match model {
         RobotModel::Amigo => Preset {

@@ -20,7 +20,9 @@ use crate::spatial::UniformGrid;
 /// A sonar mount on a preset's ring, in the robot frame.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SonarPose {
+    /// Mount position in the robot frame, m.
     pub offset: DVec2,
+    /// Mount heading in the robot frame, rad, counter-clockwise from forward.
     pub heading: f64,
 }
 
@@ -63,6 +65,7 @@ impl Default for SonarModel {
 /// direction in the robot frame worked out once.
 #[derive(Component, Clone, Debug, PartialEq)]
 pub struct SonarRing {
+    /// The sonar mounts in ring order, robot frame.
     pub mounts: Vec<SonarPose>,
     /// The farthest mount from the robot's origin, m.
     pub reach: f64,
@@ -74,6 +77,7 @@ pub struct SonarRing {
 }
 
 impl SonarRing {
+    /// The ring of `mounts`, with each mount's `model.rays` ray directions spread across its cone.
     pub fn new(mounts: Vec<SonarPose>, model: &SonarModel) -> Self {
         let reach = mounts.iter().map(|m| m.offset.length()).fold(0.0, f64::max);
         let rays = model.rays.max(1) as usize;
@@ -100,7 +104,9 @@ impl SonarRing {
 /// The latest reading of every sonar on the ring (index order), m, and the step it was taken.
 #[derive(Component, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct SonarReadings {
+    /// One range per sonar, in ring order, m.
     pub ranges: Vec<f64>,
+    /// The step the readings were taken on.
     pub step: u64,
 }
 

@@ -82,6 +82,8 @@ fn rerun_error(e: impl std::error::Error + Send + Sync + 'static) -> RecordError
 }
 
 impl RerunSink {
+    /// Opens the Rerun stream to `target` as `recording_id` and starts its logging thread;
+    /// clearances with nothing within `horizon` (m) are logged as `horizon`.
     pub fn create(target: &RerunTarget, scene: Arc<SceneInfo>, recording_id: String, horizon: f64) -> Result<Self> {
         let builder = RecordingStreamBuilder::new("swarmsim")
             .recording_id(recording_id)

@@ -24,24 +24,33 @@ use crate::{catalogue, engine, run};
 /// What a tuning run found.
 #[derive(Clone, Debug)]
 pub struct TuneReport {
+    /// The first scenario's F2 parameters, (k, P, Q, c, rho0): the starting point to beat.
     pub defaults: Vec<f64>,
+    /// Each scenario's outcome under `defaults`.
     pub default_outcomes: Vec<Outcome>,
     /// The chosen parameters: PSO's best, or the front member with the lowest f1 + f2.
     pub best: Vec<f64>,
+    /// Each scenario's outcome under `best`.
     pub best_outcomes: Vec<Outcome>,
     /// Non-dominated (f1, f2) points: MOPSO's repository, or every PSO evaluation's.
     pub front: Vec<Solution>,
+    /// Parameter sets evaluated (each a run of every scenario).
     pub evaluations: usize,
+    /// Wall-clock time of the search, s.
     pub seconds: f64,
+    /// Files written: the optimisation's `.rrd`, the front's CSV and the recorded runs.
     pub files: Vec<PathBuf>,
 }
 
 impl TuneReport {
+    /// Parameter sets evaluated per wall-clock second of the search.
     pub fn evaluations_per_second(&self) -> f64 {
         self.evaluations as f64 / self.seconds.max(1e-9)
     }
 }
 
+/// Runs the configured search over F2's parameters, scores the defaults and the chosen set on
+/// every scenario, writes the files (unless `no_files`) and prints the report (unless quiet).
 pub fn tune(args: &TuneConfig) -> Result<TuneReport> {
     let engine = engine();
     let scenarios = args

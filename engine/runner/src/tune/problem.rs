@@ -34,6 +34,7 @@ pub enum Objectives {
 /// One scenario's outcome under one parameter set.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Outcome {
+    /// The scenario's name.
     pub scenario: String,
     /// Mean true path length of the robots with goals, m.
     pub path_length: f64,
@@ -41,10 +42,15 @@ pub struct Outcome {
     pub f1: f64,
     /// f2: the danger index 1 / Dn, Dn the smallest body-to-obstacle clearance of any robot.
     pub f2: f64,
+    /// Dn: the smallest body-to-obstacle clearance of any robot, m.
     pub min_clearance: f64,
+    /// How many of the robots with goals reached them.
     pub reached: usize,
+    /// Number of robots with goals.
     pub robots: usize,
+    /// Collisions of all robots together.
     pub collisions: u32,
+    /// Steps the run took.
     pub steps: u64,
 }
 
@@ -58,6 +64,7 @@ fn penalised_path(m: &RobotMeasures) -> f64 {
     f + m.straight_line * f64::from(m.collisions)
 }
 
+/// Tuning F2's (k, P, Q, c, rho0) as an optimisation [`Problem`] over whole runs of the scenarios.
 pub struct F2Tuning {
     engine: Engine,
     scenarios: Vec<Scenario>,
@@ -95,10 +102,12 @@ impl F2Tuning {
         })
     }
 
+    /// The scenarios every evaluation runs.
     pub fn scenarios(&self) -> &[Scenario] {
         &self.scenarios
     }
 
+    /// The engine the runs are built with.
     pub fn engine(&self) -> &Engine {
         &self.engine
     }

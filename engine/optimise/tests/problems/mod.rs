@@ -1,6 +1,7 @@
 //! Standard test problems with known optima: the ZDT suite (Zitzler, Deb and
 //! Thiele 2000) for MOPSO, and the sphere and Rastrigin functions for PSO.
 
+use swarmsim_math as math;
 use swarmsim_optimise::{Bounds, Problem, hypervolume_2d};
 
 /// One of ZDT1, 2, 3, 4, 6.
