@@ -316,3 +316,71 @@ fn a_state_stored_against_a_missing_step_is_an_error_and_the_rest_decode_exactly
     let err = decoded[6].as_ref().unwrap_err().to_string();
     assert!(err.contains("step 8") && err.contains("from step 7"), "{err}");
 }
+
+/// A copy of the recording at `from` whose `swarmsim.run` record is edited by `edit`.
+fn rewrite_run_metadata(from: &Path, to: &Path, edit: impl Fn(&mut std::collections::BTreeMap<String, String>)) {
+    let bytes = std::fs::read(from).unwrap();
+    let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+    let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(to).unwrap())).unwrap();
+    for index in &summary.metadata_indexes {
+        let mut record = mcap::read::metadata(&bytes, index).unwrap();
+        if record.name == "swarmsim.run" {
+            edit(&mut record.metadata);
+        }
+        w.write_metadata(&record).unwrap();
+    }
+    for index in &summary.attachment_indexes {
+        w.attach(&mcap::read::attachment(&bytes, index).unwrap()).unwrap();
+    }
+    for message in mcap::MessageStream::new(&bytes).unwrap() {
+        w.write(&message.unwrap()).unwrap();
+    }
+    w.finish().unwrap();
+}
+
+#[test]
+fn replay_and_resume_refuse_another_format_version_and_name_both() {
+    let dir = temp_dir("format");
+    let path = dir.join("run.mcap");
+    record(&common::crowd(30, 40), &mcap_only(&path), 1);
+    let swarmsim = |args: &[&str]| {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmsim"))
+            .args(args)
+            .output()
+            .unwrap();
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    };
+    // The file as written replays: the copying itself changes nothing that matters.
+    let same = dir.join("same.mcap");
+    rewrite_run_metadata(&path, &same, |_| {});
+    assert_eq!(swarmsim(&["replay", same.to_str().unwrap()]).0, Some(0));
+
+    let older = dir.join("older.mcap");
+    rewrite_run_metadata(&path, &older, |m| {
+        m.insert("format_version".into(), "0".into());
+    });
+    let unversioned = dir.join("unversioned.mcap");
+    rewrite_run_metadata(&path, &unversioned, |m| {
+        m.remove("format_version");
+    });
+    for file in [&older, &unversioned] {
+        let name = file.to_str().unwrap();
+        let out = dir.join("resumed");
+        for args in [
+            vec!["replay", name],
+            vec!["resume", name, "--from-step", "25", "--out", out.to_str().unwrap()],
+        ] {
+            let (code, stderr) = swarmsim(&args);
+            assert_eq!(code, Some(2), "{args:?}: {stderr}");
+            assert!(
+                stderr.contains("format version 0") && stderr.contains("version 1"),
+                "{args:?} should name both versions: {stderr}"
+            );
+            assert!(!stderr.contains("panicked") && !stderr.contains("hash"), "{stderr}");
+            assert!(!out.exists(), "a refused resume writes nothing");
+        }
+        // `info` still describes the file.
+        let (code, _) = swarmsim(&["info", name]);
+        assert_eq!(code, Some(0));
+    }
+}

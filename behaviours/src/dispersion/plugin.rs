@@ -13,10 +13,12 @@ impl SimPlugin for DispersionPlugin {
     fn build(&self, sim: &mut SimBuilder<'_>) {
         sim.behaviour::<Coverage>()
             .behaviour::<Convergence>()
-            .add_systems(Phase::Act, (disperse::<Coverage>, disperse::<Convergence>))
+            .add_systems(Phase::Act, (disperse::<Coverage>, disperse::<Convergence>).chain())
             .add_systems(
                 Phase::Measure,
-                (measure_coverage, measure_convergence).after(CoreSystems::Measure),
+                (measure_coverage, measure_convergence)
+                    .chain()
+                    .after(CoreSystems::Measure),
             );
     }
 }

@@ -15,7 +15,7 @@ impl SimPlugin for PlatoonPlugin {
         sim.behaviour::<Platoon>()
             .persist::<PlatoonState>("platoon_state")
             .add_systems(Phase::Decide, assign_slots)
-            .add_systems(Phase::Act, (drive_leaders, drive_followers))
+            .add_systems(Phase::Act, (drive_leaders, drive_followers).chain())
             .add_systems(Phase::Measure, measure_slot_error.after(CoreSystems::Measure));
     }
 }

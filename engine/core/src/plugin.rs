@@ -152,6 +152,25 @@ fn field_named_in(message: &str) -> Option<String> {
     None
 }
 
+/// One `add_systems` call's place in its phase (see [`SimBuilder::add_systems`]).
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Slot {
+    phase: Phase,
+    index: u32,
+}
+
+/// How many slots each phase has so far, while the schedule is assembled.
+#[derive(Resource, Default)]
+struct SlotCounts(std::collections::HashMap<Phase, u32>);
+
+impl SlotCounts {
+    fn next(&mut self, phase: Phase) -> u32 {
+        let count = self.0.entry(phase).or_default();
+        *count += 1;
+        *count - 1
+    }
+}
+
 /// What a plugin sees while the simulation is assembled.
 pub struct SimBuilder<'a> {
     /// The world being assembled (plugins insert their resources here).
@@ -168,8 +187,20 @@ impl SimBuilder<'_> {
     }
 
     /// Adds systems to a phase of the step schedule.
+    ///
+    /// Each call is one slot of the phase, run after the slots added before
+    /// it (the core's first, then each plugin's in the engine's plugin order),
+    /// so no two plugins' systems run in an order the schedule leaves open.
     pub fn add_systems<M>(&mut self, phase: Phase, systems: impl IntoScheduleConfigs<ScheduleSystem, M>) -> &mut Self {
-        self.schedule.add_systems(systems.in_set(phase));
+        let index = self.world.get_resource_or_insert_with(SlotCounts::default).next(phase);
+        let slot = Slot { phase, index };
+        self.schedule.add_systems(systems.in_set(phase).in_set(slot));
+        if index > 0 {
+            self.schedule.configure_sets(slot.after(Slot {
+                phase,
+                index: index - 1,
+            }));
+        }
         self
     }
 

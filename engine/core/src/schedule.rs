@@ -47,11 +47,14 @@ impl SimClock {
 /// Builds an empty step schedule with the phases chained. It runs on the
 /// single-threaded executor: data parallelism lives inside systems (rayon,
 /// writing per entity only), which keeps results independent of thread count.
+/// Ambiguity detection is an error: two systems whose data access conflicts
+/// must have an order, so a new behaviour cannot make results depend on how
+/// the schedule happens to sort (`SimBuilder::add_systems` orders plugins).
 pub fn new_step_schedule() -> Schedule {
     let mut schedule = Schedule::new(StepSchedule);
     schedule.set_executor(SingleThreadedExecutor::new());
     schedule.set_build_settings(ScheduleBuildSettings {
-        ambiguity_detection: LogLevel::Ignore,
+        ambiguity_detection: LogLevel::Error,
         ..Default::default()
     });
     schedule.configure_sets(
