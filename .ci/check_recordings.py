@@ -8,7 +8,9 @@ WORKDIR/second), then:
     (decoded by `mcap-protobuf-support` from the file's own descriptor sets)
     /scene, /tf and /events;
   * checks the .rrd with `rerun rrd verify`, and that the two runs' .rrd files
-    are equal under `rerun rrd compare`.
+    are equal under `rerun rrd compare`;
+  * kills a long recording run with SIGKILL, recovers its `.mcap.partial` with
+    `swarmsim recover` and reads the recovered file.
 Prints PASS/FAIL per check, then `N passed, M failed`; exits 1 on any failure.
 
 Usage: check_recordings.py --swarmsim target/release/swarmsim [WORKDIR]
@@ -17,8 +19,10 @@ Needs: Python >= 3.11, mcap, mcap-protobuf-support, cbor2, and rerun-sdk (for th
 import argparse
 import contextlib
 import shutil
+import signal
 import subprocess
 import sys
+import time
 import tomllib
 from pathlib import Path
 
@@ -258,6 +262,43 @@ def check_rrd(rerun, rrd_a, rrd_b):
         expect(p.returncode == 0, f"exit {p.returncode}; differences:\n{(p.stdout + p.stderr).strip()}")
 
 
+def check_recovered(swarmsim, workdir):
+    """Kill a recording run with SIGKILL, recover its .mcap.partial with
+    `swarmsim recover`, and read the result with the mcap package alone."""
+    out = workdir / "killed"
+    out.mkdir(parents=True, exist_ok=True)
+    partial = out / "coverage_10k_seed16.mcap.partial"
+    recovered = out / "recovered.mcap"
+    with check("a run killed with SIGKILL leaves an unfinished .mcap.partial"):
+        # --steps: far longer than it will be allowed to run.
+        child = subprocess.Popen([swarmsim, "run", "coverage_10k", "--steps", "100000", "--out", str(out), "-q",
+                                  "--rerun", "off"],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        # Wait until the file holds a few chunks, then kill without warning.
+        deadline = time.monotonic() + 60
+        while time.monotonic() < deadline and (not partial.exists() or partial.stat().st_size < 3_000_000):
+            time.sleep(0.05)
+        child.send_signal(signal.SIGKILL)
+        child.wait()
+        expect(child.returncode == -signal.SIGKILL, f"exit {child.returncode}")
+        expect(partial.exists(), "no .mcap.partial left behind")
+    with check("swarmsim recover writes a finalised MCAP from it"):
+        p = subprocess.run([swarmsim, "recover", str(partial), "--out", str(recovered)], capture_output=True, text=True)
+        expect(p.returncode == 0, f"exit {p.returncode}: {p.stderr.strip()}")
+    with check("the recovered MCAP reads with the mcap package: summary, states in order, result complete = false"):
+        with open(recovered, "rb") as f:
+            reader = make_reader(f)
+            summary = reader.get_summary()
+            expect(summary is not None and summary.statistics.message_count > 0, "no summary or no messages")
+            steps = [cbor2.loads(m.data)["step"] for _, c, m in reader.iter_messages(topics=["/world/state"])]
+            expect(steps and steps == list(range(1, len(steps) + 1)), f"steps {steps[:3]}..{steps[-3:]}")
+            meta = {m.name: dict(m.metadata) for m in reader.iter_metadata()}
+            result = meta.get("swarmsim.result", {})
+            expect(result.get("complete") == "false", f"result {result}")
+            expect(result.get("steps") == str(steps[-1]), f"result steps {result.get('steps')} != {steps[-1]}")
+            expect(meta.get("swarmsim.run", {}).get("format_version") == str(READER_FORMAT_VERSION), "format")
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("workdir", nargs="?", default="recordings", type=Path,
@@ -275,6 +316,7 @@ def main():
         check_mcap(outputs[0][0])
     if len(outputs) == 2:
         check_rrd(rerun_command(args.rerun), outputs[0][1], outputs[1][1])
+    check_recovered(args.swarmsim, args.workdir)
 
     passed = sum(RESULTS)
     failed = len(RESULTS) - passed

@@ -419,3 +419,50 @@ fn horizon_name_and_size_limits() {
     );
     expect(&discs, "obstacle_groups[0].count", 24, "cannot fit");
 }
+
+#[test]
+fn scenes_that_cannot_do_anything_are_refused() {
+    // No robots at all: what half of a shipped file (cut by `head -c`) looks like.
+    let robots_start = BASE.find("[[robots]]").unwrap();
+    let obstacles_start = BASE.find("[[obstacles]]").unwrap();
+    let no_robots = format!("{}{}", &BASE[..robots_start], &BASE[obstacles_start..]);
+    expect(&no_robots, "robots", 1, "at least one robot");
+    // The first half of a shipped scene, cut at a line, validates no more.
+    let shipped = std::fs::read_to_string(swarmsim_runner::catalogue::resolve("circle_swap_20").unwrap()).unwrap();
+    let cut = &shipped[..shipped[..shipped.len() / 2].rfind('\n').unwrap()];
+    let (field, _, message) = first_issue(cut);
+    assert!(
+        field == "robots" || field == "robot_groups[0].count",
+        "{field}: {message}"
+    );
+    // A step limit of 0, a group of 0 robots or obstacles, and an arena of no area.
+    expect(
+        &BASE.replace("max_steps = 100", "max_steps = 0"),
+        "max_steps",
+        2,
+        "at least 1",
+    );
+    expect(
+        &format!(
+            "{BASE}\n[[robot_groups]]\ncount = 0\nlayout = {{ type = \"random\", min = [1.0, 1.0], max = [9.0, 9.0] }}\n\
+             goals = {{ type = \"random\", min = [1.0, 1.0], max = [9.0, 9.0] }}\n"
+        ),
+        "robot_groups[0].count",
+        23,
+        "at least 1 robot",
+    );
+    expect(
+        &format!(
+            "{BASE}\n[[obstacle_groups]]\ntype = \"random_discs\"\ncount = 0\nradius = [0.1, 0.2]\nmin = [0.0, 0.0]\nmax = [10.0, 10.0]\n"
+        ),
+        "obstacle_groups[0].count",
+        24,
+        "at least 1 obstacle",
+    );
+    expect(
+        &BASE.replace("max = [10.0, 10.0]", "max = [0.0, 10.0]"),
+        "arena.max",
+        6,
+        "above and right",
+    );
+}

@@ -141,7 +141,7 @@ fn check_resume(name: &str, text: &str) {
         let out = dir.join(format!("from{from}"));
         let report = swarmsim_runner::recordings::resume(&ResumeConfig {
             file: path.clone(),
-            from_step: from,
+            from_step: Some(from),
             out,
             record: record.clone(),
             threads: 1,

@@ -44,9 +44,9 @@ pub enum Command {
     Resume {
         /// The MCAP recording to continue.
         file: PathBuf,
-        /// The step to continue from (0 is the start).
+        /// The step to continue from (0 is the start; default: the recording's last keyframe).
         #[arg(long)]
-        from_step: u64,
+        from_step: Option<u64>,
         /// Folder for the continuation's recordings.
         #[arg(long, default_value = "recordings")]
         out: PathBuf,
@@ -59,6 +59,14 @@ pub enum Command {
         /// Print nothing but errors.
         #[arg(long, short)]
         quiet: bool,
+    },
+    /// Write a finalised MCAP from an unfinished one (a killed run's .mcap.partial).
+    Recover {
+        /// The unfinished MCAP.
+        file: PathBuf,
+        /// The MCAP to write (default: the input without `.partial`).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Write a Rerun .rrd from an MCAP recording.
     ExportRerun {
@@ -343,6 +351,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             quiet,
         })
         .map(|_| ()),
+        Command::Recover { file, out } => recordings::recover(&file, out.as_deref()).map(|_| ()),
         Command::ExportRerun { file, out } => recordings::export_rerun(&file, out.as_deref()).map(|_| ()),
         Command::Info { file } => recordings::info(&file),
     }

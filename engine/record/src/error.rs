@@ -25,6 +25,26 @@ pub enum RecordError {
         #[source]
         source: mcap::McapError,
     },
+    /// The MCAP writer failed part-way (a full disk, say); the file keeps what was written.
+    #[error(
+        "{}: writing stopped at step {step}: {source}; {}",
+        path.display(),
+        match flushed {
+            Some(k) => format!("every step up to the keyframe at step {k} is in the file (`swarmsim recover` finalises it)"),
+            None => "no keyframe had been written yet".to_owned(),
+        }
+    )]
+    Stopped {
+        /// The file being written (its `.partial` name).
+        path: PathBuf,
+        /// The step being written when it failed.
+        step: u64,
+        /// The last keyframe written through to the file.
+        flushed: Option<u64>,
+        /// What failed.
+        #[source]
+        source: Box<RecordError>,
+    },
     /// A message could not be encoded as CBOR.
     #[error("cannot encode a {what} message: {source}")]
     Encode {

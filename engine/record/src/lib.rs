@@ -7,7 +7,9 @@ pub mod error;
 pub mod foxglove;
 pub mod mcap_sink;
 pub mod reader;
+mod records;
 pub mod rerun_sink;
+pub mod salvage;
 pub mod scene;
 mod worker;
 

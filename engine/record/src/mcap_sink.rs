@@ -106,6 +106,19 @@ enum Message {
     },
 }
 
+/// How every swarmsim MCAP is written (a recovered file too): zstd chunks of
+/// 1 MiB, compressed on the writer's own thread so the bytes depend only on
+/// the run.
+pub(crate) fn write_options() -> WriteOptions {
+    WriteOptions::new()
+        .compression(Some(Compression::Zstd))
+        .compression_threads(0)
+        // zstd level 1: twice the speed of the default for a few per cent more bytes.
+        .compression_level(1)
+        .chunk_size(Some(1 << 20))
+        .library(concat!("swarmsim/", env!("CARGO_PKG_VERSION")))
+}
+
 /// Writes one run's MCAP on a background thread.
 pub struct McapSink {
     worker: Worker<Message>,
@@ -125,14 +138,7 @@ impl McapSink {
     ) -> Result<Self> {
         let partial = path.with_extension("mcap.partial");
         let file = File::create(&partial).map_err(|e| io_error(&partial, e))?;
-        let options = WriteOptions::new()
-            .compression(Some(Compression::Zstd))
-            .compression_threads(0)
-            // zstd level 1: twice the speed of the default for a few per cent more bytes.
-            .compression_level(1)
-            .chunk_size(Some(1 << 20))
-            .library(concat!("swarmsim/", env!("CARGO_PKG_VERSION")));
-        let mut writer = options
+        let mut writer = write_options()
             .create(BufWriter::new(file))
             .map_err(|e| mcap_error(&partial, e))?;
         let channels = Channels::add(&mut writer).map_err(|e| mcap_error(&partial, e))?;
@@ -202,9 +208,13 @@ fn io_error(path: &Path, source: std::io::Error) -> RecordError {
 }
 
 fn mcap_error(path: &Path, source: mcap::McapError) -> RecordError {
-    RecordError::Mcap {
-        path: path.to_owned(),
-        source,
+    match source {
+        // The file system's own words ("No space left on device"), not the crate's summary.
+        mcap::McapError::Io(source) => io_error(path, source),
+        source => RecordError::Mcap {
+            path: path.to_owned(),
+            source,
+        },
     }
 }
 
@@ -233,13 +243,42 @@ impl Channels {
     }
 }
 
+/// How far the writer got, for the error that stops it.
+#[derive(Default)]
+struct Progress {
+    /// The step being written.
+    step: u64,
+    /// The last keyframe written through to the file.
+    flushed: Option<u64>,
+}
+
+/// Writes every message it receives; a failure (a full disk, say) stops it
+/// with an error naming the file, the step and what is safely written.
 fn write_loop(
+    w: Writer<BufWriter<File>>,
+    ch: Channels,
+    scene: Arc<SceneInfo>,
+    receiver: Receiver<Message>,
+    path: &Path,
+    keyframe_every: u64,
+) -> Result<()> {
+    let mut progress = Progress::default();
+    write_messages(w, ch, scene, receiver, path, keyframe_every, &mut progress).map_err(|source| RecordError::Stopped {
+        path: path.to_owned(),
+        step: progress.step,
+        flushed: progress.flushed,
+        source: Box::new(source),
+    })
+}
+
+fn write_messages(
     mut w: Writer<BufWriter<File>>,
     ch: Channels,
     scene: Arc<SceneInfo>,
     receiver: Receiver<Message>,
     path: &Path,
     keyframe_every: u64,
+    progress: &mut Progress,
 ) -> Result<()> {
     let err = |e: mcap::McapError| mcap_error(path, e);
     let mut sequence = 0u32;
@@ -265,6 +304,7 @@ fn write_loop(
             Message::Frame(frame) => {
                 let time = sim_nanos(frame.step, scene.dt);
                 last_step = frame.step;
+                progress.step = frame.step;
                 // Stored raw at keyframe steps, so a reader can start there.
                 let xored = previous
                     .as_ref()
@@ -314,6 +354,10 @@ fn write_loop(
                     source,
                 })?;
                 put(&mut w, ch.keyframe, sim_nanos(keyframe.step, scene.dt), &buffer).map_err(err)?;
+                // The chunk ends with the keyframe and goes to the file: a
+                // killed run loses at most the steps since its last keyframe.
+                w.flush().map_err(err)?;
+                progress.flushed = Some(keyframe.step);
             }
             Message::Finish {
                 complete,

@@ -9,6 +9,7 @@ use crate::error::{RecordError, Result};
 use crate::mcap_sink::{
     FORMAT_VERSION, KEYFRAME_TOPIC, RESULT_METADATA, RUN_METADATA, SCENARIO_ATTACHMENT, STATE_TOPIC,
 };
+use crate::records::check_records;
 use swarmsim_core::capture::frame::StepFrame;
 use swarmsim_core::capture::keyframe::Keyframe;
 
@@ -30,6 +31,18 @@ pub struct RecordingFile {
     file: String,
     bytes: Vec<u8>,
     summary: mcap::Summary,
+    unfinished: Option<Unfinished>,
+}
+
+/// How much of an unfinished recording (a killed run's) survives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Unfinished {
+    /// The file's size, bytes.
+    pub size: u64,
+    /// Bytes in complete records: everything after is lost.
+    pub kept: u64,
+    /// The last complete step and its state hash, if any step survived.
+    pub last_step: Option<(u64, u64)>,
 }
 
 impl RecordingFile {
@@ -49,13 +62,45 @@ impl RecordingFile {
                 "not an MCAP file (it does not start with the MCAP magic bytes)".into()
             ));
         }
+        // A killed run's file: read what its complete records hold.
+        let (bytes, unfinished) = if crate::salvage::is_unfinished(&bytes) {
+            let size = bytes.len() as u64;
+            let salvaged = crate::salvage::salvage(&bytes, false).map_err(|reason| {
+                bad(format!(
+                    "unfinished MCAP, and its complete records do not read: {reason}"
+                ))
+            })?;
+            let unfinished = Unfinished {
+                size,
+                kept: salvaged.kept,
+                last_step: salvaged.last_step,
+            };
+            (salvaged.bytes, Some(unfinished))
+        } else {
+            (bytes, None)
+        };
         check_records(&bytes).map_err(|reason| bad(format!("corrupt MCAP: {reason}")))?;
         let summary = match mcap::Summary::read(&bytes) {
             Ok(Some(summary)) => summary,
-            Ok(None) => return Err(bad("the MCAP has no summary section (was it finalised?)".into())),
+            Ok(None) => return Err(bad("the MCAP has no summary section".into())),
             Err(e) => return Err(bad(format!("truncated or corrupt MCAP: {e}"))),
         };
-        Ok(Self { file, bytes, summary })
+        Ok(Self {
+            file,
+            bytes,
+            summary,
+            unfinished,
+        })
+    }
+
+    /// Set when the file was never finalised (its run was killed): how much survives.
+    pub fn unfinished(&self) -> Option<Unfinished> {
+        self.unfinished
+    }
+
+    /// The step of the last keyframe in the file, if any.
+    pub fn last_keyframe_step(&self) -> Result<Option<u64>> {
+        Ok(self.keyframe_at_or_before(u64::MAX)?.map(|k| k.step))
     }
 
     /// The file's path, as given when opened.
@@ -239,87 +284,4 @@ impl RecordingFile {
     pub fn message_count(&self) -> u64 {
         self.summary.stats.as_ref().map_or(0, |s| s.message_count)
     }
-}
-
-/// Largest chunk swarmsim writes is 1 MiB uncompressed; anything claiming far
-/// more is corrupt.
-const MAX_CHUNK_BYTES: u64 = 64 << 20;
-
-/// Walks the data section's records before the mcap crate reads them. The
-/// crate trusts the lengths it finds and reserves memory for them, so one
-/// flipped bit in a chunk could ask for exabytes and abort the process: each
-/// chunk is decompressed here, its CRC checked and its inner records walked.
-fn check_records(bytes: &[u8]) -> Result<(), String> {
-    const CHUNK: u8 = 0x06;
-    const DATA_END: u8 = 0x0F;
-    let mut at = mcap::MAGIC.len();
-    loop {
-        let (opcode, body) = record_at(bytes, at)?;
-        if opcode == CHUNK {
-            check_chunk(body).map_err(|e| format!("chunk at byte {at}: {e}"))?;
-        }
-        if opcode == DATA_END {
-            return Ok(());
-        }
-        at += 9 + body.len();
-    }
-}
-
-/// The opcode and body of the record at `at`, if it fits in `bytes`.
-fn record_at(bytes: &[u8], at: usize) -> Result<(u8, &[u8]), String> {
-    let (Some(&opcode), Some(length)) = (bytes.get(at), u64_at(bytes, at + 1)) else {
-        return Err(format!("truncated at byte {at}"));
-    };
-    let body = at + 9;
-    if length > (bytes.len() - body) as u64 {
-        return Err(format!(
-            "record at byte {at} claims {length} bytes, past the end of the file"
-        ));
-    }
-    Ok((opcode, &bytes[body..body + length as usize]))
-}
-
-fn u64_at(bytes: &[u8], at: usize) -> Option<u64> {
-    bytes
-        .get(at..at + 8)
-        .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
-}
-
-fn check_chunk(body: &[u8]) -> Result<(), String> {
-    // start time, end time, uncompressed size, CRC, compression string, records.
-    let uncompressed = u64_at(body, 16).ok_or("cut short")?;
-    let crc = body
-        .get(24..28)
-        .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
-        .ok_or("cut short")?;
-    let name_len = body
-        .get(28..32)
-        .map(|b| u32::from_le_bytes(b.try_into().expect("4 bytes")))
-        .ok_or("cut short")? as usize;
-    let name = body.get(32..32 + name_len).ok_or("cut short")?;
-    let records_len = u64_at(body, 32 + name_len).ok_or("cut short")?;
-    let records = body
-        .get(40 + name_len..)
-        .filter(|r| r.len() as u64 == records_len)
-        .ok_or("records length is wrong")?;
-    if uncompressed > MAX_CHUNK_BYTES {
-        return Err(format!("claims {uncompressed} uncompressed bytes"));
-    }
-    let data = match name {
-        b"" => records.to_vec(),
-        b"zstd" => zstd::bulk::decompress(records, uncompressed as usize).map_err(|e| format!("zstd: {e}"))?,
-        other => return Err(format!("unexpected compression `{}`", String::from_utf8_lossy(other))),
-    };
-    if data.len() as u64 != uncompressed {
-        return Err("decompressed size differs from the header".into());
-    }
-    if crc != 0 && crc32fast::hash(&data) != crc {
-        return Err("CRC mismatch".into());
-    }
-    let mut at = 0;
-    while at < data.len() {
-        let (_, inner) = record_at(&data, at)?;
-        at += 9 + inner.len();
-    }
-    Ok(())
 }

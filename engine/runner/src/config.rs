@@ -125,8 +125,8 @@ impl RunConfig {
 pub struct ResumeConfig {
     /// The MCAP recording.
     pub file: PathBuf,
-    /// The step to continue from (0 is the start).
-    pub from_step: u64,
+    /// The step to continue from (0 is the start; none: the file's last keyframe).
+    pub from_step: Option<u64>,
     /// Folder for the continuation's recordings.
     pub out: PathBuf,
     /// Which recordings the continuation writes.

@@ -1,13 +1,13 @@
 //! Commands over a recording: `replay`, `resume`, `export-rerun` and `info`.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::sync::Arc;
 
 use crate::error::Result;
 use swarmsim_core::scenario::{Overrides, Scenario};
 use swarmsim_core::sim::{SimOptions, Simulation};
 use swarmsim_record::RecordError;
-use swarmsim_record::reader::RecordingFile;
+use swarmsim_record::reader::{RecordingFile, Unfinished};
 use swarmsim_record::{RerunSink, RerunTarget, SceneInfo, recording_id};
 
 use crate::config::ResumeConfig;
@@ -95,6 +95,13 @@ pub fn replay(path: &Path, threads: usize) -> Result<Verdict> {
     let scenario = recorded_scenario(&file)?;
     let mut sim = Simulation::new(&engine(), &scenario, SimOptions::with_threads(threads))?;
     let verdict = compare(&mut sim, &file, 0)?;
+    if let Some(unfinished) = file.unfinished() {
+        println!(
+            "{}: an unfinished recording (its run did not finish); {}",
+            file.file(),
+            describe_unfinished(&unfinished)
+        );
+    }
     match verdict {
         Verdict::Matches { steps } => println!("{}: replay matches the recording at all {steps} steps", file.file()),
         Verdict::Differs {
@@ -125,9 +132,14 @@ pub fn resume(config: &ResumeConfig) -> Result<run::RunReport> {
         threads,
         quiet,
     } = config;
-    let (from_step, threads, quiet) = (*from_step, *threads, *quiet);
+    let (threads, quiet) = (*threads, *quiet);
     let file = RecordingFile::open(path)?;
     file.require_current_format()?;
+    // Without a step, continue from the last keyframe (a killed run's last restorable state).
+    let from_step = match from_step {
+        Some(step) => *step,
+        None => file.last_keyframe_step()?.unwrap_or(0),
+    };
     let scenario = recorded_scenario(&file)?;
     let engine = engine();
     let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads))?;
@@ -189,10 +201,12 @@ pub fn resume(config: &ResumeConfig) -> Result<run::RunReport> {
                 .map(|f| (f.step, f.hash))
                 .collect();
             let theirs: Vec<(u64, u64)> = original.collect();
-            if mine == theirs {
+            // An unfinished original ends early: compare the steps both hold.
+            let shared = mine.len().min(theirs.len());
+            if mine[..shared] == theirs[..shared] && (file.unfinished().is_some() || mine.len() == theirs.len()) {
                 println!(
-                    "the continuation is identical to the original run at all {} steps after {from_step}",
-                    mine.len()
+                    "the continuation is identical to the original run at all {shared} steps after {from_step} \
+                     that the original holds"
                 );
             } else {
                 println!("the continuation differs from the original run");
@@ -200,6 +214,53 @@ pub fn resume(config: &ResumeConfig) -> Result<run::RunReport> {
         }
     }
     Ok(report)
+}
+
+/// How far an unfinished recording goes, in words.
+fn describe_unfinished(u: &Unfinished) -> String {
+    let steps = match u.last_step {
+        Some((step, hash)) => format!("last complete step {step} (state hash {hash:016x})"),
+        None => "no complete step".to_owned(),
+    };
+    format!("{} of its {} bytes are in complete records, {steps}", u.kept, u.size)
+}
+
+/// Writes a finalised MCAP from what an unfinished one (a killed run's
+/// `.mcap.partial`) holds, marked `complete = false` at its last step, and
+/// returns the path written: `out`, or the input without `.partial`.
+pub fn recover(path: &Path, out: Option<&Path>) -> Result<PathBuf> {
+    let shown = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|source| RecordError::Unreadable {
+        file: shown.clone(),
+        source,
+    })?;
+    let salvaged = swarmsim_record::salvage::salvage(&bytes, true).map_err(|reason| RecordError::BadRecording {
+        file: shown.clone(),
+        reason,
+    })?;
+    let target = match out {
+        Some(out) => out.to_path_buf(),
+        None if shown.ends_with(".partial") => PathBuf::from(&shown[..shown.len() - ".partial".len()]),
+        None => path.with_extension("recovered.mcap"),
+    };
+    if target.exists() {
+        return Err(RecordError::BadRecording {
+            file: target.display().to_string(),
+            reason: "already exists; give another --out".into(),
+        }
+        .into());
+    }
+    std::fs::write(&target, &salvaged.bytes).map_err(|e| crate::RunError::output(&target, e))?;
+    let steps = salvaged
+        .last_step
+        .map_or("no complete step".to_owned(), |(step, _)| format!("steps 1-{step}"));
+    println!(
+        "wrote {} ({steps}, from {} of the {} bytes of {shown})",
+        target.display(),
+        salvaged.kept,
+        bytes.len()
+    );
+    Ok(target)
 }
 
 /// Converts an MCAP recording into a Rerun `.rrd` file at `out` (default: beside it, with
@@ -260,6 +321,19 @@ pub fn info(path: &Path) -> Result<()> {
     }
     let file = RecordingFile::open(path)?;
     let meta = file.run_metadata()?;
+    if let Some(unfinished) = file.unfinished() {
+        println!(
+            "{shown}: UNFINISHED swarmsim MCAP recording (its run did not finish): {}",
+            describe_unfinished(&unfinished)
+        );
+        match file.last_keyframe_step()? {
+            Some(k) => println!(
+                "  last complete keyframe at step {k}: `swarmsim resume {shown}` continues from it, \
+                 `swarmsim recover {shown}` writes a finalised copy"
+            ),
+            None => println!("  no complete keyframe: `swarmsim recover {shown}` writes a finalised copy"),
+        }
+    }
     println!(
         "{shown}: swarmsim MCAP recording, {} bytes, {} messages",
         file.size(),

@@ -244,6 +244,13 @@ impl Checker<'_> {
             let path = root().key("robot_groups").index(g);
             self.group(&ctx, group, &path, g, &mut robots);
         }
+        if file_spec.robots.is_empty() && file_spec.robot_groups.is_empty() {
+            // Nothing could move: a cut-off or mistyped file, not a scene to simulate.
+            self.fail(
+                &root().key("robots"),
+                "a scenario needs at least one robot: add a [[robots]] or [[robot_groups]] table",
+            );
+        }
         self.check_overlaps(&robots);
         self.check_names(&robots);
 

@@ -79,6 +79,10 @@ impl Checker<'_> {
             min,
             max,
         } = spec;
+        if *count == 0 {
+            self.fail(&path.key("count"), "a group needs at least 1 obstacle");
+            return;
+        }
         let (lo, hi) = (radius[0], radius[1]);
         let ok_r = self.positive(&path.key("radius"), lo, "the smallest radius");
         if ok_r && !(hi.is_finite() && hi >= lo) {
