@@ -287,3 +287,50 @@ fn a_full_disk_stops_the_run_with_a_clear_error_and_a_recoverable_file() {
         }
     }
 }
+
+#[test]
+fn a_real_sigint_finalises_both_recordings_and_exits_0() {
+    let dir = temp_dir("sigint");
+    let scene = dir.join("long.toml");
+    std::fs::write(&scene, common::crowd(400, 200_000)).unwrap();
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_swarmsim"))
+        .args(["run", scene.to_str().unwrap(), "--out", out.to_str().unwrap(), "-q"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let partial = out.join("crowd_seed11.mcap.partial");
+    let started = Instant::now();
+    while !partial.exists() && started.elapsed() < Duration::from_secs(30) {
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    std::thread::sleep(Duration::from_millis(500));
+    let sent = Command::new("kill")
+        .args(["-INT", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(sent.success());
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while child.try_wait().unwrap().is_none() {
+        assert!(Instant::now() < deadline, "the run did not stop after SIGINT");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(0), "{stderr}");
+    assert!(stderr.contains("interrupted at step"), "{stderr}");
+    assert!(!partial.exists(), "the MCAP is finalised and renamed");
+    let mcap = out.join("crowd_seed11.mcap");
+    let file = RecordingFile::open(&mcap).unwrap();
+    assert!(file.unfinished().is_none());
+    let result = file.result_metadata().unwrap().unwrap();
+    assert_eq!(result["complete"], "false");
+    let steps: u64 = result["steps"].parse().unwrap();
+    assert!(steps > 0 && steps < 200_000);
+    assert_eq!(file.frames().count() as u64, steps);
+    assert!(std::fs::metadata(out.join("crowd_seed11.rrd")).unwrap().len() > 1000);
+    let (code, stdout, stderr) = swarmsim(&["replay", mcap.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{stdout}{stderr}");
+    assert!(stdout.contains(&format!("all {steps} steps")), "{stdout}");
+}

@@ -177,15 +177,18 @@ fn an_interrupted_run_leaves_a_finalised_readable_recording() {
         keyframe_every: 100,
         resumed_from: None,
     };
-    let scenario = common::parse(&common::crowd(500, 1_000_000));
+    // Long enough that only the stop ends it; the timer stops it in any case.
+    let scenario = common::parse(&common::crowd(500, 200_000));
     let engine = common::engine();
     let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).unwrap();
     let stop = Arc::new(AtomicBool::new(false));
     let setter = stop.clone();
     let partial = dir.join("cut.mcap.partial");
     let timer = std::thread::spawn(move || {
-        // Stop once the run is well under way, however loaded the machine is.
-        while !partial.exists() {
+        // Stop once the run is well under way, however loaded the machine is,
+        // and after 30 s at the latest.
+        let started = std::time::Instant::now();
+        while !partial.exists() && started.elapsed() < std::time::Duration::from_secs(30) {
             std::thread::sleep(std::time::Duration::from_millis(10));
         }
         std::thread::sleep(std::time::Duration::from_millis(300));
@@ -193,7 +196,7 @@ fn an_interrupted_run_leaves_a_finalised_readable_recording() {
     });
     let report = drive_until(&mut sim, &config, true, &stop).unwrap();
     timer.join().unwrap();
-    assert!(report.interrupted && report.steps > 0 && report.steps < 1_000_000);
+    assert!(report.interrupted && report.steps > 0 && report.steps < 200_000);
     let file = RecordingFile::open(&dir.join("cut.mcap")).unwrap();
     let result = file.result_metadata().unwrap().unwrap();
     assert_eq!(result["complete"], "false");
@@ -319,13 +322,24 @@ fn a_state_stored_against_a_missing_step_is_an_error_and_the_rest_decode_exactly
 
 /// A copy of the recording at `from` whose `swarmsim.run` record is edited by `edit`.
 fn rewrite_run_metadata(from: &Path, to: &Path, edit: impl Fn(&mut std::collections::BTreeMap<String, String>)) {
+    rewrite(from, to, edit, |_| {});
+}
+
+/// A copy of the recording at `from`, its `swarmsim.run` record edited by
+/// `edit_run` and each message by `edit_message`.
+fn rewrite(
+    from: &Path,
+    to: &Path,
+    edit_run: impl Fn(&mut std::collections::BTreeMap<String, String>),
+    edit_message: impl Fn(&mut mcap::Message<'_>),
+) {
     let bytes = std::fs::read(from).unwrap();
     let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
     let mut w = mcap::Writer::new(std::io::BufWriter::new(std::fs::File::create(to).unwrap())).unwrap();
     for index in &summary.metadata_indexes {
         let mut record = mcap::read::metadata(&bytes, index).unwrap();
         if record.name == "swarmsim.run" {
-            edit(&mut record.metadata);
+            edit_run(&mut record.metadata);
         }
         w.write_metadata(&record).unwrap();
     }
@@ -333,7 +347,9 @@ fn rewrite_run_metadata(from: &Path, to: &Path, edit: impl Fn(&mut std::collecti
         w.attach(&mcap::read::attachment(&bytes, index).unwrap()).unwrap();
     }
     for message in mcap::MessageStream::new(&bytes).unwrap() {
-        w.write(&message.unwrap()).unwrap();
+        let mut message = message.unwrap();
+        edit_message(&mut message);
+        w.write(&message).unwrap();
     }
     w.finish().unwrap();
 }
@@ -383,4 +399,50 @@ fn replay_and_resume_refuse_another_format_version_and_name_both() {
         let (code, _) = swarmsim(&["info", name]);
         assert_eq!(code, Some(0));
     }
+}
+
+#[test]
+fn replay_names_exactly_the_first_step_that_diverges_late_in_a_run() {
+    let dir = temp_dir("late");
+    let path = dir.join("run.mcap");
+    record(&common::crowd(60, 120), &mcap_only(&path), 1);
+    // The same recording with one state's hash changed, well into the run.
+    const LATE: u64 = 97;
+    let altered = dir.join("altered.mcap");
+    rewrite(
+        &path,
+        &altered,
+        |_| {},
+        |message| {
+            if message.channel.topic != "/world/state" {
+                return;
+            }
+            let mut value: ciborium::Value = ciborium::from_reader(&message.data[..]).unwrap();
+            let map = value.as_map_mut().unwrap();
+            let step = map.iter().find(|(k, _)| k.as_text() == Some("step")).unwrap().1.clone();
+            if step == ciborium::Value::from(LATE) {
+                let hash = map.iter_mut().find(|(k, _)| k.as_text() == Some("hash")).unwrap();
+                hash.1 = ciborium::Value::from(0x0123_4567_89ab_cdef_u64);
+                let mut data = Vec::new();
+                ciborium::into_writer(&value, &mut data).unwrap();
+                message.data = std::borrow::Cow::Owned(data);
+            }
+        },
+    );
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmsim"))
+        .args(["replay", altered.to_str().unwrap()])
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout);
+    assert_eq!(out.status.code(), Some(1), "a replay that differs fails: {stdout}");
+    assert!(
+        stdout.contains(&format!("differs first at step {LATE} (recorded hash 0123456789abcdef")),
+        "{stdout}"
+    );
+    // And the unaltered copy replays clean.
+    let same = std::process::Command::new(env!("CARGO_BIN_EXE_swarmsim"))
+        .args(["replay", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert_eq!(same.status.code(), Some(0));
 }
