@@ -53,6 +53,11 @@ impl RecordingFile {
             file: file.clone(),
             source,
         })?;
+        Self::from_bytes(file, bytes)
+    }
+
+    /// Checks a recording already in memory; `file` names it in errors.
+    pub fn from_bytes(file: String, bytes: Vec<u8>) -> Result<Self> {
         let bad = |reason: String| RecordError::BadRecording {
             file: file.clone(),
             reason,
