@@ -129,6 +129,10 @@ fn replay_matches_and_names_the_first_differing_step() {
 }
 
 fn check_resume(name: &str, text: &str) {
+    check_resume_from(name, text, &[0, 37, 50, 119]);
+}
+
+fn check_resume_from(name: &str, text: &str, steps: &[u64]) {
     let dir = temp_dir(name);
     let path = dir.join("run.mcap");
     let original = record(text, &mcap_only(&path), 1);
@@ -137,7 +141,7 @@ fn check_resume(name: &str, text: &str) {
         mcap: true,
         keyframe_every: 25,
     };
-    for from in [0, 37, 50, 119] {
+    for &from in steps.iter().filter(|&&s| (s as usize) < original.len()) {
         let out = dir.join(format!("from{from}"));
         let report = swarmsim_runner::recordings::resume(&ResumeConfig {
             file: path.clone(),
@@ -445,4 +449,24 @@ fn replay_names_exactly_the_first_step_that_diverges_late_in_a_run() {
         .output()
         .unwrap();
     assert_eq!(same.status.code(), Some(0));
+}
+
+#[test]
+fn every_behaviour_resumes_exactly_from_several_steps() {
+    // One shipped scene per behaviour that has state beyond the engine's:
+    // sonar readings and modes, escape state, plans and assignments, routes.
+    for name in [
+        "u_trap",
+        "sonar_room",
+        "sonar_platoon_copy",
+        "sonar_platoon_rigid",
+        "coverage_obstacles",
+        "convergence_50",
+        "platoon_figure_eight",
+        "grits_60",
+    ] {
+        let path = swarmsim_runner::catalogue::resolve(name).unwrap();
+        let text = std::fs::read_to_string(path).unwrap();
+        check_resume_from(name, &text, &[37, 50, 119, 600, 601, 1450]);
+    }
 }

@@ -32,7 +32,7 @@ pub fn shapes_of(params: &Formation, robots: usize) -> Vec<(String, Vec<DVec2>)>
 }
 
 /// The plan: shapes, which one is up, who holds which target.
-#[derive(Resource, Clone, Debug, Default)]
+#[derive(Resource, Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct FormationPlan {
     /// Every shape in order: its name (the character, or "points") and its target points, m.
     pub shapes: Vec<(String, Vec<DVec2>)>,

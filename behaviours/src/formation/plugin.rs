@@ -14,6 +14,7 @@ impl SimPlugin for FormationPlugin {
         sim.world.init_resource::<FormationPlan>();
         sim.behaviour::<Formation>()
             .persist::<FormationTarget>("formation_target")
+            .persist_resource::<FormationPlan>("formation_plan")
             .add_systems(Phase::Decide, assign_formation)
             .add_systems(Phase::Act, (drive_formation, draw_formation).chain());
     }

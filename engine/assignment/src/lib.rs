@@ -112,7 +112,7 @@ fn check_cost(x: f64, row: usize, col: usize) -> Result<(), AssignmentError> {
 /// For a forbidden pair use a large finite penalty a few orders above the real
 /// costs (e.g. 1e6 for distances in metres), not `f64::MAX`: the duals absorb
 /// the penalty, and a huge one would swamp the real costs' precision.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CostMatrix {
     rows: usize,
     cols: usize,
@@ -289,7 +289,7 @@ impl CostMatrix {
 /// Duals satisfy `row_duals[r] + col_duals[c] <= cost(r, c)` everywhere, with
 /// equality on assigned pairs. In a rectangular problem the larger side's duals
 /// are `<= 0` and exactly `0` on its unassigned elements.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Assignment {
     /// The column assigned to each row (`None` only when rows > cols).
     pub row_to_col: Vec<Option<usize>>,

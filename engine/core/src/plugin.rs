@@ -215,6 +215,17 @@ impl SimBuilder<'_> {
         self
     }
 
+    /// Saves a behaviour's swarm-wide resource in keyframes, so `resume` restores it.
+    pub fn persist_resource<R: Resource + serde::Serialize + DeserializeOwned + Default + PartialEq>(
+        &mut self,
+        name: &str,
+    ) -> &mut Self {
+        self.world
+            .get_resource_or_insert_with(crate::capture::PersistRegistry::default)
+            .register_resource::<R>(name);
+        self
+    }
+
     /// Configures system sets inside the step schedule (for a plugin's own sub-ordering).
     pub fn configure_sets<M>(&mut self, sets: impl IntoScheduleConfigs<InternedSystemSet, M>) -> &mut Self {
         self.schedule.configure_sets(sets);

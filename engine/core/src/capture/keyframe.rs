@@ -50,6 +50,10 @@ pub struct Keyframe {
     pub robots: Vec<RobotState>,
     /// Persisted behaviour components: name -> (robot id, CBOR bytes), ascending id.
     pub behaviour_state: BTreeMap<String, Vec<(u32, Vec<u8>)>>,
+    /// Persisted behaviour resources (swarm-wide state such as a formation's
+    /// plan): name -> CBOR bytes. Absent in keyframes of scenes that have none.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub behaviour_resources: BTreeMap<String, Vec<u8>>,
 }
 
 /// Why a keyframe cannot be restored into a world.
@@ -66,6 +70,15 @@ pub enum RestoreError {
         /// Robots in the scenario.
         scenario: usize,
     },
+    /// A behaviour's saved resource does not decode.
+    #[error("behaviour resource `{name}`: {source}")]
+    BehaviourResource {
+        /// The name the behaviour persisted it under.
+        name: String,
+        /// What the CBOR decoder said.
+        #[source]
+        source: ciborium::de::Error<std::io::Error>,
+    },
     /// A behaviour's saved component does not decode.
     #[error("behaviour state `{name}`, robot {robot}: {source}")]
     BehaviourState {
@@ -80,6 +93,8 @@ pub enum RestoreError {
 }
 
 type CaptureFn = dyn Fn(&mut World) -> Vec<(u32, Vec<u8>)> + Send + Sync;
+type CaptureResourceFn = dyn Fn(&World) -> Option<Vec<u8>> + Send + Sync;
+type RestoreResourceFn = dyn Fn(&mut World, &[u8]) -> Result<(), ciborium::de::Error<std::io::Error>> + Send + Sync;
 type RestoreFn =
     dyn Fn(&mut World, &[(u32, Vec<u8>)]) -> Result<(), (u32, ciborium::de::Error<std::io::Error>)> + Send + Sync;
 
@@ -87,6 +102,7 @@ type RestoreFn =
 #[derive(Resource, Clone, Default)]
 pub struct PersistRegistry {
     entries: BTreeMap<String, (Arc<CaptureFn>, Arc<RestoreFn>)>,
+    resources: BTreeMap<String, (Arc<CaptureResourceFn>, Arc<RestoreResourceFn>)>,
 }
 
 impl PersistRegistry {
@@ -119,6 +135,24 @@ impl PersistRegistry {
             Ok(())
         });
         self.entries.insert(name.to_owned(), (capture, restore));
+    }
+
+    /// Saves the resource `R` under `name` whenever it differs from its
+    /// default (a scene that never uses it keeps its keyframes unchanged).
+    pub fn register_resource<R: Resource + Serialize + DeserializeOwned + Default + PartialEq>(&mut self, name: &str) {
+        let capture: Arc<CaptureResourceFn> = Arc::new(|world: &World| {
+            world.get_resource::<R>().filter(|r| **r != R::default()).map(|r| {
+                let mut bytes = Vec::new();
+                ciborium::into_writer(r, &mut bytes).expect("writing CBOR to memory cannot fail");
+                bytes
+            })
+        });
+        let restore: Arc<RestoreResourceFn> = Arc::new(|world: &mut World, bytes: &[u8]| {
+            let value: R = ciborium::from_reader(bytes)?;
+            world.insert_resource(value);
+            Ok(())
+        });
+        self.resources.insert(name.to_owned(), (capture, restore));
     }
 }
 
@@ -160,11 +194,17 @@ pub fn capture_keyframe(world: &mut World) -> Keyframe {
         .iter()
         .map(|(name, (capture, _))| (name.clone(), capture(world)))
         .collect();
+    let behaviour_resources = registry
+        .resources
+        .iter()
+        .filter_map(|(name, (capture, _))| Some((name.clone(), capture(world)?)))
+        .collect();
     Keyframe {
         step,
         hash,
         robots,
         behaviour_state,
+        behaviour_resources,
     }
 }
 
@@ -217,6 +257,14 @@ pub fn restore_keyframe(world: &mut World, keyframe: &Keyframe) -> Result<(), Re
             restore(world, saved).map_err(|(robot, source)| RestoreError::BehaviourState {
                 name: name.clone(),
                 robot,
+                source,
+            })?;
+        }
+    }
+    for (name, (_, restore)) in &registry.resources {
+        if let Some(saved) = keyframe.behaviour_resources.get(name) {
+            restore(world, saved).map_err(|source| RestoreError::BehaviourResource {
+                name: name.clone(),
                 source,
             })?;
         }
