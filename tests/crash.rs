@@ -135,6 +135,7 @@ fn sigkill_at_ten_moments_then_recover_and_resume_reaches_the_uninterrupted_hash
         assert_eq!(got, expected, "kill {kill} at {at:?}: resumed run ends elsewhere");
     }
     assert!(killed_mid_run >= 8, "only {killed_mid_run} of 10 kills landed mid-run");
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 #[test]
@@ -180,6 +181,7 @@ fn files_cut_mid_chunk_and_mid_keyframe_recover_and_resume() {
         let got = recover_and_resume(&partial, &dir, label);
         assert_eq!(got, expected, "{label}: resumed run ends elsewhere");
     }
+    let _ = std::fs::remove_dir_all(&dir);
 }
 
 /// A tmpfs of `kib` KiB mounted at `dir` for as long as it lives (needs root).
