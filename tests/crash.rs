@@ -25,10 +25,7 @@ fn swarmsim(args: &[&str]) -> (Option<i32>, String, String) {
 }
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("swarmsim-crash-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::temp_dir("crash", name)
 }
 
 /// The final hash a finished recording states.

@@ -15,10 +15,7 @@ use swarmsim_runner::recordings::{Verdict, compare};
 use swarmsim_runner::run::drive_until;
 
 fn temp_dir(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("swarmsim-recording-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
+    common::temp_dir("recording", name)
 }
 
 fn mcap_only(path: &Path) -> RecordConfig {

@@ -68,3 +68,11 @@ pub fn first_difference(a: &[u64], b: &[u64]) -> Option<usize> {
         .position(|(x, y)| x != y)
         .or((a.len() != b.len()).then(|| a.len().min(b.len())))
 }
+
+/// A fresh, empty scratch folder `swarmsim-<kind>-<name>-<pid>` in the temp dir.
+pub fn temp_dir(kind: &str, name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("swarmsim-{kind}-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}

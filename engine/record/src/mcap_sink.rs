@@ -194,9 +194,8 @@ impl McapSink {
 impl Drop for McapSink {
     /// A sink dropped without `finish` (an error elsewhere) still closes a readable file.
     fn drop(&mut self) {
-        if self.worker.is_running() {
-            let _ = self.worker.join();
-        }
+        // Joining twice is a no-op, so a finished sink's drop does nothing.
+        let _ = self.worker.join();
     }
 }
 

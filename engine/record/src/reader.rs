@@ -9,7 +9,7 @@ use crate::error::{RecordError, Result};
 use crate::mcap_sink::{
     FORMAT_VERSION, KEYFRAME_TOPIC, RESULT_METADATA, RUN_METADATA, SCENARIO_ATTACHMENT, STATE_TOPIC,
 };
-use crate::records::check_records;
+use crate::records::walk_records;
 use swarmsim_core::capture::frame::StepFrame;
 use swarmsim_core::capture::keyframe::Keyframe;
 
@@ -67,24 +67,27 @@ impl RecordingFile {
                 "not an MCAP file (it does not start with the MCAP magic bytes)".into()
             ));
         }
-        // A killed run's file: read what its complete records hold.
-        let (bytes, unfinished) = if crate::salvage::is_unfinished(&bytes) {
-            let size = bytes.len() as u64;
-            let salvaged = crate::salvage::salvage(&bytes, false).map_err(|reason| {
-                bad(format!(
-                    "unfinished MCAP, and its complete records do not read: {reason}"
-                ))
-            })?;
-            let unfinished = Unfinished {
-                size,
-                kept: salvaged.kept,
-                last_step: salvaged.last_step,
-            };
-            (salvaged.bytes, Some(unfinished))
-        } else {
-            (bytes, None)
+        // One walk over the records: a finalised file goes on to the mcap
+        // crate as it is; a killed run's file is read as far as its complete
+        // records go, rebuilt into a finalised one.
+        let walk = walk_records(&bytes);
+        let (bytes, unfinished) = match walk.stopped {
+            None => (bytes, None),
+            Some(_) => {
+                let size = bytes.len() as u64;
+                let salvaged = crate::salvage::rebuild(&bytes, walk.end, false).map_err(|reason| {
+                    bad(format!(
+                        "unfinished MCAP, and its complete records do not read: {reason}"
+                    ))
+                })?;
+                let unfinished = Unfinished {
+                    size,
+                    kept: salvaged.kept,
+                    last_step: salvaged.last_step,
+                };
+                (salvaged.bytes, Some(unfinished))
+            }
         };
-        check_records(&bytes).map_err(|reason| bad(format!("corrupt MCAP: {reason}")))?;
         let summary = match mcap::Summary::read(&bytes) {
             Ok(Some(summary)) => summary,
             Ok(None) => return Err(bad("the MCAP has no summary section".into())),

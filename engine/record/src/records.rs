@@ -4,28 +4,50 @@
 /// more is corrupt.
 const MAX_CHUNK_BYTES: u64 = 64 << 20;
 
+/// How far the data section's records read.
+pub(crate) struct Walk {
+    /// Offset of the first record not walked: the data-end record of a
+    /// finalised file, else the first incomplete or corrupt one.
+    pub(crate) end: usize,
+    /// Why the walk stopped short of a data-end record (`None` when it reached one).
+    pub(crate) stopped: Option<String>,
+}
+
 /// Walks the data section's records before the mcap crate reads them. The
 /// crate trusts the lengths it finds and reserves memory for them, so one
 /// flipped bit in a chunk could ask for exabytes and abort the process: each
 /// chunk is decompressed here, its CRC checked and its inner records walked.
-pub(crate) fn check_records(bytes: &[u8]) -> Result<(), String> {
+pub(crate) fn walk_records(bytes: &[u8]) -> Walk {
     const CHUNK: u8 = 0x06;
     const DATA_END: u8 = 0x0F;
     let mut at = mcap::MAGIC.len();
     loop {
-        let (opcode, body) = record_at(bytes, at)?;
-        if opcode == CHUNK {
-            check_chunk(body).map_err(|e| format!("chunk at byte {at}: {e}"))?;
+        let (opcode, body) = match record_at(bytes, at) {
+            Ok(record) => record,
+            Err(reason) => {
+                return Walk {
+                    end: at,
+                    stopped: Some(reason),
+                };
+            }
+        };
+        if opcode == CHUNK
+            && let Err(e) = check_chunk(body)
+        {
+            return Walk {
+                end: at,
+                stopped: Some(format!("chunk at byte {at}: {e}")),
+            };
         }
         if opcode == DATA_END {
-            return Ok(());
+            return Walk { end: at, stopped: None };
         }
         at += 9 + body.len();
     }
 }
 
 /// The opcode and body of the record at `at`, if it fits in `bytes`.
-pub(crate) fn record_at(bytes: &[u8], at: usize) -> Result<(u8, &[u8]), String> {
+fn record_at(bytes: &[u8], at: usize) -> Result<(u8, &[u8]), String> {
     let (Some(&opcode), Some(length)) = (bytes.get(at), u64_at(bytes, at + 1)) else {
         return Err(format!("truncated at byte {at}"));
     };
@@ -44,7 +66,7 @@ fn u64_at(bytes: &[u8], at: usize) -> Option<u64> {
         .map(|b| u64::from_le_bytes(b.try_into().expect("8 bytes")))
 }
 
-pub(crate) fn check_chunk(body: &[u8]) -> Result<(), String> {
+fn check_chunk(body: &[u8]) -> Result<(), String> {
     // start time, end time, uncompressed size, CRC, compression string, records.
     let uncompressed = u64_at(body, 16).ok_or("cut short")?;
     let crc = body

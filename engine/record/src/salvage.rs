@@ -10,10 +10,9 @@ use std::io::Cursor;
 use mcap::records::{Metadata, Record};
 
 use crate::mcap_sink::{RESULT_METADATA, STATE_TOPIC, write_options};
-use crate::records::{check_chunk, record_at};
+use crate::records::walk_records;
 use swarmsim_core::capture::frame::StepFrame;
 
-const CHUNK: u8 = 0x06;
 const DATA_END: u8 = 0x0F;
 
 /// A finalised MCAP rebuilt from an unfinished one.
@@ -24,24 +23,6 @@ pub struct Salvaged {
     pub kept: u64,
     /// The last recorded step and its state hash, if any step survived.
     pub last_step: Option<(u64, u64)>,
-}
-
-/// Where the complete records of an unfinished file end, and whether the file
-/// is in fact finalised (its data section ends with a data-end record).
-fn complete_prefix(bytes: &[u8]) -> (usize, bool) {
-    let mut at = mcap::MAGIC.len();
-    loop {
-        let Ok((opcode, body)) = record_at(bytes, at) else {
-            return (at, false);
-        };
-        if opcode == CHUNK && check_chunk(body).is_err() {
-            return (at, false);
-        }
-        if opcode == DATA_END {
-            return (at, true);
-        }
-        at += 9 + body.len();
-    }
 }
 
 /// The complete records of `bytes` (an unfinished MCAP), as a readable file:
@@ -61,11 +42,6 @@ fn closed_prefix(bytes: &[u8], end: usize) -> Vec<u8> {
     out
 }
 
-/// Whether `bytes` is an MCAP that was never finalised (it has no data-end record).
-pub fn is_unfinished(bytes: &[u8]) -> bool {
-    bytes.starts_with(mcap::MAGIC) && !complete_prefix(bytes).1
-}
-
 /// Rebuilds an unfinished MCAP into a finalised one holding every complete
 /// record. With `mark_incomplete`, the rebuilt file also gets a
 /// `swarmsim.result` record saying `complete = false` at the last step.
@@ -73,10 +49,15 @@ pub fn salvage(bytes: &[u8], mark_incomplete: bool) -> Result<Salvaged, String> 
     if !bytes.starts_with(mcap::MAGIC) {
         return Err("not an MCAP file (it does not start with the MCAP magic bytes)".into());
     }
-    let (end, finished) = complete_prefix(bytes);
-    if finished {
+    let walk = walk_records(bytes);
+    if walk.stopped.is_none() {
         return Err("the file is finalised; nothing to recover".into());
     }
+    rebuild(bytes, walk.end, mark_incomplete)
+}
+
+/// A finalised MCAP holding the records of `bytes` before `end`.
+pub(crate) fn rebuild(bytes: &[u8], end: usize, mark_incomplete: bool) -> Result<Salvaged, String> {
     let closed = closed_prefix(bytes, end);
     let mut writer = write_options()
         .create(Cursor::new(Vec::new()))

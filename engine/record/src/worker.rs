@@ -62,9 +62,4 @@ impl<M: Send + 'static> Worker<M> {
             None => Ok(()),
         }
     }
-
-    /// Whether the thread has not been joined yet.
-    pub(crate) fn is_running(&self) -> bool {
-        self.thread.is_some()
-    }
 }

@@ -136,15 +136,13 @@ pub fn resume(config: &ResumeConfig) -> Result<run::RunReport> {
     let file = RecordingFile::open(path)?;
     file.require_current_format()?;
     // Without a step, continue from the last keyframe (a killed run's last restorable state).
-    let from_step = match from_step {
-        Some(step) => *step,
-        None => file.last_keyframe_step()?.unwrap_or(0),
-    };
+    let keyframe = file.keyframe_at_or_before(from_step.unwrap_or(u64::MAX))?;
+    let from_step = from_step.unwrap_or_else(|| keyframe.as_ref().map_or(0, |k| k.step));
     let scenario = recorded_scenario(&file)?;
     let engine = engine();
     let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads))?;
     // Step 0 is the scenario's own start; later steps start from the nearest keyframe.
-    let keyframe_step = match file.keyframe_at_or_before(from_step)? {
+    let keyframe_step = match keyframe {
         Some(keyframe) => {
             sim.restore(&keyframe)?;
             keyframe.step
