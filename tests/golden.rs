@@ -173,7 +173,9 @@ fn every_behaviour_is_pinned() {
         .registry()
         .names()
         .map(|(name, _)| name)
-        .filter(|name| !covered.contains(*name) && *name != "go_to_goal")
+        // go_to_goal is in no shipped scene; external robots stand still until
+        // driven from outside (engine/envs's and python/tests' tests drive them).
+        .filter(|name| !covered.contains(*name) && !["go_to_goal", "external"].contains(name))
         .collect();
     assert!(missing.is_empty(), "behaviours with no pinned scene: {missing:?}");
 }

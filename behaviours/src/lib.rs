@@ -9,6 +9,7 @@ use std::sync::Arc;
 use swarmsim_core::plugin::SimPlugin;
 
 pub mod dispersion;
+pub mod external;
 pub mod f2;
 pub mod formation;
 pub mod go_to_goal;
@@ -29,5 +30,6 @@ pub fn all_plugins() -> Vec<Arc<dyn SimPlugin>> {
         Arc::new(platoon::PlatoonPlugin),
         Arc::new(threshold::ThresholdPlugin),
         Arc::new(sonar_platoon::SonarPlatoonPlugin),
+        Arc::new(external::ExternalPlugin),
     ]
 }

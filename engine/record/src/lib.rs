@@ -37,8 +37,17 @@ pub struct RecordConfig {
     pub rerun: Option<RerunTarget>,
     /// Write a keyframe every this many steps (0 counts as 1).
     pub keyframe_every: u64,
-    /// The step this run resumed from, when it continues another recording.
-    pub resumed_from: Option<u64>,
+    /// Where this run continues another recording from, if it does.
+    pub resumed_from: Option<Resumed>,
+}
+
+/// The recording and step a run continues from (a `resume`, or a branch from a snapshot).
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Resumed {
+    /// The step the run starts from.
+    pub step: u64,
+    /// The recording it continues (a file name), when it came from one.
+    pub parent: Option<String>,
 }
 
 /// The files a finished recording wrote.
@@ -85,7 +94,7 @@ impl Recorder {
                     scenario_file: scenario.source.file.clone(),
                     seed: scenario.seed,
                     max_steps: scenario.max_steps,
-                    resumed_from: config.resumed_from,
+                    resumed_from: config.resumed_from.clone(),
                 },
                 scenario.source.text.clone(),
                 keyframe_every,
@@ -98,14 +107,22 @@ impl Recorder {
         };
         sim.world_mut().insert_resource(LayersWanted(true));
         let capture = FrameCapture::new(sim.world_mut());
-        Ok(Self {
+        let mut recorder = Self {
             capture,
             mcap,
             rerun,
             rrd_path,
             keyframe_every,
             last_keyframe: None,
-        })
+        };
+        // A continuation starts with the state it continues from, so it replays on its own.
+        if config.resumed_from.is_some()
+            && let Some(mcap) = &mut recorder.mcap
+        {
+            mcap.write_keyframe(capture_keyframe(sim.world_mut()))?;
+            recorder.last_keyframe = Some(sim.step_count());
+        }
+        Ok(recorder)
     }
 
     /// Records the step the simulation just completed.

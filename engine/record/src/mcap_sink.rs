@@ -70,7 +70,7 @@ pub struct RunInfo {
     /// The scenario's step limit.
     pub max_steps: u64,
     /// Set when this recording continues another from a step.
-    pub resumed_from: Option<u64>,
+    pub resumed_from: Option<crate::Resumed>,
 }
 
 impl RunInfo {
@@ -84,8 +84,11 @@ impl RunInfo {
         m.insert("max_steps".into(), self.max_steps.to_string());
         m.insert("dt".into(), format!("{dt:?}"));
         m.insert("keyframe_every".into(), keyframe_every.to_string());
-        if let Some(k) = self.resumed_from {
-            m.insert("resumed_from".into(), k.to_string());
+        if let Some(resumed) = &self.resumed_from {
+            m.insert("resumed_from".into(), resumed.step.to_string());
+            if let Some(parent) = &resumed.parent {
+                m.insert("parent_recording".into(), parent.clone());
+            }
         }
         m
     }

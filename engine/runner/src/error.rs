@@ -31,6 +31,9 @@ pub enum RunError {
     /// A replay differs from its recording (the verdict was printed).
     #[error("the replay does not match the recording")]
     ReplayDiffers,
+    /// Bytes given as a snapshot that are not one this engine reads.
+    #[error("{0}")]
+    BadSnapshot(String),
     /// A one-off system of a benchmark could not run.
     #[error("system failed: {0}")]
     System(#[from] bevy_ecs::system::RegisteredSystemError),
@@ -42,6 +45,7 @@ impl RunError {
         match self {
             RunError::Engine(e) => e.is_bad_input(),
             RunError::Record(e) => e.is_bad_input(),
+            RunError::BadSnapshot(_) => true,
             _ => false,
         }
     }

@@ -11,6 +11,7 @@ pub mod error;
 pub mod recordings;
 pub mod run;
 pub mod seed_table;
+pub mod snapshot;
 pub mod table;
 pub mod tune;
 

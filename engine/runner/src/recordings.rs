@@ -94,7 +94,27 @@ pub fn replay(path: &Path, threads: usize) -> Result<Verdict> {
     file.require_current_format()?;
     let scenario = recorded_scenario(&file)?;
     let mut sim = Simulation::new(&engine(), &scenario, SimOptions::with_threads(threads))?;
-    let verdict = compare(&mut sim, &file, 0)?;
+    // A continuation (resume, or a branch from a snapshot) starts from the keyframe it opens with.
+    let start = match file.run_metadata()?.get("resumed_from") {
+        Some(_) => {
+            let step = file.run_number("resumed_from")?;
+            match file.keyframe_at_or_before(step)? {
+                Some(keyframe) if keyframe.step == step => sim.restore(&keyframe)?,
+                _ => {
+                    return Err(crate::RunError::from(RecordError::BadRecording {
+                        file: file.file().to_owned(),
+                        reason: format!(
+                            "it continues another run from step {step} but holds no keyframe of that step; \
+                             replay the recording it continues"
+                        ),
+                    }));
+                }
+            }
+            step
+        }
+        None => 0,
+    };
+    let verdict = compare(&mut sim, &file, start)?;
     if let Some(unfinished) = file.unfinished() {
         println!(
             "{}: an unfinished recording (its run did not finish); {}",
@@ -177,7 +197,10 @@ pub fn resume(config: &ResumeConfig) -> Result<run::RunReport> {
     }
     let stem = format!("{}_seed{}_from{}", scenario.name, scenario.seed, from_step);
     let mut recording = record.config(out, &stem);
-    recording.resumed_from = Some(from_step);
+    recording.resumed_from = Some(swarmsim_record::Resumed {
+        step: from_step,
+        parent: Some(file.file().to_owned()),
+    });
     run::prepare_out(out, &recording)?;
     let report = run::drive(&mut sim, &recording, quiet)?;
     if !quiet {

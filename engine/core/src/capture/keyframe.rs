@@ -193,6 +193,8 @@ pub fn capture_keyframe(world: &mut World) -> Keyframe {
         .entries
         .iter()
         .map(|(name, (capture, _))| (name.clone(), capture(world)))
+        // Only what the scene uses: a keyframe does not grow with every behaviour shipped.
+        .filter(|(_, saved): &(String, Vec<(u32, Vec<u8>)>)| !saved.is_empty())
         .collect();
     let behaviour_resources = registry
         .resources

@@ -7,6 +7,7 @@
 //! users already write every day in `Cargo.toml`.
 
 mod locate;
+mod params;
 mod presets;
 mod resolve;
 mod schema;
@@ -14,6 +15,7 @@ mod schema;
 pub use crate::collision::CollisionResponse;
 pub use crate::sensing::SonarPose;
 pub use locate::{FieldPath, Seg, line_col, locate};
+pub use params::{apply_parameters, parse_path};
 pub use presets::{DEFAULT_DISC_RADIUS, Preset, preset};
 pub use resolve::parse_scenario;
 pub use schema::EndCondition;
