@@ -176,10 +176,11 @@ fn to_toml(path: &str, value: &Bound<'_, PyAny>) -> PyResult<toml::Value> {
             .map_err(|_| bad_input(format!("{path}: {value} does not fit in 64 bits")))?;
         return Ok(toml::Value::Integer(v));
     }
-    if value.is_instance_of::<PyFloat>() || value.hasattr("__float__")? && !value.is_instance_of::<PyString>() {
-        if let Ok(v) = value.extract::<f64>() {
-            return Ok(toml::Value::Float(v));
-        }
+    // Floats, and numpy's scalars, which convert to one.
+    if (value.is_instance_of::<PyFloat>() || value.hasattr("__float__")? && !value.is_instance_of::<PyString>())
+        && let Ok(v) = value.extract::<f64>()
+    {
+        return Ok(toml::Value::Float(v));
     }
     if value.is_instance_of::<PyString>() {
         return Ok(toml::Value::String(value.extract()?));

@@ -14,8 +14,9 @@ mod pareto;
 mod pso;
 
 use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
-pub use mopso::{Mopso, MopsoConfig, MopsoResult, MutationRule, VelocityRule};
+pub use mopso::{KNOB, ArchiveRule, MemoryRule, Mopso, MopsoConfig, MopsoResult, MopsoState, MutationRule, VelocityRule};
 pub use pareto::{Solution, dominates, hypervolume_2d, non_dominated};
 pub use pso::{Pso, PsoConfig, PsoResult, Topology};
 
@@ -40,6 +41,67 @@ pub enum OptimiseError {
         /// Its upper bound.
         upper: f64,
     },
+    /// `tell` was called with no points outstanding: call `ask` first.
+    #[error("nothing was asked: call ask before tell")]
+    NothingAsked,
+    /// `tell` was given a different number of points than `ask` gave out.
+    #[error("told {told} points, but {asked} were asked")]
+    PointCount {
+        /// Points the last `ask` gave out.
+        asked: usize,
+        /// Points told.
+        told: usize,
+    },
+    /// `tell` was given a different number of objective vectors than points.
+    #[error("told {values} objective vectors for {points} points")]
+    ValueCount {
+        /// Points told.
+        points: usize,
+        /// Objective vectors told.
+        values: usize,
+    },
+    /// A told point has the wrong number of decision variables.
+    #[error("point {point} has {got} variables, but the bounds have {expected}")]
+    PointLength {
+        /// The point's index in the batch.
+        point: usize,
+        /// Variables the bounds have.
+        expected: usize,
+        /// Variables the point has.
+        got: usize,
+    },
+    /// A told point lies outside the bounds (or is not a number).
+    #[error("point {point}: variable {variable} = {value} is outside [{lower}, {upper}]")]
+    OutOfBounds {
+        /// The point's index in the batch.
+        point: usize,
+        /// The variable's index.
+        variable: usize,
+        /// Its value.
+        value: f64,
+        /// The variable's lower bound.
+        lower: f64,
+        /// The variable's upper bound.
+        upper: f64,
+    },
+    /// A told objective vector has the wrong length (or none at all).
+    #[error("point {point} has {got} objective values, expected {expected}")]
+    ValueLength {
+        /// The point's index in the batch.
+        point: usize,
+        /// Objective values expected (those of the first batch told; at least 1).
+        expected: usize,
+        /// Objective values given.
+        got: usize,
+    },
+    /// A told objective value is NaN (tell +infinity for "as bad as it gets").
+    #[error("point {point}: objective {objective} is NaN")]
+    NotANumber {
+        /// The point's index in the batch.
+        point: usize,
+        /// The objective's index.
+        objective: usize,
+    },
     /// The evaluation thread pool could not be started.
     #[error("cannot start {threads} worker threads: {source}")]
     Threads {
@@ -52,7 +114,7 @@ pub enum OptimiseError {
 }
 
 /// The box the decision variables live in.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Bounds {
     /// Lower bound of each decision variable.
     pub lower: Vec<f64>,
@@ -119,6 +181,65 @@ pub struct IterationView<'a> {
     pub objectives: &'a [Vec<f64>],
     /// PSO: the best point so far (one); MOPSO: the repository.
     pub best: &'a [Solution],
+}
+
+/// Checks a told batch against the asked one: as many points and objective
+/// vectors as were asked, each point inside `bounds`, each objective vector
+/// of one length (`objectives`, or the first vector's when none is known yet;
+/// at least 1) and free of NaN. Returns the number of objectives.
+pub(crate) fn check_told(
+    bounds: &Bounds,
+    asked: usize,
+    points: &[Vec<f64>],
+    values: &[Vec<f64>],
+    objectives: Option<usize>,
+) -> Result<usize, OptimiseError> {
+    if points.len() != asked {
+        return Err(OptimiseError::PointCount {
+            asked,
+            told: points.len(),
+        });
+    }
+    if values.len() != points.len() {
+        return Err(OptimiseError::ValueCount {
+            points: points.len(),
+            values: values.len(),
+        });
+    }
+    let expected = objectives.unwrap_or_else(|| values.first().map_or(1, Vec::len).max(1));
+    for (point, (x, f)) in points.iter().zip(values).enumerate() {
+        if x.len() != bounds.dimensions() {
+            return Err(OptimiseError::PointLength {
+                point,
+                expected: bounds.dimensions(),
+                got: x.len(),
+            });
+        }
+        for (variable, &value) in x.iter().enumerate() {
+            let (lower, upper) = (bounds.lower[variable], bounds.upper[variable]);
+            // Written so that NaN fails too.
+            if !(value >= lower && value <= upper) {
+                return Err(OptimiseError::OutOfBounds {
+                    point,
+                    variable,
+                    value,
+                    lower,
+                    upper,
+                });
+            }
+        }
+        if f.len() != expected {
+            return Err(OptimiseError::ValueLength {
+                point,
+                expected,
+                got: f.len(),
+            });
+        }
+        if let Some(objective) = f.iter().position(|v| v.is_nan()) {
+            return Err(OptimiseError::NotANumber { point, objective });
+        }
+    }
+    Ok(expected)
 }
 
 /// Evaluates every point, in parallel on `pool` when given; the order of the

@@ -1,56 +1,92 @@
-//! MOPSO after Coello, Pulido and Lechuga (2004), "Handling multiple
-//! objectives with particle swarm optimization", IEEE TEC 8(3):
-//! - an external repository of the non-dominated points found so far, kept on
-//!   an adaptive hypercube grid over objective space;
-//! - each particle's leader is drawn from the repository by roulette over the
-//!   occupied hypercubes, fitness 10 / (members in the cube), so sparse parts
-//!   of the front pull harder;
+//! Multi-objective PSO. The default is SMPSO (Nebro, Durillo, García-Nieto,
+//! Coello Coello, Luna and Alba 2009, "SMPSO: a new PSO-based metaheuristic
+//! for multi-objective optimization", IEEE MCDM):
+//! - an external archive of at most 100 non-dominated points; when it
+//!   overflows, the member with the smallest crowding distance goes;
+//! - each particle's leader is the archive member with the larger crowding
+//!   distance of two drawn at random (binary tournament);
+//! - v <- chi (W v + c1 r1 (pbest - x) + c2 r2 (leader - x)), W = 0.1, c1 and
+//!   c2 drawn in [1.5, 2.5] and r1, r2 in [0, 1) per particle and iteration,
+//!   chi = 2 / (2 - phi - sqrt(phi^2 - 4 phi)) for phi = c1 + c2 > 4 (else 1),
+//!   each component then capped at half the variable's range; a particle
+//!   leaving the box stops at the bound and its velocity component reverses;
+//! - polynomial mutation (distribution index 20, each variable with
+//!   probability 1 / n) of every 6th particle, every iteration;
+//! - pbest is replaced by the new point unless it dominates the new point.
+//!
+//! MOPSO as Coello, Pulido and Lechuga published it (2004, "Handling
+//! multiple objectives with particle swarm optimization", IEEE TEC 8(3)) is
+//! [`MopsoConfig::coello_2004`]:
+//! - the repository is kept on an adaptive hypercube grid over objective
+//!   space; a leader is drawn by roulette over the occupied hypercubes,
+//!   fitness 10 / (members in the cube), so sparse parts of the front pull
+//!   harder; a full repository drops members from its most crowded hypercube
+//!   (here the one nearest a neighbour, not one at random);
 //! - v <- W v + r1 (pbest - x) + r2 (leader - x), W = 0.4; a particle leaving
 //!   the box stops at the bound and reverses its velocity;
 //! - a mutation that hits every particle early and fades out, its probability
 //!   and reach (1 - t / (T rate))^1.5 (the authors' code, rate 0.5);
 //! - pbest is replaced when the new point dominates it, kept when it dominates
-//!   the new point, and otherwise replaced on a coin flip;
-//! - a full repository drops members from its most crowded hypercube (here
-//!   the one nearest a neighbour, not one at random).
+//!   the new point, and otherwise replaced on a coin flip.
+//!
+//! Both are driven by [`MopsoState`]'s ask/tell; [`Mopso::run`] is a loop over it.
 
 use std::collections::BTreeMap;
 use swarmsim_math as math;
 
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
 
-use super::{Bounds, IterationView, Problem, Solution, dominates, evaluate_all, initial_swarm, solutions};
+use super::{
+    Bounds, IterationView, OptimiseError, Problem, Solution, check_told, dominates, evaluate_all, initial_swarm,
+    solutions,
+};
 use swarmsim_math::stream::derive_stream;
 
+#[doc(hidden)]
+pub static KNOB: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
+fn knob() -> u32 { KNOB.load(std::sync::atomic::Ordering::Relaxed) }
+
 /// How a particle's velocity is updated.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum VelocityRule {
-    /// The paper's rule: v <- W v + r1 (pbest - x) + r2 (leader - x).
+    /// Coello 2004's rule: v <- W v + r1 (pbest - x) + r2 (leader - x), r1
+    /// and r2 drawn per variable.
     Inertia {
         /// W, the share of the previous velocity kept.
         inertia: f64,
     },
-    /// SMPSO's (Nebro et al. 2009): c1, c2 drawn in [1.5, 2.5], Clerc's
-    /// constriction of the sum and each step capped at half the variable's
-    /// range, so particles neither stall nor fly to the bounds.
+    /// SMPSO's (Nebro et al. 2009): c1, c2 drawn in [1.5, 2.5] and r1, r2 in
+    /// [0, 1) per particle, v <- chi (W v + c1 r1 (pbest - x) + c2 r2 (leader - x))
+    /// with chi = 2 / (2 - phi - sqrt(phi^2 - 4 phi)) for phi = c1 + c2 > 4 (1
+    /// otherwise), and each component capped at half the variable's range.
     Constricted {
         /// W, the share of the previous velocity kept (before the constriction).
         inertia: f64,
+        /// Use chi as the formula gives it (negative for phi > 4, as in the
+        /// paper and jMetal) rather than its magnitude (Clerc's constriction).
+        signed: bool,
     },
 }
 
 /// How particles are perturbed.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum MutationRule {
-    /// The paper's: probability and reach (1 - t / (T rate))^1.5, gone after `rate` of the run.
+    /// Coello 2004's: probability and reach (1 - t / (T rate))^1.5, gone after `rate` of the run.
     Fading {
         /// Share of the run after which the mutation is gone (0.5: the first half).
         rate: f64,
     },
-    /// The paper's fading mutation, plus polynomial mutation (distribution
-    /// index `eta`, each variable with probability 1 / n) on every
-    /// `every`-th particle throughout, as in SMPSO.
+    /// SMPSO's: polynomial mutation (distribution index `eta`, each variable
+    /// with probability 1 / n) of every `every`-th particle, every iteration.
+    Polynomial {
+        /// Every `every`-th particle (by index, from 0) is mutated.
+        every: usize,
+        /// The polynomial mutation's distribution index (larger: smaller steps).
+        eta: f64,
+    },
+    /// Both: the fading mutation, and the polynomial one on every `every`-th particle.
     FadingAndPolynomial {
         /// Share of the run after which the fading mutation is gone.
         rate: f64,
@@ -61,21 +97,49 @@ pub enum MutationRule {
     },
 }
 
+/// How the archive of non-dominated points is pruned and leaders are drawn from it.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum ArchiveRule {
+    /// Coello 2004's adaptive hypercube grid: leaders by roulette over the
+    /// occupied cubes (fitness 10 / members), and a full archive loses a
+    /// member of its fullest cube.
+    Grid {
+        /// Grid divisions per objective.
+        divisions: usize,
+    },
+    /// NSGA-II's crowding distance, as in SMPSO: leaders by binary tournament
+    /// (the larger crowding distance of two random members), and a full
+    /// archive loses the member with the smallest crowding distance.
+    Crowding,
+}
+
+/// When a particle's personal best is replaced by its new point.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MemoryRule {
+    /// Coello 2004's: replaced when the new point dominates it, kept when it
+    /// dominates the new point, otherwise a coin flip.
+    CoinFlip,
+    /// SMPSO's: replaced unless it dominates the new point.
+    UnlessDominated,
+}
+
 /// MOPSO's settings.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct MopsoConfig {
     /// Swarm size.
     pub particles: usize,
     /// Iterations after the initial swarm (each evaluates every particle once).
     pub iterations: usize,
-    /// Most non-dominated points the repository keeps.
+    /// Most non-dominated points the archive keeps.
     pub repository_size: usize,
-    /// Grid divisions per objective.
-    pub divisions: usize,
+    /// How the archive is pruned and leaders drawn from it.
+    pub archive: ArchiveRule,
     /// How a particle's velocity is updated.
     pub velocity: VelocityRule,
     /// How particles are perturbed.
     pub mutation: MutationRule,
+    /// When a particle's personal best is replaced.
+    pub memory: MemoryRule,
     /// Seed of every random draw: a seed gives the same run on any thread count.
     pub seed: u64,
     /// Points placed in the initial swarm as they are.
@@ -83,39 +147,46 @@ pub struct MopsoConfig {
 }
 
 impl MopsoConfig {
-    /// Coello, Pulido and Lechuga's MOPSO as published: inertia 0.4 and the fading mutation.
+    /// Coello, Pulido and Lechuga's MOPSO as published: the hypercube grid
+    /// (30 divisions), inertia 0.4, the fading mutation and the coin-flip pbest.
     pub fn coello_2004() -> Self {
         Self {
+            archive: ArchiveRule::Grid { divisions: 30 },
             velocity: VelocityRule::Inertia { inertia: 0.4 },
             mutation: MutationRule::Fading { rate: 0.5 },
+            memory: MemoryRule::CoinFlip,
             ..Self::default()
         }
     }
-}
 
-impl Default for MopsoConfig {
-    /// The paper's repository, grid, roulette and pbest rules with SMPSO's
-    /// constricted velocity and polynomial mutation: the published update
-    /// stalls at 67-76% of the ZDT1-3 hypervolume in 25,000 evaluations.
-    fn default() -> Self {
+    /// SMPSO as Nebro et al. (2009) published it and jMetal implements it
+    /// (the default).
+    pub fn smpso() -> Self {
         Self {
             particles: 100,
             iterations: 100,
             repository_size: 100,
-            divisions: 30,
-            velocity: VelocityRule::Constricted { inertia: 0.1 },
-            mutation: MutationRule::FadingAndPolynomial {
-                rate: 0.5,
-                every: 6,
-                eta: 20.0,
+            archive: ArchiveRule::Crowding,
+            velocity: VelocityRule::Constricted {
+                inertia: 0.1,
+                signed: true,
             },
+            mutation: MutationRule::Polynomial { every: 6, eta: 20.0 },
+            memory: MemoryRule::UnlessDominated,
             seed: 0,
             initial: Vec::new(),
         }
     }
 }
 
-/// The final repository (sorted by the first objective) and the evaluations spent.
+impl Default for MopsoConfig {
+    /// SMPSO ([`MopsoConfig::smpso`]).
+    fn default() -> Self {
+        Self::smpso()
+    }
+}
+
+/// The final archive (sorted by the first objective) and the evaluations spent.
 #[derive(Clone, Debug, PartialEq)]
 pub struct MopsoResult {
     /// The non-dominated points found, sorted by the first objective.
@@ -136,96 +207,252 @@ impl Mopso {
         Self { config }
     }
 
+    /// A fresh ask/tell state over `bounds` with these settings.
+    pub fn state(&self, bounds: &Bounds) -> MopsoState {
+        MopsoState::new(self.config.clone(), bounds.clone())
+    }
+
     /// Minimises every objective of `problem`, evaluating on `pool` when given and calling
-    /// `observe` after every iteration; returns the final repository.
+    /// `observe` after every iteration; returns the final archive. A loop over
+    /// [`MopsoState::ask`] and [`MopsoState::tell`].
+    ///
+    /// # Panics
+    /// When `problem` returns objective vectors of different lengths.
     pub fn run<P: Problem + ?Sized>(
         &self,
         problem: &P,
         pool: Option<&rayon::ThreadPool>,
         mut observe: impl FnMut(&IterationView),
     ) -> MopsoResult {
-        let cfg = &self.config;
-        let bounds = problem.bounds();
-        let dims = bounds.dimensions();
-        let n = cfg.particles.max(1);
-        let mut rng = derive_stream(cfg.seed, 0, "mopso");
-        let mut x = initial_swarm(&cfg.initial, bounds, n, &mut rng);
-        let mut v = vec![vec![0.0; dims]; n];
-        let mut fx = evaluate_all(problem, &x, pool);
-        let mut pbest = solutions(&x, &fx);
-        let mut repository = Repository::new(cfg.repository_size.max(1), cfg.divisions.max(1));
-        repository.insert_all(&pbest);
-        let mut evaluations = n;
-        observe(&IterationView {
-            iteration: 0,
-            evaluations,
-            positions: &x,
-            objectives: &fx,
-            best: &repository.members,
-        });
-
-        for iteration in 1..=cfg.iterations {
-            let grid = repository.grid();
-            let (rate, polynomial) = match cfg.mutation {
-                MutationRule::Fading { rate } => (rate, None),
-                MutationRule::FadingAndPolynomial { rate, every, eta } => (rate, Some((every.max(1), eta))),
-            };
-            let fading = mutation_strength(iteration - 1, cfg.iterations, rate);
-            for i in 0..n {
-                // An empty repository (every point so far failed) leaves the particle its own guide.
-                let leader = match repository.members.is_empty() {
-                    true => &pbest[i].x,
-                    false => &repository.members[grid.roulette(&mut rng)].x,
-                };
-                step_particle(
-                    cfg.velocity,
-                    bounds,
-                    &mut x[i],
-                    &mut v[i],
-                    &pbest[i].x,
-                    leader,
-                    &mut rng,
-                );
-                if fading > 0.0 && rng.random::<f64>() < fading {
-                    mutate(&mut x[i], bounds, fading, &mut rng);
-                }
-                if let Some((every, eta)) = polynomial
-                    && i % every == 0
-                {
-                    polynomial_mutation(&mut x[i], bounds, eta, &mut rng);
-                }
+        let mut state = self.state(problem.bounds());
+        loop {
+            let points = state.ask();
+            let values = evaluate_all(problem, &points, pool);
+            if let Err(e) = state.tell(&points, &values) {
+                panic!("MOPSO: the problem's objective values do not fit: {e}");
             }
-            fx = evaluate_all(problem, &x, pool);
-            evaluations += n;
-            let swarm = solutions(&x, &fx);
-            repository.insert_all(&swarm);
-            for (best, new) in pbest.iter_mut().zip(swarm) {
-                let replace = if dominates(&new.f, &best.f) {
-                    true
-                } else if dominates(&best.f, &new.f) {
-                    false
-                } else {
-                    rng.random::<bool>()
-                };
-                if replace {
-                    *best = new;
-                }
+            observe(&state.view());
+            if state.is_finished() {
+                return state.into_result();
             }
-            observe(&IterationView {
-                iteration,
-                evaluations,
-                positions: &x,
-                objectives: &fx,
-                best: &repository.members,
-            });
         }
-        let mut front = repository.members;
+    }
+}
+
+/// Everything a MOPSO run is: settings, swarm, personal bests, archive and
+/// random stream. It serialises, so a run can stop after any `ask` or `tell`
+/// and resume, from the deserialised state, exactly as if it had not stopped.
+///
+/// `ask` gives the points to evaluate next (the first call: the initial
+/// swarm); `tell` takes them back with their objective values, and the swarm
+/// moves on. [`MopsoConfig::iterations`] is the budget [`Mopso::run`] spends
+/// and [`MopsoState::is_finished`] reports; `ask` carries on past it if called.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct MopsoState {
+    config: MopsoConfig,
+    bounds: Bounds,
+    rng: ChaCha8Rng,
+    /// Objectives per point, fixed by the first batch told.
+    objectives: Option<usize>,
+    /// Iterations told after the initial swarm; `None` until the initial swarm is told.
+    iteration: Option<usize>,
+    evaluations: usize,
+    /// The points last told and their values.
+    positions: Vec<Vec<f64>>,
+    values: Vec<Vec<f64>>,
+    velocities: Vec<Vec<f64>>,
+    pbest: Vec<Solution>,
+    archive: Archive,
+    /// The points asked and not yet told.
+    pending: Option<Vec<Vec<f64>>>,
+}
+
+impl MopsoState {
+    /// A run over `bounds` with these settings, nothing asked yet.
+    pub fn new(config: MopsoConfig, bounds: Bounds) -> Self {
+        let n = config.particles.max(1);
+        let rng = derive_stream(config.seed, 0, "mopso");
+        let archive = Archive::new(config.repository_size.max(1), config.archive);
+        Self {
+            velocities: vec![vec![0.0; bounds.dimensions()]; n],
+            config,
+            bounds,
+            rng,
+            objectives: None,
+            iteration: None,
+            evaluations: 0,
+            positions: Vec::new(),
+            values: Vec::new(),
+            pbest: Vec::new(),
+            archive,
+            pending: None,
+        }
+    }
+
+    /// The points to evaluate next: the initial swarm first, then the swarm
+    /// after each move. Asking again before telling gives the same points.
+    pub fn ask(&mut self) -> Vec<Vec<f64>> {
+        if let Some(points) = &self.pending {
+            return points.clone();
+        }
+        let points = match self.iteration {
+            None => initial_swarm(
+                &self.config.initial,
+                &self.bounds,
+                self.config.particles.max(1),
+                &mut self.rng,
+            ),
+            Some(done) => self.moved(done + 1),
+        };
+        self.pending = Some(points.clone());
+        points
+    }
+
+    /// Takes the asked points back with their objective values (all minimised;
+    /// +infinity for "as bad as it gets"). The points must be as many as were
+    /// asked and inside the bounds (an evaluator that had to adjust one tells
+    /// the point it evaluated); every objective vector as long as the first
+    /// batch's, and none NaN. On an error nothing changes, and the points are
+    /// still outstanding.
+    pub fn tell(&mut self, points: &[Vec<f64>], values: &[Vec<f64>]) -> Result<(), OptimiseError> {
+        let asked = self.pending.as_ref().ok_or(OptimiseError::NothingAsked)?.len();
+        self.objectives = Some(check_told(&self.bounds, asked, points, values, self.objectives)?);
+        self.pending = None;
+        self.positions = points.to_vec();
+        self.values = values.to_vec();
+        self.evaluations += points.len();
+        let swarm = solutions(points, values);
+        self.archive.insert_all(&swarm);
+        match self.iteration {
+            None => {
+                self.pbest = swarm;
+                self.iteration = Some(0);
+            }
+            Some(done) => {
+                for (best, new) in self.pbest.iter_mut().zip(swarm) {
+                    let replace = if dominates(&new.f, &best.f) {
+                        true
+                    } else if dominates(&best.f, &new.f) {
+                        false
+                    } else {
+                        match self.config.memory {
+                            MemoryRule::CoinFlip => self.rng.random::<bool>(),
+                            MemoryRule::UnlessDominated => true,
+                        }
+                    };
+                    if replace {
+                        *best = new;
+                    }
+                }
+                self.iteration = Some(done + 1);
+            }
+        }
+        Ok(())
+    }
+
+    /// The swarm moved for iteration `iteration` (from 1): leaders, velocities, mutation.
+    fn moved(&mut self, iteration: usize) -> Vec<Vec<f64>> {
+        let cfg = &self.config;
+        let mut x = self.positions.clone();
+        let leaders = Leaders::over(&self.archive);
+        let (rate, polynomial) = match cfg.mutation {
+            MutationRule::Fading { rate } => (rate, None),
+            MutationRule::Polynomial { every, eta } => (0.0, Some((every.max(1), eta))),
+            MutationRule::FadingAndPolynomial { rate, every, eta } => (rate, Some((every.max(1), eta))),
+        };
+        let fading = mutation_strength(iteration - 1, cfg.iterations, rate);
+        for (i, (x, v)) in x.iter_mut().zip(&mut self.velocities).enumerate() {
+            // An empty archive (every point so far failed) leaves the particle its own guide.
+            let leader = match leaders.pick(&mut self.rng) {
+                Some(l) => &self.archive.members[l].x,
+                None => &self.pbest[i].x,
+            };
+            let progress = iteration as f64 / cfg.iterations.max(1) as f64;
+            let velocity = match (knob(), cfg.velocity) {
+                (1, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: progress <= 0.5 },
+                (2, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: i % 2 == 0 },
+                (3, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: self.rng.random::<f64>() >= progress },
+                (5, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: progress <= 0.75 },
+                (6, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: i % 4 != 0 },
+                (k @ 100..200, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: i % (k as usize - 100) == 0 },
+                (k @ 200..300, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: i % (k as usize - 200) != 0 },
+                (_, v) => v,
+            };
+            step_particle(
+                velocity,
+                &self.bounds,
+                x,
+                v,
+                &self.pbest[i].x,
+                leader,
+                &mut self.rng,
+            );
+            if fading > 0.0 && self.rng.random::<f64>() < fading {
+                mutate(x, &self.bounds, fading, &mut self.rng);
+            }
+            if let Some((every, eta)) = polynomial
+                && i % every == 0
+            {
+                polynomial_mutation(x, &self.bounds, eta, &mut self.rng);
+            }
+        }
+        x
+    }
+
+    /// What [`Mopso::run`] shows its observer: the points last told, their
+    /// values and the archive.
+    pub fn view(&self) -> IterationView<'_> {
+        IterationView {
+            iteration: self.iteration.unwrap_or(0),
+            evaluations: self.evaluations,
+            positions: &self.positions,
+            objectives: &self.values,
+            best: &self.archive.members,
+        }
+    }
+
+    /// Iterations told after the initial swarm (0 before it is told, too).
+    pub fn iteration(&self) -> usize {
+        self.iteration.unwrap_or(0)
+    }
+
+    /// Objective evaluations told so far.
+    pub fn evaluations(&self) -> usize {
+        self.evaluations
+    }
+
+    /// Whether the initial swarm and [`MopsoConfig::iterations`] iterations have been told.
+    pub fn is_finished(&self) -> bool {
+        self.iteration.is_some_and(|t| t >= self.config.iterations)
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &MopsoConfig {
+        &self.config
+    }
+
+    /// The archive of non-dominated points so far (in archive order).
+    pub fn front(&self) -> &[Solution] {
+        &self.archive.members
+    }
+
+    /// The archive sorted by the first objective, and the evaluations told.
+    pub fn result(&self) -> MopsoResult {
+        self.clone().into_result()
+    }
+
+    /// [`MopsoState::result`], consuming the state.
+    pub fn into_result(self) -> MopsoResult {
+        let mut front = self.archive.members;
         front.sort_by(|a, b| {
             a.f.iter()
                 .zip(&b.f)
                 .fold(std::cmp::Ordering::Equal, |o, (p, q)| o.then(p.total_cmp(q)))
         });
-        MopsoResult { front, evaluations }
+        MopsoResult {
+            front,
+            evaluations: self.evaluations,
+        }
     }
 }
 
@@ -240,16 +467,17 @@ fn step_particle(
     leader: &[f64],
     rng: &mut ChaCha8Rng,
 ) {
-    let (inertia, constricted) = match rule {
-        VelocityRule::Inertia { inertia } => (inertia, false),
-        VelocityRule::Constricted { inertia } => (inertia, true),
+    let (inertia, constricted, signed) = match rule {
+        VelocityRule::Inertia { inertia } => (inertia, false, false),
+        VelocityRule::Constricted { inertia, signed } => (inertia, true, signed),
     };
     let (c1, c2, chi) = if constricted {
         let c1 = rng.random_range(1.5..=2.5);
         let c2 = rng.random_range(1.5..=2.5);
         let phi: f64 = c1 + c2;
         let chi = if phi > 4.0 {
-            2.0 / (2.0 - phi - (phi * phi - 4.0 * phi).sqrt()).abs()
+            let chi = 2.0 / (2.0 - phi - (phi * phi - 4.0 * phi).sqrt());
+            if signed { chi } else { chi.abs() }
         } else {
             1.0
         };
@@ -322,43 +550,64 @@ fn mutate(x: &mut [f64], bounds: &Bounds, strength: f64, rng: &mut ChaCha8Rng) {
 }
 
 /// The external archive of non-dominated solutions.
-struct Repository {
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+struct Archive {
     members: Vec<Solution>,
     capacity: usize,
-    divisions: usize,
+    rule: ArchiveRule,
 }
 
-impl Repository {
-    fn new(capacity: usize, divisions: usize) -> Self {
+impl Archive {
+    fn new(capacity: usize, rule: ArchiveRule) -> Self {
+        let rule = match rule {
+            ArchiveRule::Grid { divisions } => ArchiveRule::Grid {
+                divisions: divisions.max(1),
+            },
+            ArchiveRule::Crowding => ArchiveRule::Crowding,
+        };
         Self {
             members: Vec::new(),
             capacity,
-            divisions,
+            rule,
         }
     }
 
-    /// Adds the points no member dominates (dropping the members they dominate),
-    /// then trims the most crowded hypercubes back to capacity.
+    /// Adds the points no member dominates or equals (dropping the members
+    /// they dominate) and trims back to capacity: the grid after the batch,
+    /// from the fullest hypercubes; crowding after each point, the member
+    /// with the smallest crowding distance.
     fn insert_all(&mut self, candidates: &[Solution]) {
         for s in candidates {
-            if s.f.iter().any(|v| !v.is_finite()) {
-                continue;
+            if self.add(s) && self.rule == ArchiveRule::Crowding && self.members.len() > self.capacity {
+                let distances = crowding_distances(&self.members);
+                let victim = argmin(&distances);
+                self.members.remove(victim);
             }
-            if self.members.iter().any(|m| dominates(&m.f, &s.f) || m.f == s.f) {
-                continue;
+        }
+        if let ArchiveRule::Grid { divisions } = self.rule {
+            while self.members.len() > self.capacity {
+                let grid = Grid::over(&self.members, divisions);
+                let victim = self.most_redundant(grid.most_crowded());
+                self.members.swap_remove(victim);
             }
-            self.members.retain(|m| !dominates(&s.f, &m.f));
-            self.members.push(s.clone());
         }
-        while self.members.len() > self.capacity {
-            let grid = self.grid();
-            let victim = self.most_redundant(grid.most_crowded());
-            self.members.swap_remove(victim);
+    }
+
+    /// Adds `s` unless it is not finite or a member dominates or equals it; drops the members it dominates.
+    fn add(&mut self, s: &Solution) -> bool {
+        if s.f.iter().any(|v| !v.is_finite()) {
+            return false;
         }
+        if self.members.iter().any(|m| dominates(&m.f, &s.f) || m.f == s.f) {
+            return false;
+        }
+        self.members.retain(|m| !dominates(&s.f, &m.f));
+        self.members.push(s.clone());
+        true
     }
 
     /// Of `candidates` (one hypercube), the member nearest another member in
-    /// objective space, scaled by the repository's extent: dropping it loses
+    /// objective space, scaled by the archive's extent: dropping it loses
     /// the least of the front. (The paper drops one at random.)
     fn most_redundant(&self, candidates: &[usize]) -> usize {
         let objectives = self.members[0].f.len();
@@ -396,13 +645,79 @@ impl Repository {
         }
         best
     }
+}
 
-    fn grid(&self) -> Grid {
-        Grid::over(&self.members, self.divisions)
+/// The first index of the smallest value.
+fn argmin(values: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, v) in values.iter().enumerate() {
+        if *v < values[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+/// NSGA-II's crowding distance of each member: per objective, sorted, the
+/// gap between its two neighbours over the objective's extent, summed; the
+/// extremes (and every member of a set of two or fewer) get infinity.
+fn crowding_distances(members: &[Solution]) -> Vec<f64> {
+    let m = members.len();
+    if m <= 2 {
+        return vec![f64::INFINITY; m];
+    }
+    let mut distance = vec![0.0; m];
+    let mut order: Vec<usize> = (0..m).collect();
+    for k in 0..members[0].f.len() {
+        order.sort_by(|&a, &b| members[a].f[k].total_cmp(&members[b].f[k]).then(a.cmp(&b)));
+        let (lo, hi) = (members[order[0]].f[k], members[order[m - 1]].f[k]);
+        distance[order[0]] = f64::INFINITY;
+        distance[order[m - 1]] = f64::INFINITY;
+        if hi > lo {
+            for j in 1..m - 1 {
+                distance[order[j]] += (members[order[j + 1]].f[k] - members[order[j - 1]].f[k]) / (hi - lo);
+            }
+        }
+    }
+    distance
+}
+
+/// How this iteration's leaders are drawn from the archive.
+enum Leaders {
+    /// None to draw from.
+    Empty,
+    /// Roulette over the grid's cubes.
+    Grid(Grid),
+    /// Binary tournament on these crowding distances.
+    Crowding(Vec<f64>),
+}
+
+impl Leaders {
+    fn over(archive: &Archive) -> Self {
+        if archive.members.is_empty() {
+            return Self::Empty;
+        }
+        match archive.rule {
+            ArchiveRule::Grid { divisions } => Self::Grid(Grid::over(&archive.members, divisions)),
+            ArchiveRule::Crowding => Self::Crowding(crowding_distances(&archive.members)),
+        }
+    }
+
+    /// A member's index, or `None` from an empty archive.
+    fn pick(&self, rng: &mut ChaCha8Rng) -> Option<usize> {
+        match self {
+            Self::Empty => None,
+            Self::Grid(grid) => Some(grid.roulette(rng)),
+            Self::Crowding(distance) => {
+                let a = rng.random_range(0..distance.len());
+                let b = rng.random_range(0..distance.len());
+                Some(if distance[a] >= distance[b] { a } else { b })
+            }
+        }
     }
 }
 
-/// The adaptive hypercube grid: the repository's objective box, inflated a
+/// The adaptive hypercube grid: the archive's objective box, inflated a
 /// little so the extremes fall inside, cut into `divisions` per objective.
 struct Grid {
     /// Members of each occupied cube, in cube order (deterministic).

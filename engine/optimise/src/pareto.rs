@@ -1,7 +1,9 @@
 //! Pareto dominance, non-dominated filtering and the 2-D hypervolume.
 
+use serde::{Deserialize, Serialize};
+
 /// A decision point and its objective values.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Solution {
     /// The decision variables.
     pub x: Vec<f64>,

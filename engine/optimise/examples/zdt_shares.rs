@@ -1,0 +1,66 @@
+//! MOPSO's hypervolume share on ZDT1-4 and ZDT6 at 25,000 evaluations (100
+//! particles: the initial swarm and 249 iterations), 5 seeds, reference
+//! (1.1, 1.1), as a share of the analytic front's hypervolume.
+//!
+//! `cargo run --release -p swarmsim-optimise --example zdt_shares [config ...]`
+//! with configs `default` (SMPSO) and `coello_2004` (both when none is given).
+
+#[path = "../tests/problems/mod.rs"]
+#[allow(dead_code)]
+mod problems;
+
+use std::time::Instant;
+
+use problems::Zdt;
+use swarmsim_optimise::{Mopso, MopsoConfig, hypervolume_2d};
+
+const REFERENCE: [f64; 2] = [1.1, 1.1];
+const SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
+
+fn config(name: &str) -> Option<MopsoConfig> {
+    match name {
+        "default" => Some(MopsoConfig::default()),
+        "coello_2004" => Some(MopsoConfig::coello_2004()),
+        _ => None,
+    }
+}
+
+fn main() {
+    let mut names: Vec<String> = std::env::args().skip(1).collect();
+    if names.is_empty() {
+        names = vec!["default".into(), "coello_2004".into()];
+    }
+    println!("| configuration | problem | mean share | min | max | s per run |");
+    println!("|---|---|---|---|---|---|");
+    for name in &names {
+        let Some(base) = config(name) else {
+            eprintln!("unknown configuration {name}");
+            std::process::exit(2);
+        };
+        for number in [1, 2, 3, 4, 6] {
+            let zdt = Zdt::new(number).expect("a ZDT problem");
+            let optimum = zdt.analytic_hypervolume(REFERENCE);
+            let started = Instant::now();
+            let shares: Vec<f64> = SEEDS
+                .iter()
+                .map(|&seed| {
+                    let cfg = MopsoConfig {
+                        particles: 100,
+                        iterations: 249,
+                        seed,
+                        ..base.clone()
+                    };
+                    let result = Mopso::new(cfg).run(&zdt, None, |_| {});
+                    assert_eq!(result.evaluations, 25_000);
+                    let points: Vec<[f64; 2]> = result.front.iter().map(|s| [s.f[0], s.f[1]]).collect();
+                    hypervolume_2d(&points, REFERENCE) / optimum
+                })
+                .collect();
+            let per_run = started.elapsed().as_secs_f64() / SEEDS.len() as f64;
+            let mean = shares.iter().sum::<f64>() / shares.len() as f64;
+            let min = shares.iter().copied().fold(f64::INFINITY, f64::min);
+            let max = shares.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            println!("| {name} | ZDT{number} | {mean:.4} | {min:.4} | {max:.4} | {per_run:.3} |");
+        }
+    }
+}
