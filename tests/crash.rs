@@ -106,23 +106,32 @@ fn sigkill_at_ten_moments_then_recover_and_resume_reaches_the_uninterrupted_hash
     let full_time = started.elapsed();
     assert_eq!(code, Some(0), "{stderr}");
     let expected = final_hash(&whole.join("crowd_seed11.mcap"));
+    let full_size = std::fs::metadata(whole.join("crowd_seed11.mcap")).unwrap().len();
 
     let mut killed_mid_run = 0;
     for kill in 0..10u64 {
-        // Seeded moments spread over the run, from just after the start to near its end.
+        // Seeded moments spread over the run, from just after the start to near
+        // its end, measured in bytes written rather than in time, so a machine
+        // slower or busier than the first run still gets killed mid-run.
         let fraction = 0.05 + 0.9 * (mix64(0x5eed ^ kill) % 1000) as f64 / 1000.0;
-        let at = full_time.mul_f64(fraction);
+        let at = (full_size as f64 * fraction) as u64;
         let out = dir.join(format!("kill{kill}"));
+        let partial = out.join("crowd_seed11.mcap.partial");
         let mut child = Command::new(env!("CARGO_BIN_EXE_swarmsim"))
             .args(run_args(scene, out.to_str().unwrap()))
             .stdout(Stdio::null())
             .stderr(Stdio::null())
             .spawn()
             .unwrap();
-        std::thread::sleep(at);
-        child.kill().unwrap(); // SIGKILL: no handler runs, nothing is finalised.
+        let deadline = Instant::now() + full_time * 20 + Duration::from_secs(30);
+        while std::fs::metadata(&partial).map_or(0, |m| m.len()) < at
+            && child.try_wait().unwrap().is_none()
+            && Instant::now() < deadline
+        {
+            std::thread::sleep(Duration::from_micros(200));
+        }
+        let _ = child.kill(); // SIGKILL: no handler runs, nothing is finalised.
         let status = child.wait().unwrap();
-        let partial = out.join("crowd_seed11.mcap.partial");
         if status.success() || !partial.exists() {
             // The run finished (or had not yet created its file) before the kill landed.
             continue;

@@ -113,6 +113,11 @@ impl BehaviourRegistry {
         );
     }
 
+    /// Adds every behaviour of `other` (replacing any of the same name).
+    pub fn extend(&mut self, other: BehaviourRegistry) {
+        self.entries.extend(other.entries);
+    }
+
     /// Every registered behaviour's name and summary, by name.
     pub fn names(&self) -> impl Iterator<Item = (&'static str, &'static str)> + '_ {
         self.entries.iter().map(|(name, b)| (*name, b.summary))

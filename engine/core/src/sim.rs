@@ -66,6 +66,8 @@ impl SimPlugin for CorePlugin {
 #[derive(Clone)]
 pub struct Engine {
     plugins: Vec<Arc<dyn SimPlugin>>,
+    /// The behaviours each plugin registers (empty for the core's).
+    registers: Vec<Vec<&'static str>>,
     registry: BehaviourRegistry,
 }
 
@@ -78,14 +80,32 @@ impl Engine {
         let mut world = World::new();
         let mut schedule = new_step_schedule();
         let mut registry = BehaviourRegistry::default();
+        let mut registers = Vec::new();
         for plugin in &all {
+            let mut own = BehaviourRegistry::default();
             plugin.build(&mut SimBuilder {
                 world: &mut world,
                 schedule: &mut schedule,
-                registry: &mut registry,
+                registry: &mut own,
             });
+            registers.push(own.names().map(|(name, _)| name).collect());
+            registry.extend(own);
         }
-        Self { plugins: all, registry }
+        Self {
+            plugins: all,
+            registers,
+            registry,
+        }
+    }
+
+    /// Whether a simulation of `scenario` needs `plugin`'s systems: the core's
+    /// always, a behaviour's only when some robot of the scene has it. A
+    /// step then runs only the systems that can act, which keeps small worlds
+    /// (a learning batch's) cheap; systems over no entities change nothing,
+    /// so results are the same either way.
+    fn needed(&self, plugin: usize, scenario: &Scenario) -> bool {
+        let names = &self.registers[plugin];
+        names.is_empty() || scenario.robots.iter().any(|r| names.contains(&r.behaviour.as_str()))
     }
 
     /// Every behaviour the engine's plugins register.
@@ -205,7 +225,10 @@ impl Simulation {
         world.insert_resource(VisualLayers::default());
         world.insert_resource(crate::swarm_metrics::SwarmMetrics::default());
         world.insert_resource(LayersWanted(false));
-        for plugin in &engine.plugins {
+        for (i, plugin) in engine.plugins.iter().enumerate() {
+            if !engine.needed(i, scenario) {
+                continue;
+            }
             plugin.build(&mut SimBuilder {
                 world: &mut world,
                 schedule: &mut schedule,

@@ -20,6 +20,7 @@ const SEEDS: [u64; 5] = [1, 2, 3, 4, 5];
 fn config(name: &str) -> Option<MopsoConfig> {
     match name {
         "default" => Some(MopsoConfig::default()),
+        "smpso" => Some(MopsoConfig::smpso()),
         "coello_2004" => Some(MopsoConfig::coello_2004()),
         _ => None,
     }
@@ -28,7 +29,7 @@ fn config(name: &str) -> Option<MopsoConfig> {
 fn main() {
     let mut names: Vec<String> = std::env::args().skip(1).collect();
     if names.is_empty() {
-        names = vec!["default".into(), "coello_2004".into()];
+        names = vec!["default".into(), "smpso".into(), "coello_2004".into()];
     }
     println!("| configuration | problem | mean share | min | max | s per run |");
     println!("|---|---|---|---|---|---|");

@@ -1,7 +1,16 @@
-//! Optimisers over any objective function: PSO (Clerc constriction by default)
-//! and MOPSO after Coello, Pulido and Lechuga (2004), both seeded and with
-//! their evaluations spread over a rayon pool, so a seed gives the same result
-//! on any thread count.
+//! Optimisers over any objective function: PSO (HCLPSO by default; CLPSO and
+//! Clerc-constriction PSO as named configurations) and MOPSO (SMPSO by
+//! default, with Coello, Pulido and Lechuga's 2004 MOPSO and SMPSO as
+//! published as named configurations), both seeded and with their
+//! evaluations spread over a rayon pool, so a seed gives the same result on
+//! any thread count.
+//!
+//! Each runs in two ways: [`Pso::run`] / [`Mopso::run`] evaluate a
+//! [`Problem`] themselves, and [`PsoState`] / [`MopsoState`] hand out points
+//! (`ask`) and take their objective values back (`tell`), for an evaluator
+//! outside (a cluster, a robot, a Python loop). `run` is a loop over ask and
+//! tell. The states serialise with serde, random stream included, so a long
+//! tune can stop and resume exactly where it was.
 //!
 //! Nothing here knows about robots: a [`Problem`] is a box of decision
 //! variables and a function returning objective values to minimise. Crates
@@ -16,9 +25,9 @@ mod pso;
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
-pub use mopso::{KNOB, ArchiveRule, MemoryRule, Mopso, MopsoConfig, MopsoResult, MopsoState, MutationRule, VelocityRule};
+pub use mopso::{ArchiveRule, MemoryRule, Mopso, MopsoConfig, MopsoResult, MopsoState, MutationRule, VelocityRule};
 pub use pareto::{Solution, dominates, hypervolume_2d, non_dominated};
-pub use pso::{Pso, PsoConfig, PsoResult, Topology};
+pub use pso::{Pso, PsoConfig, PsoResult, PsoState, Topology};
 
 /// What an optimiser refuses to start with.
 #[derive(Debug, thiserror::Error)]

@@ -1,27 +1,40 @@
 //! Multi-objective PSO. The default is SMPSO (Nebro, Durillo, García-Nieto,
 //! Coello Coello, Luna and Alba 2009, "SMPSO: a new PSO-based metaheuristic
-//! for multi-objective optimization", IEEE MCDM):
+//! for multi-objective optimization", IEEE MCDM; [`MopsoConfig::smpso`] as
+//! published) with two changes, both measured on ZDT1-4 and ZDT6:
 //! - an external archive of at most 100 non-dominated points; when it
 //!   overflows, the member with the smallest crowding distance goes;
 //! - each particle's leader is the archive member with the larger crowding
 //!   distance of two drawn at random (binary tournament);
-//! - v <- chi (W v + c1 r1 (pbest - x) + c2 r2 (leader - x)), W = 0.1, c1 and
-//!   c2 drawn in [1.5, 2.5] and r1, r2 in [0, 1) per particle and iteration,
-//!   chi = 2 / (2 - phi - sqrt(phi^2 - 4 phi)) for phi = c1 + c2 > 4 (else 1),
+//! - v <- chi (W v + c1 r1 (pbest - x) + c2 r2 (leader - x)), c1 and c2 drawn
+//!   in [1.5, 2.5] and r1, r2 in [0, 1) per particle and iteration,
+//!   chi = 2 / (2 - phi - sqrt(phi^2 - 4 phi)) for phi = c1 + c2 > 4, else 1,
 //!   each component then capped at half the variable's range; a particle
-//!   leaving the box stops at the bound and its velocity component reverses;
-//! - polynomial mutation (distribution index 20, each variable with
-//!   probability 1 / n) of every 6th particle, every iteration;
-//! - pbest is replaced by the new point unless it dominates the new point.
+//!   leaving the box stops at the bound and its velocity component reverses.
+//!   Taken literally, as the paper writes it and jMetal codes it, chi is
+//!   negative (-1 to -0.38) whenever phi > 4, about half the draws: those
+//!   moves push away from pbest and leader, the others pull past them. That
+//!   is what gets SMPSO off ZDT4's local fronts: with chi's magnitude (Clerc's
+//!   constriction) it stays at a share of 0 there. SMPSO has W = 0.1; the
+//!   default has W = 0 (change 1), which with chi's sign flipping from one
+//!   move to the next only adds noise;
+//! - pbest is replaced by the new point unless it dominates the new point;
+//! - every 6th particle (by index) is perturbed by polynomial mutation
+//!   (distribution index 20, each variable with probability 1 / n). SMPSO
+//!   mutates the particle after its move; the default (change 2) instead puts
+//!   it on a mutated copy of its leader, a local search around the archive
+//!   ([`MutationRule::LeaderPolynomial`]): on ZDT3 it converges within
+//!   25,000 evaluations on every one of 40 seeds tried (share >= 0.997),
+//!   where SMPSO stalls below 0.98 on some.
 //!
 //! MOPSO as Coello, Pulido and Lechuga published it (2004, "Handling
 //! multiple objectives with particle swarm optimization", IEEE TEC 8(3)) is
 //! [`MopsoConfig::coello_2004`]:
-//! - the repository is kept on an adaptive hypercube grid over objective
-//!   space; a leader is drawn by roulette over the occupied hypercubes,
-//!   fitness 10 / (members in the cube), so sparse parts of the front pull
-//!   harder; a full repository drops members from its most crowded hypercube
-//!   (here the one nearest a neighbour, not one at random);
+//! - the archive (repository) is kept on an adaptive hypercube grid over
+//!   objective space; a leader is drawn by roulette over the occupied
+//!   hypercubes, fitness 10 / (members in the cube), so sparse parts of the
+//!   front pull harder; a full repository drops members from its most
+//!   crowded hypercube (here the one nearest a neighbour, not one at random);
 //! - v <- W v + r1 (pbest - x) + r2 (leader - x), W = 0.4; a particle leaving
 //!   the box stops at the bound and reverses its velocity;
 //! - a mutation that hits every particle early and fades out, its probability
@@ -29,7 +42,7 @@
 //! - pbest is replaced when the new point dominates it, kept when it dominates
 //!   the new point, and otherwise replaced on a coin flip.
 //!
-//! Both are driven by [`MopsoState`]'s ask/tell; [`Mopso::run`] is a loop over it.
+//! Both run by [`MopsoState`]'s ask/tell; [`Mopso::run`] is a loop over it.
 
 use std::collections::BTreeMap;
 use swarmsim_math as math;
@@ -43,10 +56,6 @@ use super::{
     solutions,
 };
 use swarmsim_math::stream::derive_stream;
-
-#[doc(hidden)]
-pub static KNOB: std::sync::atomic::AtomicU32 = std::sync::atomic::AtomicU32::new(0);
-fn knob() -> u32 { KNOB.load(std::sync::atomic::Ordering::Relaxed) }
 
 /// How a particle's velocity is updated.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -82,6 +91,17 @@ pub enum MutationRule {
     /// with probability 1 / n) of every `every`-th particle, every iteration.
     Polynomial {
         /// Every `every`-th particle (by index, from 0) is mutated.
+        every: usize,
+        /// The polynomial mutation's distribution index (larger: smaller steps).
+        eta: f64,
+    },
+    /// Every `every`-th particle does not move with the swarm: it jumps to a
+    /// copy of its leader (drawn as for a move), perturbed by polynomial
+    /// mutation (distribution index `eta`, each variable with probability
+    /// 1 / n), its velocity reset to zero. A local search around the archive,
+    /// with the swarm's leader selection deciding where.
+    LeaderPolynomial {
+        /// Every `every`-th particle (by index, from 0) is a mutated leader.
         every: usize,
         /// The polynomial mutation's distribution index (larger: smaller steps).
         eta: f64,
@@ -159,8 +179,10 @@ impl MopsoConfig {
         }
     }
 
-    /// SMPSO as Nebro et al. (2009) published it and jMetal implements it
-    /// (the default).
+    /// SMPSO as Nebro et al. (2009) published it and jMetal implements it:
+    /// the crowding archive, inertia 0.1 under the signed constriction,
+    /// polynomial mutation of every 6th moved particle, and pbest replaced
+    /// unless it dominates the new point.
     pub fn smpso() -> Self {
         Self {
             particles: 100,
@@ -180,9 +202,20 @@ impl MopsoConfig {
 }
 
 impl Default for MopsoConfig {
-    /// SMPSO ([`MopsoConfig::smpso`]).
+    /// SMPSO ([`MopsoConfig::smpso`]) with two changes: no inertia (W = 0),
+    /// and every 6th particle a mutated copy of its leader rather than a
+    /// mutated swarm move ([`MutationRule::LeaderPolynomial`]). At 25,000
+    /// evaluations they lift ZDT3 from 0.993 to 0.998 of the analytic
+    /// hypervolume (5 seeds) and change ZDT1, 2, 4 and 6 by under 0.001.
     fn default() -> Self {
-        Self::smpso()
+        Self {
+            velocity: VelocityRule::Constricted {
+                inertia: 0.0,
+                signed: true,
+            },
+            mutation: MutationRule::LeaderPolynomial { every: 6, eta: 20.0 },
+            ..Self::smpso()
+        }
     }
 }
 
@@ -355,10 +388,11 @@ impl MopsoState {
         let cfg = &self.config;
         let mut x = self.positions.clone();
         let leaders = Leaders::over(&self.archive);
-        let (rate, polynomial) = match cfg.mutation {
-            MutationRule::Fading { rate } => (rate, None),
-            MutationRule::Polynomial { every, eta } => (0.0, Some((every.max(1), eta))),
-            MutationRule::FadingAndPolynomial { rate, every, eta } => (rate, Some((every.max(1), eta))),
+        let (rate, polynomial, around_leader) = match cfg.mutation {
+            MutationRule::Fading { rate } => (rate, None, false),
+            MutationRule::Polynomial { every, eta } => (0.0, Some((every.max(1), eta)), false),
+            MutationRule::LeaderPolynomial { every, eta } => (0.0, Some((every.max(1), eta)), true),
+            MutationRule::FadingAndPolynomial { rate, every, eta } => (rate, Some((every.max(1), eta)), false),
         };
         let fading = mutation_strength(iteration - 1, cfg.iterations, rate);
         for (i, (x, v)) in x.iter_mut().zip(&mut self.velocities).enumerate() {
@@ -367,19 +401,18 @@ impl MopsoState {
                 Some(l) => &self.archive.members[l].x,
                 None => &self.pbest[i].x,
             };
-            let progress = iteration as f64 / cfg.iterations.max(1) as f64;
-            let velocity = match (knob(), cfg.velocity) {
-                (1, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: progress <= 0.5 },
-                (2, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: i % 2 == 0 },
-                (3, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: self.rng.random::<f64>() >= progress },
-                (5, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: progress <= 0.75 },
-                (6, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: i % 4 != 0 },
-                (k @ 100..200, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: i % (k as usize - 100) == 0 },
-                (k @ 200..300, VelocityRule::Constricted { inertia, .. }) => VelocityRule::Constricted { inertia, signed: i % (k as usize - 200) != 0 },
-                (_, v) => v,
-            };
+            let mutant = polynomial.filter(|(every, _)| i % every == 0);
+            if let Some((_, eta)) = mutant
+                && around_leader
+            {
+                // A mutated copy of the leader, at rest, instead of a swarm move.
+                x.copy_from_slice(leader);
+                v.fill(0.0);
+                polynomial_mutation(x, &self.bounds, eta, &mut self.rng);
+                continue;
+            }
             step_particle(
-                velocity,
+                cfg.velocity,
                 &self.bounds,
                 x,
                 v,
@@ -390,9 +423,7 @@ impl MopsoState {
             if fading > 0.0 && self.rng.random::<f64>() < fading {
                 mutate(x, &self.bounds, fading, &mut self.rng);
             }
-            if let Some((every, eta)) = polynomial
-                && i % every == 0
-            {
+            if let Some((_, eta)) = mutant {
                 polynomial_mutation(x, &self.bounds, eta, &mut self.rng);
             }
         }

@@ -1,5 +1,5 @@
 //! Standard test problems with known optima: the ZDT suite (Zitzler, Deb and
-//! Thiele 2000) for MOPSO, and the sphere and Rastrigin functions for PSO.
+//! Thiele 2000) for MOPSO, and the sphere, Rastrigin and Ackley functions for PSO.
 
 use swarmsim_math as math;
 use swarmsim_optimise::{Bounds, Problem, hypervolume_2d};
@@ -106,6 +106,32 @@ pub struct Sphere(pub Bounds);
 /// 10 n + sum (x_i^2 - 10 cos 2 pi x_i) on [-5.12, 5.12]^n; minimum 0 at the
 /// origin, and a local minimum near every integer point (each >= ~1 above it).
 pub struct Rastrigin(pub Bounds);
+
+/// -20 exp(-0.2 sqrt(mean x_i^2)) - exp(mean cos 2 pi x_i) + 20 + e on
+/// [-32.768, 32.768]^n; minimum 0 at the origin, a local minimum near every
+/// integer point (in 30 dimensions the nearest, one coordinate at ~1, is ~0.7 above it).
+pub struct Ackley(pub Bounds);
+
+impl Ackley {
+    pub fn new(n: usize) -> Self {
+        Self(Bounds::uniform(n, -32.768, 32.768).expect("a valid interval"))
+    }
+}
+
+impl Problem for Ackley {
+    fn bounds(&self) -> &Bounds {
+        &self.0
+    }
+    fn objectives(&self) -> usize {
+        1
+    }
+    fn evaluate(&self, x: &[f64]) -> Vec<f64> {
+        let n = x.len() as f64;
+        let squares = x.iter().map(|v| v * v).sum::<f64>() / n;
+        let cosines = x.iter().map(|v| math::cos(std::f64::consts::TAU * v)).sum::<f64>() / n;
+        vec![-20.0 * math::exp(-0.2 * squares.sqrt()) - math::exp(cosines) + 20.0 + std::f64::consts::E]
+    }
+}
 
 impl Sphere {
     pub fn new(n: usize) -> Self {
