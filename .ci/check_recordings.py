@@ -8,7 +8,7 @@ WORKDIR/second), then:
     (decoded by `mcap-protobuf-support` from the file's own descriptor sets)
     /scene, /tf and /events;
   * checks the .rrd with `rerun rrd verify`, and that the two runs' .rrd files
-    are equal under `rerun rrd compare`;
+    are equal under `rerun rrd compare`, as are three identical tunes' .rrd files;
   * kills a long recording run with SIGKILL, recovers its `.mcap.partial` with
     `swarmsim recover` and reads the recovered file.
 Prints PASS/FAIL per check, then `N passed, M failed`; exits 1 on any failure.
@@ -299,6 +299,23 @@ def check_recovered(swarmsim, workdir):
             expect(meta.get("swarmsim.run", {}).get("format_version") == str(READER_FORMAT_VERSION), "format")
 
 
+def check_tune_rrd(swarmsim, rerun, workdir):
+    """Identical tunes (same seed, one thread) write .rrd files rerun calls equal."""
+    files = []
+    for i in range(3):
+        out = workdir / f"tune{i}"
+        with check(f"swarmsim tune seed_case_1 --method mopso (run {i + 1} of 3)"):
+            p = subprocess.run([swarmsim, "tune", "seed_case_1", "--method", "mopso", "--particles", "8",
+                                "--iterations", "4", "--seed", "3", "--out", str(out), "-q"],
+                               capture_output=True, text=True)
+            expect(p.returncode == 0, p.stderr[-500:])
+            files.append(out / "tune_seed_case_1_mopso.rrd")
+    for other in files[1:]:
+        with check(f"rerun rrd compare: tune run 1 and {other.parent.name} give equal .rrd files"):
+            p = subprocess.run([*rerun, "rrd", "compare", str(files[0]), str(other)], capture_output=True, text=True)
+            expect(p.returncode == 0, (p.stdout + p.stderr)[-500:])
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("workdir", nargs="?", default="recordings", type=Path,
@@ -317,6 +334,7 @@ def main():
     if len(outputs) == 2:
         check_rrd(rerun_command(args.rerun), outputs[0][1], outputs[1][1])
     check_recovered(args.swarmsim, args.workdir)
+    check_tune_rrd(args.swarmsim, rerun_command(args.rerun), args.workdir)
 
     passed = sum(RESULTS)
     failed = len(RESULTS) - passed

@@ -25,6 +25,13 @@ impl OptimisationRecord {
         let rec = rerun::RecordingStreamBuilder::new("swarmsim_tune")
             .recording_id(recording_id)
             .recording_started(0_i64)
+            // Chunks close on row counts, never on a timer, so two identical
+            // tunes write the same chunks whatever the machine's pace.
+            .batcher_config(rerun::log::ChunkBatcherConfig {
+                flush_tick: std::time::Duration::MAX,
+                flush_num_rows: 4096,
+                ..rerun::log::ChunkBatcherConfig::DEFAULT
+            })
             .save(path)
             .map_err(rerun_error)?;
         rec.set_log_time_enabled(false);
@@ -121,7 +128,8 @@ impl OptimisationRecord {
             rec.log("best/fitness", &rerun::Scalars::single(f1 + f2))
                 .map_err(rerun_error)?;
         }
-        Ok(())
+        // Each iteration's rows become chunks here, at the same point of every run.
+        Ok(self.rec.flush_blocking().map_err(rerun_error)?)
     }
 
     pub fn finish(self) -> Result<()> {
