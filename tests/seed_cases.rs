@@ -139,3 +139,42 @@ fn in_the_head_on_swap_the_lower_priority_robot_gives_way_more() {
         "the yielding robot should step aside: {deviation:?}"
     );
 }
+
+#[test]
+fn the_seed_table_shows_the_shipped_tuned_parameters_own_run() {
+    // The tuned parameters are read here from their file and set by hand in
+    // the case's text, independently of the runner's reading of them.
+    let file = swarmsim_runner::catalogue::shipped_dir().join("tuned/seed_cases.toml");
+    let tuned: toml::Table = std::fs::read_to_string(file).unwrap().parse().unwrap();
+    for case in ["seed_case_1", "seed_case_3"] {
+        let path = swarmsim_runner::catalogue::resolve(case).unwrap();
+        let mut doc: toml::Table = std::fs::read_to_string(&path).unwrap().parse().unwrap();
+        let behaviour = doc["defaults"]["behaviour"].as_table().unwrap().clone();
+        let mut changed = behaviour.clone();
+        for (k, v) in tuned[case].as_table().unwrap() {
+            changed.insert(k.clone(), v.clone());
+        }
+        assert_ne!(changed, behaviour, "{case}: its tuned parameters are its defaults");
+        doc["defaults"].as_table_mut().unwrap()["behaviour"] = toml::Value::Table(changed);
+        let engine = common::engine();
+        let scenario = engine
+            .parse(&toml::to_string(&doc).unwrap(), case, Overrides::default())
+            .unwrap();
+        let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).unwrap();
+        while !sim.is_finished() {
+            sim.step();
+        }
+        let expected = format!("{:.3}", sim.summaries()[0].measures.path_length);
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmsim"))
+            .args(["run", case, "--compare-seed-table", "--rerun", "off", "--no-mcap", "-q"])
+            .output()
+            .unwrap();
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let stdout = String::from_utf8_lossy(&out.stdout);
+        let row = stdout
+            .lines()
+            .find(|l| l.contains("distance with PSO-tuned F2"))
+            .unwrap_or_else(|| panic!("{case}: no tuned row in\n{stdout}"));
+        assert_eq!(row.split_whitespace().last(), Some(expected.as_str()), "{case}: {row}");
+    }
+}

@@ -72,12 +72,37 @@ pub fn run(args: &RunConfig) -> Result<RunReport> {
             .first()
             .and_then(|r| r.goal)
             .map_or(0.0, |g| g.tolerance);
-        match crate::seed_table::compare(&scenario.name, &report.summaries, tolerance) {
+        let tuned = tuned_distance(&scenario, args.sim_options())?;
+        match crate::seed_table::compare(&scenario.name, &report.summaries, tolerance, tuned) {
             Some(table) => println!("\n{table}"),
             None => eprintln!("note: Table 6.1 has rows for seed_case_1, seed_case_2 and seed_case_3 only"),
         }
     }
     Ok(report)
+}
+
+/// The first robot's path length when `scenario` runs with its shipped tuned
+/// parameters (none for scenes without them).
+fn tuned_distance(
+    scenario: &swarmsim_core::scenario::Scenario,
+    options: swarmsim_core::sim::SimOptions,
+) -> Result<Option<f64>> {
+    let Some(params) = crate::seed_table::tuned_parameters(&scenario.name) else {
+        return Ok(None);
+    };
+    let engine = engine();
+    let text = swarmsim_core::scenario::apply_parameters(&scenario.source.text, &scenario.source.file, &params)
+        .map_err(swarmsim_core::EngineError::Scenario)?;
+    let overrides = swarmsim_core::scenario::Overrides {
+        seed: Some(scenario.seed),
+        max_steps: Some(scenario.max_steps),
+    };
+    let tuned = engine.parse(&text, &format!("{} (tuned)", scenario.source.file), overrides)?;
+    let mut sim = Simulation::new(&engine, &tuned, options)?;
+    while !sim.is_finished() {
+        sim.step();
+    }
+    Ok(sim.summaries().first().map(|r| r.measures.path_length))
 }
 
 /// Steps `sim` to the end (or to Ctrl-C), recording every step.

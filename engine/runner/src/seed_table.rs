@@ -36,8 +36,23 @@ const TABLE_6_1: [ReportRow; 3] = [
     },
 ];
 
+/// The tuned F2 parameters shipped for seed case `name`
+/// (`scenarios/tuned/seed_cases.toml`), as scenario parameters.
+pub fn tuned_parameters(name: &str) -> Option<Vec<(String, toml::Value)>> {
+    let text = std::fs::read_to_string(crate::catalogue::shipped_dir().join("tuned/seed_cases.toml")).ok()?;
+    let table: toml::Table = text.parse().ok()?;
+    let params = table.get(name)?.as_table()?;
+    Some(
+        params
+            .iter()
+            .map(|(k, v)| (format!("defaults.behaviour.{k}"), v.clone()))
+            .collect(),
+    )
+}
+
 /// The comparison for scenario `name`, or `None` when Table 6.1 has no row for it.
-pub fn compare(name: &str, rows: &[RobotSummary], goal_tolerance: f64) -> Option<String> {
+/// `tuned` is this engine's path length with the shipped tuned parameters, m.
+pub fn compare(name: &str, rows: &[RobotSummary], goal_tolerance: f64, tuned: Option<f64>) -> Option<String> {
     let report = TABLE_6_1.iter().find(|r| r.case == name)?;
     let ours = rows.first()?;
     let m = &ours.measures;
@@ -54,9 +69,12 @@ pub fn compare(name: &str, rows: &[RobotSummary], goal_tolerance: f64) -> Option
         "  {:<34} {:>10.3} {:>10.3}\n",
         "distance by F2 (m)", report.f2_distance, m.path_length
     );
+    // The report's PSO minimised distance; ours minimises distance plus danger
+    // (scenarios/tuned/seed_cases.toml says how its parameters were found).
+    let tuned = tuned.map_or_else(|| "-".to_owned(), |d| format!("{d:.3}"));
     out += &format!(
         "  {:<34} {:>10.3} {:>10}\n",
-        "optimum distance by PSO (m)", report.pso_distance, "(#7)"
+        "distance with PSO-tuned F2 (m)", report.pso_distance, tuned
     );
     out += &format!(
         "  {:<34} {:>10.3} {:>10.3}\n",

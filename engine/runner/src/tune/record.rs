@@ -48,6 +48,7 @@ impl OptimisationRecord {
                     &rerun::SeriesLines::new().with_names([series.trim_start_matches("best/")]),
                 )
                 .map_err(rerun_error)?;
+            self.rec.flush_blocking().map_err(rerun_error)?;
         }
         self.rec
             .log_static(
@@ -62,7 +63,8 @@ impl OptimisationRecord {
                 )),
             )
             .map_err(rerun_error)?;
-        Ok(())
+        // One flush per entity, as in `put`.
+        Ok(self.rec.flush_blocking().map_err(rerun_error)?)
     }
 
     /// Logs one iteration.
@@ -75,44 +77,39 @@ impl OptimisationRecord {
             (a.is_finite() && b.is_finite()).then_some([*a as f32, *b as f32])
         };
         let swarm: Vec<[f32; 2]> = view.objectives.iter().filter_map(|f| objective_point(f)).collect();
-        rec.log(
+        self.put(
             "objective_space/particles",
             &rerun::Points2D::new(swarm)
                 .with_radii([rerun::Radius::new_ui_points(3.0)])
                 .with_colors([rerun::Color::from_rgb(90, 140, 220)]),
-        )
-        .map_err(rerun_error)?;
+        )?;
         let k_p_q: Vec<[f32; 3]> = view
             .positions
             .iter()
             .map(|x| [x[0] as f32, x[1] as f32, x[2] as f32])
             .collect();
-        rec.log(
+        self.put(
             "parameter_space/k_p_q",
             &rerun::Points3D::new(k_p_q).with_radii([rerun::Radius::new_ui_points(3.0)]),
-        )
-        .map_err(rerun_error)?;
+        )?;
         let c_rho0: Vec<[f32; 2]> = view.positions.iter().map(|x| [x[3] as f32, x[4] as f32]).collect();
-        rec.log(
+        self.put(
             "parameter_space/c_rho0",
             &rerun::Points2D::new(c_rho0).with_radii([rerun::Radius::new_ui_points(3.0)]),
-        )
-        .map_err(rerun_error)?;
+        )?;
         if !self.scalar {
             let mut front: Vec<[f32; 2]> = view.best.iter().filter_map(|s| objective_point(&s.f)).collect();
             front.sort_by(|a, b| a[0].total_cmp(&b[0]));
-            rec.log(
+            self.put(
                 "objective_space/front",
                 &rerun::Points2D::new(front.clone())
                     .with_radii([rerun::Radius::new_ui_points(4.0)])
                     .with_colors([rerun::Color::from_rgb(230, 80, 60)]),
-            )
-            .map_err(rerun_error)?;
-            rec.log(
+            )?;
+            self.put(
                 "objective_space/front_line",
                 &rerun::LineStrips2D::new([front]).with_colors([rerun::Color::from_rgb(230, 80, 60)]),
-            )
-            .map_err(rerun_error)?;
+            )?;
         }
         // Best values: PSO's best point; for MOPSO the front's lowest f1 + f2.
         let best = view
@@ -121,14 +118,18 @@ impl OptimisationRecord {
             .filter_map(|s| objective_point(&s.f))
             .min_by(|a, b| (a[0] + a[1]).total_cmp(&(b[0] + b[1])));
         if let Some([f1, f2]) = best.map(|p| [f64::from(p[0]), f64::from(p[1])]) {
-            rec.log("best/f1_path", &rerun::Scalars::single(f1))
-                .map_err(rerun_error)?;
-            rec.log("best/f2_danger", &rerun::Scalars::single(f2))
-                .map_err(rerun_error)?;
-            rec.log("best/fitness", &rerun::Scalars::single(f1 + f2))
-                .map_err(rerun_error)?;
+            self.put("best/f1_path", &rerun::Scalars::single(f1))?;
+            self.put("best/f2_danger", &rerun::Scalars::single(f2))?;
+            self.put("best/fitness", &rerun::Scalars::single(f1 + f2))?;
         }
-        // Each iteration's rows become chunks here, at the same point of every run.
+        Ok(())
+    }
+
+    /// Logs one entity's rows and flushes them: each becomes a chunk of its
+    /// own at once, so the file's chunks come in log order on every run (the
+    /// batcher would otherwise emit several entities' chunks in its own order).
+    fn put(&self, path: &str, archetype: &impl rerun::AsComponents) -> Result<()> {
+        self.rec.log(path, archetype).map_err(rerun_error)?;
         Ok(self.rec.flush_blocking().map_err(rerun_error)?)
     }
 
