@@ -28,8 +28,8 @@ centre = [5.0, 5.0]
 radius = 0.5
 "#;
 
-/// Parses `text` expecting failure; returns (field, line, message) of the first issue.
-fn first_issue(text: &str) -> (String, usize, String) {
+/// Parses `text` expecting failure; returns (field, line, column, message) of the first issue.
+fn first_issue(text: &str) -> (String, usize, usize, String) {
     match common::engine().parse(text, "bad.toml", Overrides::default()) {
         Ok(_) => panic!("scenario should be rejected:\n{text}"),
         Err(EngineError::Scenario(s)) => {
@@ -38,17 +38,42 @@ fn first_issue(text: &str) -> (String, usize, String) {
                 s.to_string()
                     .starts_with(&format!("bad.toml:{}:{}: ", i.line, i.column))
             );
-            (i.field.clone(), i.line, i.message.clone())
+            (i.field.clone(), i.line, i.column, i.message.clone())
         }
         Err(other) => panic!("unexpected error kind: {other}"),
     }
 }
 
+/// Where `key = value` is written on `line` of `text`, found by reading the
+/// line itself (not through the locator): the 1-based columns of the key and
+/// of the value's first character.
+fn key_and_value_columns(text: &str, line: usize, key: &str) -> Option<(usize, usize)> {
+    let row = text.lines().nth(line - 1)?;
+    let at = row.match_indices(key).map(|(i, _)| i).find(|&i| {
+        let before = row[..i].chars().next_back();
+        let after = row[i + key.len()..].trim_start();
+        before.is_none_or(|c| !(c.is_alphanumeric() || c == '_')) && after.starts_with('=')
+    })?;
+    let rest = &row[at + key.len()..];
+    let eq = rest.find('=')?;
+    let value = eq + 1 + (rest[eq + 1..].len() - rest[eq + 1..].trim_start().len());
+    Some((at + 1, at + key.len() + value + 1))
+}
+
 fn expect(text: &str, field: &str, line: usize, needle: &str) {
-    let (f, l, m) = first_issue(text);
+    let (f, l, column, m) = first_issue(text);
     assert_eq!(f, field, "field for: {m}");
     assert_eq!(l, line, "line for {f}: {m}");
     assert!(m.contains(needle), "message `{m}` should mention `{needle}`");
+    // The column points at the field's key or at its value on that line.
+    let key = field.rsplit('.').next().unwrap_or(field);
+    let key = key.split('[').next().unwrap_or(key);
+    if let Some((key_column, value_column)) = key_and_value_columns(text, line, key) {
+        assert!(
+            column == key_column || column == value_column,
+            "{f} at column {column}: line {line} has its key at column {key_column} and its value at {value_column}"
+        );
+    }
 }
 
 #[test]
@@ -290,7 +315,7 @@ fn bad_obstacle_shapes() {
     );
     expect(&wall, "obstacles[0].to", 20, "two different end points");
     let unknown = BASE.replace("type = \"disc\"", "type = \"blob\"");
-    let (_, line, message) = first_issue(&unknown);
+    let (_, line, _, message) = first_issue(&unknown);
     assert!(message.contains("unknown variant `blob`"), "{message}");
     assert!((17..=20).contains(&line));
 }
@@ -430,7 +455,7 @@ fn scenes_that_cannot_do_anything_are_refused() {
     // The first half of a shipped scene, cut at a line, validates no more.
     let shipped = std::fs::read_to_string(swarmsim_runner::catalogue::resolve("circle_swap_20").unwrap()).unwrap();
     let cut = &shipped[..shipped[..shipped.len() / 2].rfind('\n').unwrap()];
-    let (field, _, message) = first_issue(cut);
+    let (field, _, _, message) = first_issue(cut);
     assert!(
         field == "robots" || field == "robot_groups[0].count",
         "{field}: {message}"
