@@ -157,6 +157,23 @@ fn check_resume_from(name: &str, text: &str, steps: &[u64]) {
         let continuation = RecordingFile::open(report.files.mcap.as_ref().unwrap()).unwrap();
         let hashes: Vec<u64> = continuation.frames().map(|f| f.unwrap().hash).collect();
         assert_eq!(hashes, original[from as usize..], "{name}: resume from {from}");
+        // The swarm metrics too (running sums, "formed after"): the state hash does not cover them.
+        let metrics = |file: &RecordingFile| -> Vec<String> {
+            file.frames()
+                .map(|f| f.unwrap())
+                .filter(|f| f.step > from)
+                .map(|f| format!("{}: {:?}", f.step, f.metrics))
+                .collect()
+        };
+        let whole = RecordingFile::open(&path).unwrap();
+        let (theirs, mine) = (metrics(&whole), metrics(&continuation));
+        if let Some(i) = (0..theirs.len()).find(|&i| theirs.get(i) != mine.get(i)) {
+            panic!(
+                "{name}: resumed from {from}, the metrics differ first at\n  original {}\n  resumed  {}",
+                theirs[i],
+                mine.get(i).map_or("(none)", String::as_str)
+            );
+        }
     }
 }
 

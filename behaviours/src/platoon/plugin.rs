@@ -14,6 +14,7 @@ impl SimPlugin for PlatoonPlugin {
         sim.world.init_resource::<SlotErrorSums>();
         sim.behaviour::<Platoon>()
             .persist::<PlatoonState>("platoon_state")
+            .persist_resource::<SlotErrorSums>("platoon_slot_error_sums")
             .add_systems(Phase::Decide, assign_slots)
             .add_systems(Phase::Act, (drive_leaders, drive_followers).chain())
             .add_systems(Phase::Measure, measure_slot_error.after(CoreSystems::Measure));
@@ -182,8 +183,9 @@ pub fn drive_followers(
     }
 }
 
-/// Running sums for the whole-run RMS slot error.
-#[derive(Resource, Default, Debug)]
+/// Running sums for the whole-run RMS slot error (kept in keyframes: a
+/// resumed run's `_rms_run` goes on from the same sums).
+#[derive(Resource, Clone, Default, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SlotErrorSums {
     /// Sum of squared slot errors over every robot and step so far, m^2.
     pub squares: f64,

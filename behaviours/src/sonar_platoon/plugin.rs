@@ -15,6 +15,7 @@ impl SimPlugin for SonarPlatoonPlugin {
         sim.world.insert_resource(SonarPlatoonErrors(SlotErrorSums::default()));
         sim.behaviour::<SonarPlatoon>()
             .persist::<AvoidMode>("avoid_mode")
+            .persist_resource::<SonarPlatoonErrors>("sonar_platoon_slot_error_sums")
             .add_systems(Phase::Decide, master_decides)
             .add_systems(Phase::Act, slaves_follow)
             .add_systems(Phase::Measure, measure_formation.after(CoreSystems::Measure));
@@ -30,7 +31,7 @@ pub struct MasterCommand {
     pub command: VelocityCommand,
 }
 
-#[derive(Resource, Debug)]
+#[derive(Resource, Clone, Default, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SonarPlatoonErrors(pub SlotErrorSums);
 
 /// The report's mapping: which of slave `slot`'s sonars (0-based) the master reads.

@@ -38,6 +38,7 @@ impl SimPlugin for CorePlugin {
     fn build(&self, sim: &mut SimBuilder<'_>) {
         sim.persist::<crate::sensing::SonarReadings>("sonar_readings")
             .persist::<crate::sensing::SonarRng>("sonar_rng")
+            .persist_resource::<crate::swarm_metrics::SwarmMetrics>("swarm_metrics")
             .add_systems(
                 Phase::Sense,
                 (crate::sensing::read_sonars, crate::sensing::draw_sonars).chain(),

@@ -7,8 +7,9 @@ use std::collections::BTreeMap;
 
 use bevy_ecs::prelude::*;
 
-/// Whole-swarm measures by name, as behaviours last set them.
-#[derive(Resource, Clone, Debug, Default, PartialEq)]
+/// Whole-swarm measures by name, as behaviours last set them. Kept in
+/// keyframes, so a resumed run reports what the uninterrupted one does.
+#[derive(Resource, Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SwarmMetrics(pub BTreeMap<String, f64>);
 
 impl SwarmMetrics {
