@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import re
+import os
 import subprocess
 import sys
 import textwrap
@@ -176,3 +177,19 @@ def test_a_panic_inside_the_engine_is_a_simulation_error() -> None:
         _core._panic_inside("deliberate")
     # The interpreter and other simulations carry on.
     assert swarmsim.Simulation(QUICK).step(3) == 3
+
+
+def test_scenario_names_resolve_in_the_folder_swarmsim_scenarios_names(tmp_path) -> None:
+    (tmp_path / "mine.toml").write_text(QUICK)
+    code = (
+        "import swarmsim\n"
+        "print(swarmsim.Simulation('mine').name)\n"
+        "try:\n"
+        "    swarmsim.Simulation('showcase')\n"
+        "except swarmsim.ScenarioError as e:\n"
+        "    print('refused', str(tmp_path) in str(e))\n"
+    ).replace("str(tmp_path)", repr(str(tmp_path)))
+    env = {**os.environ, "SWARMSIM_SCENARIOS": str(tmp_path)}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ["py_quick", "refused", "True"], out.stdout

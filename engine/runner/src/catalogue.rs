@@ -11,8 +11,13 @@ use crate::engine;
 /// The scenario `swarmsim` runs with no arguments.
 pub const DEFAULT_SCENARIO: &str = "showcase";
 
-/// The folder of shipped scenarios (the workspace's `scenarios/`).
+/// The folder of shipped scenarios: `$SWARMSIM_SCENARIOS` when set (an
+/// installed Python package or binary away from the repository), else the
+/// workspace's `scenarios/`.
 pub fn shipped_dir() -> PathBuf {
+    if let Some(dir) = std::env::var_os("SWARMSIM_SCENARIOS").filter(|d| !d.is_empty()) {
+        return PathBuf::from(dir);
+    }
     let runner = Path::new(env!("CARGO_MANIFEST_DIR"));
     runner
         .parent()
