@@ -11,6 +11,7 @@ use swarmsim_core::prelude::*;
 use swarmsim_core::scenario::{Overrides, Scenario};
 use swarmsim_envs::agents::{Agent, agents_of, command_point, command_unicycle};
 use swarmsim_record::{RecordConfig, Recorder, RerunTarget, Resumed};
+use swarmsim_runner::config::{RecordOptions, RerunOutput};
 use swarmsim_runner::snapshot::Snapshot;
 use swarmsim_runner::{catalogue, engine};
 
@@ -18,27 +19,8 @@ use crate::arrays::{float_array, id_array, require_finite};
 use crate::errors::{bad_input, engine_error, guard, record_error, run_error};
 use crate::state;
 
-/// Where and what a simulation records.
-#[derive(Clone, Debug)]
-struct Recording {
-    out: PathBuf,
-    mcap: bool,
-    rerun: bool,
-    keyframe_every: u64,
-}
-
-impl Recording {
-    fn config(&self, stem: &str, resumed_from: Option<Resumed>) -> RecordConfig {
-        RecordConfig {
-            mcap: self.mcap.then(|| self.out.join(format!("{stem}.mcap"))),
-            rerun: self
-                .rerun
-                .then(|| RerunTarget::Save(self.out.join(format!("{stem}.rrd")))),
-            keyframe_every: self.keyframe_every,
-            resumed_from,
-        }
-    }
-}
+/// Where a simulation records (a folder) and what: the CLI's own options.
+type Recording = (PathBuf, RecordOptions);
 
 /// The simulation and what goes with it while it runs.
 struct Live {
@@ -56,16 +38,22 @@ impl Live {
     fn start(mut sim: Simulation, recording: Option<Recording>, resumed_from: Option<Resumed>) -> PyResult<Self> {
         let agents = agents_of(sim.world_mut());
         let (mut recorder, mut mcap_path, mut rrd_path) = (None, None, None);
-        if let Some(recording) = recording {
+        if let Some((out, options)) = recording {
             let scenario = sim.scenario();
             let mut stem = format!("{}_seed{}", scenario.name, scenario.seed);
             if let Some(resumed) = &resumed_from {
                 stem = format!("{stem}_from{}", resumed.step);
             }
-            let config = recording.config(&stem, resumed_from);
-            swarmsim_runner::run::prepare_out(&recording.out, &config).map_err(run_error)?;
+            let config = RecordConfig {
+                resumed_from,
+                ..options.config(&out, &stem)
+            };
+            swarmsim_runner::run::prepare_out(&out, &config).map_err(run_error)?;
             mcap_path = config.mcap.clone();
-            rrd_path = recording.rerun.then(|| recording.out.join(format!("{stem}.rrd")));
+            rrd_path = match &config.rerun {
+                Some(RerunTarget::Save(path)) => Some(path.clone()),
+                _ => None,
+            };
             recorder = Some(Recorder::start(&mut sim, &config).map_err(record_error)?);
         }
         Ok(Self {
@@ -150,12 +138,12 @@ fn recording(record: Option<PathBuf>, mcap: bool, rerun: bool, keyframe_every: u
     if keyframe_every == 0 {
         return Err(bad_input("keyframe_every must be at least 1"));
     }
-    Ok(record.map(|out| Recording {
-        out,
+    let options = RecordOptions {
+        rerun: if rerun { RerunOutput::Save } else { RerunOutput::Off },
         mcap,
-        rerun,
         keyframe_every,
-    }))
+    };
+    Ok(record.map(|out| (out, options)))
 }
 
 fn options(threads: usize) -> PyResult<SimOptions> {

@@ -20,10 +20,14 @@ pub fn columns<'py>(py: Python<'py>, world: &mut World) -> PyResult<Bound<'py, P
         Option<&GoalRef>,
         Has<Halted>,
         Has<External>,
+        &swarmsim_core::measures::Proximity,
     )>();
     let mut rows: Vec<_> = query.iter(world).collect();
     rows.sort_by_key(|r| *r.0);
-    let goal = |g: Option<&GoalRef>| g.and_then(|g| world.get::<Goal>(g.0)).map(|g| g.position);
+    let goals: Vec<Option<DVec2>> = rows
+        .iter()
+        .map(|r| r.6.and_then(|g| world.get::<Goal>(g.0)).map(|g| g.position))
+        .collect();
     let f = |get: &dyn Fn(usize) -> f64| (0..rows.len()).map(get).collect::<Vec<f64>>();
     let dict = PyDict::new(py);
     let put = |name: &str, values: Vec<f64>| dict.set_item(name, PyArray1::from_vec(py, values));
@@ -40,8 +44,8 @@ pub fn columns<'py>(py: Python<'py>, world: &mut World) -> PyResult<Bound<'py, P
     put("distance_to_goal", f(&|i| rows[i].4.distance_to_goal))?;
     put("min_clearance", f(&|i| rows[i].4.min_clearance))?;
     put("min_separation", f(&|i| rows[i].4.min_separation))?;
-    put("goal_x", f(&|i| goal(rows[i].6).map_or(f64::NAN, |g| g.x)))?;
-    put("goal_y", f(&|i| goal(rows[i].6).map_or(f64::NAN, |g| g.y)))?;
+    put("goal_x", f(&|i| goals[i].map_or(f64::NAN, |g| g.x)))?;
+    put("goal_y", f(&|i| goals[i].map_or(f64::NAN, |g| g.y)))?;
     put("v_max", f(&|i| rows[i].5.v_max))?;
     put("omega_max", f(&|i| rows[i].5.omega_max))?;
     dict.set_item(
@@ -53,11 +57,8 @@ pub fn columns<'py>(py: Python<'py>, world: &mut World) -> PyResult<Bound<'py, P
     dict.set_item("halted", flags(&|i| rows[i].7))?;
     dict.set_item("external", flags(&|i| rows[i].8))?;
     // Current distances (the measures keep the smallest so far).
-    let mut proximity = world.query::<(&RobotId, &swarmsim_core::measures::Proximity)>();
-    let mut near: Vec<_> = proximity.iter(world).map(|(id, p)| (*id, *p)).collect();
-    near.sort_by_key(|(id, _)| *id);
-    put("clearance", near.iter().map(|(_, p)| p.clearance).collect())?;
-    put("separation", near.iter().map(|(_, p)| p.separation).collect())?;
+    put("clearance", f(&|i| rows[i].9.clearance))?;
+    put("separation", f(&|i| rows[i].9.separation))?;
     Ok(dict)
 }
 

@@ -119,6 +119,22 @@ impl Engine {
         parse_scenario(text, file, &self.registry, overrides).map_err(EngineError::Scenario)
     }
 
+    /// Parses and validates a scenario's text with `params` (dotted paths and
+    /// values, see [`crate::scenario::apply_parameters`]) set in it first.
+    pub fn parse_with_parameters(
+        &self,
+        text: &str,
+        file: &str,
+        overrides: Overrides,
+        params: &[(String, toml::Value)],
+    ) -> Result<Scenario> {
+        if params.is_empty() {
+            return self.parse(text, file, overrides);
+        }
+        let text = crate::scenario::apply_parameters(text, file, params).map_err(EngineError::Scenario)?;
+        self.parse(&text, &format!("{file} (with parameters)"), overrides)
+    }
+
     /// Reads, parses and validates a scenario file.
     pub fn load(&self, path: &std::path::Path, overrides: Overrides) -> Result<Scenario> {
         let file = path.display().to_string();

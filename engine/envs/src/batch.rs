@@ -91,14 +91,14 @@ impl Batch {
         }
         config.observation.validate()?;
         config.reward.validate()?;
-        let first = Self::build(&engine, &config, 0, 0)?;
-        let mut probe = first.sim;
-        let agents = agents_of(probe.world_mut());
+        // World 0 is built first: it tells the agents and the layout, and it is kept.
+        let mut first = Self::build(&engine, &config, 0, 0)?;
+        let agents = first.agents.clone();
         if agents.is_empty() {
             return Err(EnvError::NoAgents { file: config.file });
         }
-        let layout = config.observation.layout(probe.world_mut(), &agents);
-        let max_steps = probe.scenario().max_steps;
+        let layout = config.observation.layout(first.sim.world_mut(), &agents);
+        let max_steps = first.sim.scenario().max_steps;
         let pool = if config.threads > 1 {
             Some(
                 rayon::ThreadPoolBuilder::new()
@@ -119,12 +119,13 @@ impl Batch {
             pool,
             pristine: true,
         };
-        batch.worlds = batch.in_pool(|engine, config| {
-            (0..config.num_envs as u64)
+        let rest = batch.in_pool(|engine, config| {
+            (1..config.num_envs as u64)
                 .into_par_iter()
                 .map(|i| Self::build(engine, config, i, 0))
                 .collect::<Result<Vec<_>, _>>()
         })?;
+        batch.worlds = std::iter::once(first).chain(rest).collect();
         Ok(batch)
     }
 
@@ -212,6 +213,8 @@ impl Batch {
             self.config.seed = seed;
         }
         let next = seed.is_none() && !self.pristine;
+        // The first reset without a seed finds every world already at its start.
+        let rebuild = seed.is_some() || next;
         self.pristine = false;
         let row = self.row_floats();
         let mut worlds = std::mem::take(&mut self.worlds);
@@ -221,8 +224,10 @@ impl Batch {
                 .par_iter_mut()
                 .zip(observations.par_chunks_mut(row))
                 .try_for_each(|(world, obs)| {
-                    let episode = if next { world.episode + 1 } else { 0 };
-                    *world = Self::build(engine, config, world.index, episode)?;
+                    if rebuild {
+                        let episode = if next { world.episode + 1 } else { 0 };
+                        *world = Self::build(engine, config, world.index, episode)?;
+                    }
                     config
                         .observation
                         .observe(world.sim.world(), &world.agents, layout, obs);

@@ -91,13 +91,11 @@ fn tuned_distance(
         return Ok(None);
     };
     let engine = engine();
-    let text = swarmsim_core::scenario::apply_parameters(&scenario.source.text, &scenario.source.file, &params)
-        .map_err(swarmsim_core::EngineError::Scenario)?;
     let overrides = swarmsim_core::scenario::Overrides {
         seed: Some(scenario.seed),
         max_steps: Some(scenario.max_steps),
     };
-    let tuned = engine.parse(&text, &format!("{} (tuned)", scenario.source.file), overrides)?;
+    let tuned = engine.parse_with_parameters(&scenario.source.text, &scenario.source.file, overrides, &params)?;
     let mut sim = Simulation::new(&engine, &tuned, options)?;
     while !sim.is_finished() {
         sim.step();

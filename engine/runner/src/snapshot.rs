@@ -4,7 +4,7 @@
 
 use serde::{Deserialize, Serialize};
 use swarmsim_core::capture::{Keyframe, capture_keyframe};
-use swarmsim_core::scenario::{Overrides, apply_parameters};
+use swarmsim_core::scenario::Overrides;
 use swarmsim_core::sim::{SimOptions, Simulation};
 use swarmsim_record::mcap_sink::FORMAT_VERSION;
 
@@ -82,23 +82,12 @@ impl Snapshot {
     /// A simulation that continues from the snapshot, with `params` (dotted
     /// scenario paths and values) applied to its scenario first.
     pub fn branch(&self, params: &[(String, toml::Value)], options: SimOptions) -> Result<Simulation> {
-        let text = if params.is_empty() {
-            self.scenario_text.clone()
-        } else {
-            apply_parameters(&self.scenario_text, &self.scenario_file, params)
-                .map_err(swarmsim_core::EngineError::Scenario)?
-        };
-        let file = if params.is_empty() {
-            self.scenario_file.clone()
-        } else {
-            format!("{} (with parameters)", self.scenario_file)
-        };
         let engine = engine();
         let overrides = Overrides {
             seed: Some(self.seed),
             max_steps: Some(self.max_steps),
         };
-        let scenario = engine.parse(&text, &file, overrides)?;
+        let scenario = engine.parse_with_parameters(&self.scenario_text, &self.scenario_file, overrides, params)?;
         let mut sim = Simulation::new(&engine, &scenario, options)?;
         sim.restore(&self.keyframe)?;
         Ok(sim)
