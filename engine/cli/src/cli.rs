@@ -8,7 +8,33 @@ use swarmsim_runner::config::Sinks;
 use swarmsim_runner::config::{
     BenchConfig, RecordOptions, RerunOutput, ResumeConfig, RunConfig, TuneConfig, TuneMethod as Method,
 };
-use swarmsim_runner::{Result, RunError, bench, catalogue, recordings, run, tune};
+use swarmsim_runner::{RunError, bench, catalogue, recordings, run, tune};
+use swarmsim_sweep::local::{LocalOptions, run_local};
+use swarmsim_sweep::{Shard, Sweep, SweepError};
+
+/// What can stop a command: the runner's errors and the sweep's.
+#[derive(Debug, thiserror::Error)]
+pub enum Error {
+    /// A run, replay, recording, bench or tuning.
+    #[error(transparent)]
+    Run(#[from] RunError),
+    /// A sweep, merge or plot.
+    #[error(transparent)]
+    Sweep(#[from] SweepError),
+}
+
+impl Error {
+    /// Whether the error is the user's input (exit code 2) rather than the machine's.
+    pub fn is_bad_input(&self) -> bool {
+        match self {
+            Error::Run(e) => e.is_bad_input(),
+            Error::Sweep(e) => e.is_bad_input(),
+        }
+    }
+}
+
+/// The command line's result type.
+pub type Result<T, E = Error> = std::result::Result<T, E>;
 
 /// The `swarmsim` command line.
 #[derive(Parser, Debug)]
@@ -85,6 +111,71 @@ pub enum Command {
     Bench(BenchArgs),
     /// Tune F2's (k, P, Q, c, rho0) with PSO or MOPSO, each evaluation a whole headless run.
     Tune(TuneArgs),
+    /// Run a sweep plan (scenarios x parameters x seeds) into a provenance table; `merge` and `plot` it.
+    Sweep(SweepArgs),
+}
+
+/// The flags of `swarmsim sweep`.
+#[derive(Args, Debug, Clone)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepArgs {
+    /// What to do with the plan's table other than running it.
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// The plan file (TOML; see docs/sweeps.md).
+    #[arg(required = true)]
+    pub plan: Option<PathBuf>,
+    /// Folder for the table and recordings (default: sweeps/<plan name>).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Runs at once (each run is single-threaded).
+    #[arg(long, default_value_t = default_threads(), value_parser = clap::value_parser!(u64).range(1..=1024))]
+    pub threads: u64,
+    /// Run only shard i of n (1-based, runs i, i+n, ...): one Slurm array task's share.
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+    /// Run again the runs whose row holds an error.
+    #[arg(long)]
+    pub retry_errors: bool,
+    /// Print nothing but errors.
+    #[arg(long, short)]
+    pub quiet: bool,
+}
+
+fn parse_shard(s: &str) -> std::result::Result<Shard, String> {
+    s.parse()
+}
+
+/// `swarmsim sweep merge` and `swarmsim sweep plot`.
+#[derive(Subcommand, Debug, Clone)]
+pub enum SweepAction {
+    /// Join shard tables into the plan's table; report runs missing or present twice (exit 1).
+    Merge {
+        /// The plan the shards ran.
+        plan: PathBuf,
+        /// Shard tables (default: every `<name>.shard-I-of-N` table in the plan's folder).
+        tables: Vec<PathBuf>,
+        /// The plan's folder (default: sweeps/<plan name>).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
+    /// Draw a measure against a parameter, seed spread as bands, to PNG.
+    Plot {
+        /// The table (its .parquet, .csv or .jsonl).
+        table: PathBuf,
+        /// The measure on the y axis.
+        #[arg(long, default_value = "mean_path_ratio")]
+        measure: String,
+        /// The parameter on the x axis (default: the first that varies).
+        #[arg(long)]
+        x: Option<String>,
+        /// One line per value of this parameter (default: one per scenario).
+        #[arg(long)]
+        by: Option<String>,
+        /// The PNG to write (default: beside the table).
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 /// The optimiser `tune` uses.
@@ -323,17 +414,18 @@ impl BenchArgs {
 /// Runs the command `cli` asks for (`run` with its defaults when none is given).
 pub fn dispatch(cli: Cli) -> Result<()> {
     match cli.command.unwrap_or_else(|| Command::Run(RunArgs::default())) {
-        Command::Run(args) => run::run(&args.config()).map(|_| ()),
-        Command::Validate { scenarios } => catalogue::validate(&scenarios),
+        Command::Run(args) => Ok(run::run(&args.config()).map(|_| ())?),
+        Command::Validate { scenarios } => Ok(catalogue::validate(&scenarios)?),
         Command::List => {
             catalogue::list();
             Ok(())
         }
-        Command::Bench(args) => bench::run(&args.config()),
-        Command::Tune(args) => tune::tune(&args.config()).map(|_| ()),
+        Command::Bench(args) => Ok(bench::run(&args.config())?),
+        Command::Tune(args) => Ok(tune::tune(&args.config()).map(|_| ())?),
+        Command::Sweep(args) => sweep(args),
         Command::Replay { file, threads } => match recordings::replay(&file, threads as usize)? {
             recordings::Verdict::Matches { .. } => Ok(()),
-            _ => Err(RunError::ReplayDiffers),
+            _ => Err(RunError::ReplayDiffers.into()),
         },
         Command::Resume {
             file,
@@ -342,7 +434,7 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             record,
             threads,
             quiet,
-        } => recordings::resume(&ResumeConfig {
+        } => Ok(recordings::resume(&ResumeConfig {
             file,
             from_step,
             out,
@@ -350,9 +442,70 @@ pub fn dispatch(cli: Cli) -> Result<()> {
             threads: threads as usize,
             quiet,
         })
-        .map(|_| ()),
-        Command::Recover { file, out } => recordings::recover(&file, out.as_deref()).map(|_| ()),
-        Command::ExportRerun { file, out } => recordings::export_rerun(&file, out.as_deref()).map(|_| ()),
-        Command::Info { file } => recordings::info(&file),
+        .map(|_| ())?),
+        Command::Recover { file, out } => Ok(recordings::recover(&file, out.as_deref()).map(|_| ())?),
+        Command::ExportRerun { file, out } => Ok(recordings::export_rerun(&file, out.as_deref()).map(|_| ())?),
+        Command::Info { file } => Ok(recordings::info(&file)?),
+    }
+}
+
+/// `swarmsim sweep`: run a plan, or merge or plot its table.
+fn sweep(args: SweepArgs) -> Result<()> {
+    match args.action {
+        Some(SweepAction::Merge { plan, tables, out }) => {
+            let sweep = Sweep::prepare(&plan, out.as_deref(), None)?;
+            let report = swarmsim_sweep::merge::merge(&sweep, &tables)?;
+            println!("{}", swarmsim_sweep::merge::describe(&report, &sweep));
+            if let Some(files) = &report.files {
+                for file in [&files.parquet, &files.csv, &files.journal] {
+                    println!("wrote {}", file.display());
+                }
+            }
+            match report.is_complete() {
+                true => Ok(()),
+                false => Err(SweepError::Incomplete(format!(
+                    "the merged table is incomplete: {} missing, {} present twice",
+                    report.missing.len(),
+                    report.duplicates.len()
+                ))
+                .into()),
+            }
+        }
+        Some(SweepAction::Plot {
+            table,
+            measure,
+            x,
+            by,
+            out,
+        }) => {
+            let png = swarmsim_sweep::plot::plot(&swarmsim_sweep::plot::PlotConfig {
+                table,
+                measure,
+                x,
+                by,
+                out,
+            })?;
+            println!("wrote {}", png.display());
+            Ok(())
+        }
+        None => {
+            let plan = args.plan.expect("clap requires the plan without a subcommand");
+            let sweep = Sweep::prepare(&plan, args.out.as_deref(), args.shard)?;
+            let report = run_local(
+                &sweep,
+                &LocalOptions {
+                    threads: args.threads as usize,
+                    retry_errors: args.retry_errors,
+                    quiet: args.quiet,
+                },
+            )?;
+            match report.errors {
+                0 => Ok(()),
+                n => Err(SweepError::Incomplete(format!(
+                    "{n} runs failed; their rows hold the error (`--retry-errors` runs them again)"
+                ))
+                .into()),
+            }
+        }
     }
 }

@@ -253,7 +253,7 @@ pub(crate) fn check_told(
 
 /// Evaluates every point, in parallel on `pool` when given; the order of the
 /// results is the order of `points` whatever the thread count.
-pub(crate) fn evaluate_all<P: Problem + ?Sized>(
+pub fn evaluate_all<P: Problem + ?Sized>(
     problem: &P,
     points: &[Vec<f64>],
     pool: Option<&rayon::ThreadPool>,

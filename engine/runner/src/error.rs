@@ -34,6 +34,9 @@ pub enum RunError {
     /// Bytes given as a snapshot that are not one this engine reads.
     #[error("{0}")]
     BadSnapshot(String),
+    /// A chart could not be drawn.
+    #[error(transparent)]
+    Plot(#[from] swarmsim_plot::PlotError),
     /// A one-off system of a benchmark could not run.
     #[error("system failed: {0}")]
     System(#[from] bevy_ecs::system::RegisteredSystemError),

@@ -4,6 +4,7 @@
 mod problem;
 mod record;
 mod report;
+mod search;
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -13,10 +14,11 @@ use crate::error::Result;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use swarmsim_core::scenario::Overrides;
 use swarmsim_core::sim::{SimOptions, Simulation};
-use swarmsim_optimise::{IterationView, Mopso, MopsoConfig, Pso, PsoConfig, Solution, non_dominated, worker_pool};
+use swarmsim_optimise::{Problem, Solution, evaluate_all, worker_pool};
 use swarmsim_record::RecordConfig;
 
 pub use problem::{F2Tuning, Objectives, Outcome, PARAMETERS, mean_objectives, with_parameters};
+pub use search::Search;
 
 use crate::config::{RecordOptions, TuneConfig, TuneMethod};
 use crate::{catalogue, engine, run};
@@ -52,17 +54,8 @@ impl TuneReport {
 /// Runs the configured search over F2's parameters, scores the defaults and the chosen set on
 /// every scenario, writes the files (unless `no_files`) and prints the report (unless quiet).
 pub fn tune(args: &TuneConfig) -> Result<TuneReport> {
-    let engine = engine();
-    let scenarios = args
-        .scenarios
-        .iter()
-        .map(|s| engine.load(&catalogue::resolve(s)?, Overrides::default()))
-        .collect::<Result<Vec<_>, swarmsim_core::EngineError>>()?;
-    let objectives = match args.method {
-        TuneMethod::Pso => Objectives::Scalar,
-        TuneMethod::Mopso => Objectives::Pareto,
-    };
-    let problem = F2Tuning::new(engine, scenarios, objectives)?;
+    let problem = problem(&args.scenarios, args.method)?;
+    let objectives = problem.objectives_kind();
     let pool = worker_pool(args.threads)?;
     let stem = tune_stem(&problem, args);
     if !args.no_files {
@@ -82,60 +75,33 @@ pub fn tune(args: &TuneConfig) -> Result<TuneReport> {
     let total = (args.particles as u64) * (args.iterations as u64 + 1);
     let bar = progress_bar(total, args.quiet);
     let started = Instant::now();
-    let mut seen: Vec<Solution> = Vec::new();
+    let mut search = Search::new(
+        args.method,
+        args.particles,
+        args.iterations,
+        args.seed,
+        defaults.clone(),
+        problem.bounds(),
+    );
     let mut record_error = None;
-    let mut observe = |view: &IterationView| {
+    loop {
+        let points = search.ask();
+        let values = evaluate_all(&problem, &points, pool.as_ref());
+        search.tell(&points, &values)?;
+        let view = search.view();
         bar.set_position(view.evaluations as u64);
-        if objectives == Objectives::Scalar {
-            // Keep PSO's non-dominated (f1, f2) points for the CSV.
-            for (x, f) in view.positions.iter().zip(view.objectives) {
-                seen.push(Solution {
-                    x: x.clone(),
-                    f: f[1..].to_vec(),
-                });
-            }
-            seen = non_dominated(&seen);
-        }
         if let Some(record) = &record
-            && let Err(e) = record.log(view)
+            && let Err(e) = record.log(&view)
         {
             record_error.get_or_insert(e);
         }
-    };
-    let (best, front, evaluations) = match args.method {
-        TuneMethod::Pso => {
-            let config = PsoConfig {
-                particles: args.particles,
-                iterations: args.iterations,
-                seed: args.seed,
-                initial: vec![defaults.clone()],
-                ..PsoConfig::default()
-            };
-            let result = Pso::new(config).run(&problem, pool.as_ref(), &mut observe);
-            (result.best.x, std::mem::take(&mut seen), result.evaluations)
+        if search.is_finished() {
+            break;
         }
-        TuneMethod::Mopso => {
-            let config = MopsoConfig {
-                particles: args.particles,
-                iterations: args.iterations,
-                seed: args.seed,
-                initial: vec![defaults.clone()],
-                ..MopsoConfig::default()
-            };
-            let result = Mopso::new(config).run(&problem, pool.as_ref(), &mut observe);
-            let best = result
-                .front
-                .iter()
-                .min_by(|a, b| (a.f[0] + a.f[1]).total_cmp(&(b.f[0] + b.f[1])))
-                .map_or_else(|| defaults.clone(), |s| s.x.clone());
-            (best, result.front, result.evaluations)
-        }
-    };
+    }
+    let (best, front, evaluations) = search.finish();
     let seconds = started.elapsed().as_secs_f64();
     bar.finish_and_clear();
-    let mut front = front;
-    front.retain(|s| s.f.iter().all(|v| v.is_finite()));
-    front.sort_by(|a, b| a.f[0].total_cmp(&b.f[0]));
 
     let mut files = Vec::new();
     if let Some(record) = record {
@@ -147,6 +113,9 @@ pub fn tune(args: &TuneConfig) -> Result<TuneReport> {
         let csv = args.out.join(format!("{stem}_front.csv"));
         report::write_front_csv(&csv, &front)?;
         files.push(csv);
+        let png = args.out.join(format!("{stem}_front.png"));
+        report::draw_front(&png, &front, &stem)?;
+        files.push(png);
     }
     let default_outcomes = problem.outcomes(&defaults)?;
     let best_outcomes = problem.outcomes(&best)?;
@@ -173,6 +142,20 @@ pub fn tune(args: &TuneConfig) -> Result<TuneReport> {
         print!("{}", report::table(&report, args));
     }
     Ok(report)
+}
+
+/// The tuning problem over `scenarios` (files or shipped names) for `method`'s objectives.
+pub fn problem(scenarios: &[String], method: TuneMethod) -> Result<F2Tuning> {
+    let engine = engine();
+    let scenarios = scenarios
+        .iter()
+        .map(|s| engine.load(&catalogue::resolve(s)?, Overrides::default()))
+        .collect::<Result<Vec<_>, swarmsim_core::EngineError>>()?;
+    let objectives = match method {
+        TuneMethod::Pso => Objectives::Scalar,
+        TuneMethod::Mopso => Objectives::Pareto,
+    };
+    F2Tuning::new(engine, scenarios, objectives)
 }
 
 /// `tune_<scenario>_<method>` (scenarios joined with `+`).

@@ -102,6 +102,11 @@ impl F2Tuning {
         })
     }
 
+    /// Whether the search is scalar (PSO) or Pareto (MOPSO).
+    pub fn objectives_kind(&self) -> Objectives {
+        self.objectives
+    }
+
     /// The scenarios every evaluation runs.
     pub fn scenarios(&self) -> &[Scenario] {
         &self.scenarios

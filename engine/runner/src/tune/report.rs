@@ -115,3 +115,17 @@ pub fn write_front_csv(path: &Path, front: &[Solution]) -> Result<()> {
     }
     std::fs::write(path, text).map_err(|e| crate::error::RunError::output(path, e))
 }
+
+/// Draws the front's (f1, f2) points as a PNG (nothing when the front is empty).
+pub fn draw_front(path: &Path, front: &[Solution], stem: &str) -> Result<()> {
+    if front.is_empty() {
+        return Ok(());
+    }
+    let points: Vec<(f64, f64)> = front.iter().map(|s| (s.f[0], s.f[1])).collect();
+    let labels = swarmsim_plot::Labels {
+        title: format!("{stem}: the non-dominated (f1, f2)"),
+        x: "f1: mean penalised path length, m".into(),
+        y: "f2: danger index, 1 / min clearance".into(),
+    };
+    Ok(swarmsim_plot::front(path, &labels, &points)?)
+}
