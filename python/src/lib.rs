@@ -7,6 +7,8 @@ mod bench;
 mod errors;
 mod simulation;
 mod state;
+mod sweep;
+mod tuning;
 
 use pyo3::prelude::*;
 
@@ -31,5 +33,10 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(bench::bench_scenario, m)?)?;
     m.add_function(wrap_pyfunction!(bench::bench_measure, m)?)?;
     m.add_function(wrap_pyfunction!(panic_inside, m)?)?;
+    m.add_class::<sweep::PySweep>()?;
+    m.add_function(wrap_pyfunction!(sweep::execute_run, m)?)?;
+    m.add_function(wrap_pyfunction!(sweep::plot_sweep, m)?)?;
+    m.add_class::<tuning::PyTuner>()?;
+    m.add_function(wrap_pyfunction!(tuning::evaluate_f2, m)?)?;
     Ok(())
 }

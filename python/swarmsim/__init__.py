@@ -12,6 +12,8 @@ The RL front-ends are submodules, imported on first use so that
 
 - ``swarmsim.env``: a PettingZoo ``ParallelEnv`` and a Gymnasium ``Env``.
 - ``swarmsim.vector``: a Gymnasium ``VectorEnv`` over a :class:`Batch`.
+
+``swarmsim.sweep`` runs sweep plans and tuning here or on a Ray cluster.
 """
 
 from __future__ import annotations
@@ -37,11 +39,11 @@ __all__ = [
 ]
 
 # Kept out of __all__: `from swarmsim import *` must not pull in Gymnasium.
-_LAZY_SUBMODULES = frozenset({"env", "vector"})
+_LAZY_SUBMODULES = frozenset({"env", "vector", "sweep"})
 
 
 def __getattr__(name: str) -> Any:
-    """Imports ``swarmsim.env`` and ``swarmsim.vector`` on first access."""
+    """Imports ``swarmsim.env``, ``swarmsim.vector`` and ``swarmsim.sweep`` on first access."""
     if name in _LAZY_SUBMODULES:
         module = importlib.import_module(f".{name}", __name__)
         globals()[name] = module
