@@ -73,11 +73,15 @@ fn recover_and_resume(partial: &Path, dir: &Path, label: &str) -> String {
     let (code, stdout, stderr) = swarmsim(&["replay", recovered.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{label}: replay of the recovered file: {stdout}{stderr}");
     assert!(stdout.contains(&format!("all {last} steps")), "{label}: {stdout}");
+    resume_to_end(&recovered, dir, label)
+}
 
+/// Resumes a finalised recording from its last keyframe to the end; the continuation's final hash.
+fn resume_to_end(recording: &Path, dir: &Path, label: &str) -> String {
     let out = dir.join(format!("{label}-resumed"));
     let (code, _, stderr) = swarmsim(&[
         "resume",
-        recovered.to_str().unwrap(),
+        recording.to_str().unwrap(),
         "--out",
         out.to_str().unwrap(),
         "-q",
@@ -245,16 +249,14 @@ fn a_full_disk_stops_the_run_with_a_clear_error_and_a_recoverable_file() {
             let (code, _, stderr) = swarmsim(&run_args(scene, whole.to_str().unwrap()));
             assert_eq!(code, Some(0), "{stderr}");
             let expected = final_hash(&whole.join("crowd_seed11.mcap"));
+            // Both files, as a plain `run` writes them: whichever fills the disk first stops the run.
             let (code, stderr) = run_with_deadline(
-                // MCAP only: Rerun's own file sink waits forever on a full disk.
                 &[
                     "run",
                     scene,
                     "--out",
                     disk.to_str().unwrap(),
                     "-q",
-                    "--rerun",
-                    "off",
                     "--keyframe-every",
                     "50",
                 ],
@@ -268,14 +270,30 @@ fn a_full_disk_stops_the_run_with_a_clear_error_and_a_recoverable_file() {
             assert!(!stderr.contains("panicked"), "{stderr}");
             assert!(stderr.contains("No space left on device"), "{stderr}");
             assert!(
-                stderr.contains("crowd_seed11.mcap.partial: writing stopped at step"),
+                stderr.contains("crowd_seed11.mcap.partial: writing stopped at step")
+                    || stderr.contains("crowd_seed11.rrd: writing stopped at step"),
                 "{stderr}"
             );
-            assert!(stderr.contains("every step up to the keyframe at step"), "{stderr}");
-            // What was written is recoverable, and resumes to the uninterrupted end.
-            let partial = dir.join("full.mcap.partial");
-            std::fs::copy(disk.join("crowd_seed11.mcap.partial"), &partial).unwrap();
-            assert_eq!(recover_and_resume(&partial, &dir, "full"), expected);
+            let partial = disk.join("crowd_seed11.mcap.partial");
+            if partial.exists() {
+                // The MCAP could not be finalised on the full disk: what it wrote is recoverable.
+                assert!(
+                    stderr.contains("crowd_seed11.mcap.partial: writing stopped at step"),
+                    "{stderr}"
+                );
+                assert!(stderr.contains("every step up to the keyframe at step"), "{stderr}");
+                let copy = dir.join("full.mcap.partial");
+                std::fs::copy(&partial, &copy).unwrap();
+                assert_eq!(recover_and_resume(&copy, &dir, "full"), expected);
+            } else {
+                // The .rrd writer hit it first, and the MCAP still had room to be finalised, cut short.
+                let mcap = disk.join("crowd_seed11.mcap");
+                let file = RecordingFile::open(&mcap).unwrap();
+                assert_eq!(file.result_metadata().unwrap().unwrap()["complete"], "false");
+                let copy = dir.join("full.mcap");
+                std::fs::copy(&mcap, &copy).unwrap();
+                assert_eq!(resume_to_end(&copy, &dir, "full"), expected);
+            }
         }
         None => {
             // Not root: the same error path, through a file that is always full.
@@ -341,4 +359,41 @@ fn a_real_sigint_finalises_both_recordings_and_exits_0() {
     let (code, stdout, stderr) = swarmsim(&["replay", mcap.to_str().unwrap()]);
     assert_eq!(code, Some(0), "{stdout}{stderr}");
     assert!(stdout.contains(&format!("all {steps} steps")), "{stdout}");
+}
+
+#[test]
+fn a_full_disk_under_the_rrd_stops_the_run_with_a_clear_error_and_a_resumable_mcap() {
+    let dir = temp_dir("full-rrd");
+    let scene = dir.join("long.toml");
+    std::fs::write(&scene, common::crowd(400, 600)).unwrap();
+    let scene = scene.to_str().unwrap();
+    let whole = dir.join("whole");
+    let (code, _, stderr) = swarmsim(&run_args(scene, whole.to_str().unwrap()));
+    assert_eq!(code, Some(0), "{stderr}");
+    let expected = final_hash(&whole.join("crowd_seed11.mcap"));
+    // A .rrd that is always full: every write to it fails with ENOSPC, as on a full disk.
+    let out = dir.join("out");
+    std::fs::create_dir_all(&out).unwrap();
+    std::os::unix::fs::symlink("/dev/full", out.join("crowd_seed11.rrd")).unwrap();
+    let (code, stderr) = run_with_deadline(
+        &[
+            "run",
+            scene,
+            "--out",
+            out.to_str().unwrap(),
+            "-q",
+            "--keyframe-every",
+            "50",
+        ],
+        Duration::from_secs(120),
+    );
+    assert_eq!(code, Some(1), "{stderr}");
+    assert!(!stderr.contains("panicked"), "{stderr}");
+    assert!(stderr.contains("No space left on device"), "{stderr}");
+    assert!(stderr.contains("crowd_seed11.rrd: writing stopped at step"), "{stderr}");
+    // The MCAP is finalised, cut short, and continues to the uninterrupted end.
+    let mcap = out.join("crowd_seed11.mcap");
+    let file = RecordingFile::open(&mcap).unwrap();
+    assert_eq!(file.result_metadata().unwrap().unwrap()["complete"], "false");
+    assert_eq!(resume_to_end(&mcap, &dir, "rrd-full"), expected);
 }

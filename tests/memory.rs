@@ -1,6 +1,7 @@
-//! Recording memory stays bounded: the MCAP writer's queue applies
-//! back-pressure instead of growing, so a long recorded run's resident memory
-//! at its end is about what it was early on. One test in its own binary, so that no other
+//! Recording memory stays bounded: both writers' queues apply back-pressure
+//! instead of growing, and a run this long writes its `.rrd` without Rerun's
+//! in-memory chunk manifest, so a long recorded run's resident memory at its
+//! end is about what it was early on. One test in its own binary, so that no other
 //! test shares the process whose memory it reads.
 
 mod common;
@@ -28,9 +29,7 @@ fn fifty_thousand_recorded_steps_keep_memory_flat() {
     let mut sim = Simulation::new(&engine, &scenario, SimOptions::default()).unwrap();
     let config = RecordConfig {
         mcap: Some(dir.join("long.mcap")),
-        // The MCAP only: Rerun's own file sink grows by about 1.4 KB a step here,
-        // inside the SDK, whatever the queue in front of it does.
-        rerun: None,
+        rerun: Some(swarmsim_record::RerunTarget::Save(dir.join("long.rrd"))),
         keyframe_every: 100,
         resumed_from: None,
     };

@@ -45,6 +45,19 @@ pub enum RecordError {
         #[source]
         source: Box<RecordError>,
     },
+    /// The `.rrd` writer failed part-way (a full disk, say).
+    #[error(
+        "{}: writing stopped at step {step}: {message}; the .rrd is cut short (`swarmsim export-rerun` makes it again from the MCAP)",
+        path.display()
+    )]
+    RerunStopped {
+        /// The `.rrd` file.
+        path: PathBuf,
+        /// The step being logged when it failed.
+        step: u64,
+        /// What failed.
+        message: String,
+    },
     /// A message could not be encoded as CBOR.
     #[error("cannot encode a {what} message: {source}")]
     Encode {

@@ -35,6 +35,8 @@ pub struct SceneInfo {
     pub name: String,
     /// Simulation time step, s.
     pub dt: f64,
+    /// The scenario's step limit.
+    pub max_steps: u64,
     /// The arena's bounds, m.
     pub arena: Aabb,
     /// Every obstacle, in id order.
@@ -62,6 +64,7 @@ impl SceneInfo {
         Self {
             name: s.name.clone(),
             dt: s.dt,
+            max_steps: s.max_steps,
             arena: s.arena,
             obstacles: s.obstacles.clone(),
             robots: s

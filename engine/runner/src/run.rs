@@ -146,6 +146,10 @@ pub fn drive_until(
     let was_interrupted = interrupted.swap(false, Ordering::SeqCst);
     // Finalise the files whatever happened, so what was written stays readable.
     let files = recorder.finish(sim, stepped.is_ok() && !was_interrupted);
+    if let (Err(_), Err(also)) = (&stepped, &files) {
+        // The first error is the one returned; the second says what finishing could not do.
+        eprintln!("error: {also}");
+    }
     stepped?;
     let files = files?;
     if was_interrupted {

@@ -13,6 +13,7 @@ use std::sync::mpsc::Receiver;
 
 use glam::{DVec2, Vec2};
 use rerun::{RecordingStream, RecordingStreamBuilder};
+use rrd_file::{RrdFile, RrdFileSink};
 
 use crate::error::{RecordError, Result};
 use crate::scene::{self, SceneInfo};
@@ -23,6 +24,7 @@ mod blueprint;
 mod columns;
 mod layers;
 mod robots;
+mod rrd_file;
 mod series;
 mod static_scene;
 
@@ -59,6 +61,12 @@ const SERIES_BLOCK: usize = 256;
 /// steps of a big swarm, more of a small one), at most [`MAX_BODY_STEPS`] steps.
 const BODY_BLOCK_INSTANCES: usize = 65_536;
 const MAX_BODY_STEPS: usize = 64;
+
+/// Runs of up to this many steps end their `.rrd` with Rerun's footer, a
+/// manifest of every chunk that the encoder keeps in memory until the end
+/// (about 1.5 KB a step at 200 robots). Longer runs leave it out, so a long
+/// recording's memory stays flat; the viewer reads the file either way.
+pub const FOOTER_MAX_STEPS: u64 = 20_000;
 
 const METRICS: [&str; 4] = ["distance_travelled", "clearance", "danger_index", "speed"];
 
@@ -97,15 +105,19 @@ impl RerunSink {
                 flush_num_rows: 4096,
                 ..rerun::log::ChunkBatcherConfig::DEFAULT
             });
-        let rec = match target {
-            RerunTarget::Save(path) => builder.save(path),
-            RerunTarget::Spawn => builder.spawn(),
-            RerunTarget::Connect(url) => builder.connect_grpc_opts(url.clone()),
-        }
-        .map_err(rerun_error)?;
+        let (rec, file) = match target {
+            RerunTarget::Save(path) => {
+                let file = RrdFile::create(path, scene.max_steps <= FOOTER_MAX_STEPS)?;
+                let rec = builder.buffered().map_err(rerun_error)?;
+                rec.set_sink(Box::new(RrdFileSink(file.clone())));
+                (rec, Some(file))
+            }
+            RerunTarget::Spawn => (builder.spawn().map_err(rerun_error)?, None),
+            RerunTarget::Connect(url) => (builder.connect_grpc_opts(url.clone()).map_err(rerun_error)?, None),
+        };
         rec.set_log_time_enabled(false);
         let worker = Worker::start("Rerun", move |receiver| {
-            let result = Logger::new(rec.clone(), scene, horizon).run(receiver);
+            let result = Logger::new(rec.clone(), scene, horizon, file).run(receiver);
             // Dropping the last handle writes the file's footer.
             rec.disconnect();
             result
@@ -144,6 +156,10 @@ fn ring(points: &[DVec2]) -> Vec<Vec2> {
 
 struct Logger {
     rec: RecordingStream,
+    /// The `.rrd` being written, when saving to one.
+    file: Option<Arc<RrdFile>>,
+    /// The last step logged.
+    step: u64,
     scene: Arc<SceneInfo>,
     horizon: f64,
     trails: Vec<Vec<Vec2>>,
@@ -169,11 +185,13 @@ const BODIES: &str = "world/robots/bodies";
 const HEADINGS: &str = "world/robots/headings";
 
 impl Logger {
-    fn new(rec: RecordingStream, scene: Arc<SceneInfo>, horizon: f64) -> Self {
+    fn new(rec: RecordingStream, scene: Arc<SceneInfo>, horizon: f64, file: Option<Arc<RrdFile>>) -> Self {
         let n = scene.robots.len();
         let per_robot = n.min(MAX_ROBOT_SERIES);
         Self {
             rec,
+            file,
+            step: 0,
             horizon,
             trails: vec![Vec::new(); n],
             trail_stride: vec![1; n],
@@ -200,10 +218,27 @@ impl Logger {
     }
 
     fn run(mut self, receiver: Receiver<Message>) -> Result<()> {
+        let logged = self.log_all(receiver);
+        // A failed file write explains any error that follows it.
+        if let Some(file) = &self.file {
+            file.check(self.step)?;
+        }
+        logged?;
+        match &self.file {
+            Some(file) => file.finish(self.step),
+            None => Ok(()),
+        }
+    }
+
+    fn log_all(&mut self, receiver: Receiver<Message>) -> Result<()> {
         self.log_static()?;
         // The queue closes when the sink finishes or is dropped.
         for Message::Frame(frame) in receiver {
+            self.step = frame.step;
             self.log_frame(&frame)?;
+            if let Some(file) = &self.file {
+                file.check(frame.step)?;
+            }
         }
         self.send_columns(true)?;
         self.rec.flush_blocking().map_err(rerun_error)
