@@ -2,7 +2,7 @@
 //! time `Simulation.step` against the same step of the same scene in one process.
 
 use pyo3::prelude::*;
-use swarmsim_runner::bench::{BenchScene, measure};
+use swarmsim_runner::bench::{BenchScene, SceneKind, measure};
 
 use crate::errors::run_error;
 
@@ -13,6 +13,8 @@ fn scene(robots: u32, obstacles: u32, behaviour: &str) -> BenchScene {
         behaviour: format!("{{ type = \"{behaviour}\" }}"),
         collisions: "block".into(),
         preset: "disc".into(),
+        kind: SceneKind::Jammed,
+        horizon: None,
     }
 }
 

@@ -236,9 +236,17 @@ pub struct BenchArgs {
     /// Robot counts to measure, comma-separated.
     #[arg(long, value_delimiter = ',', default_values_t = [100u32, 1_000, 10_000, 100_000])]
     pub robots: Vec<u32>,
-    /// Disc obstacles in every scene.
-    #[arg(long, default_value_t = 1000)]
-    pub obstacles: u32,
+    /// Disc obstacles in every scene (default: 1,000 in the jammed scene, robots / 10 in the anchor's).
+    #[arg(long)]
+    pub obstacles: Option<u32>,
+    /// The scene: `jammed` (one robot per 4 m^2, dt 0.05 s; blocked collisions jam it) or
+    /// `anchor` (the workload of ../shared/anchor-soa: about 5 robots within 1 m, dt 0.1 s).
+    #[arg(long, default_value = "jammed", value_parser = ["jammed", "anchor"])]
+    pub scene: String,
+    /// The scenes' proximity horizon, m: clearances and separations are measured up to it
+    /// (default: the scenario default, 1 m).
+    #[arg(long)]
+    pub horizon: Option<f64>,
     /// The behaviour table every robot runs.
     #[arg(long, default_value = "{ type = \"go_to_goal\" }")]
     pub behaviour: String,
@@ -396,6 +404,11 @@ impl BenchArgs {
         BenchConfig {
             robots: self.robots.clone(),
             obstacles: self.obstacles,
+            scene: match self.scene.as_str() {
+                "anchor" => swarmsim_runner::bench::SceneKind::Anchor,
+                _ => swarmsim_runner::bench::SceneKind::Jammed,
+            },
+            horizon: self.horizon,
             behaviour: self.behaviour.clone(),
             steps: self.steps,
             warmup: self.warmup,

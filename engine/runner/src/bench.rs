@@ -25,12 +25,92 @@ pub struct BenchScene {
     pub collisions: String,
     /// Robot preset: `disc` (r = 0.2 m, no sonar), `p3dx` (16 sonars) or `amigo` (8).
     pub preset: String,
+    /// Which scene the numbers build.
+    pub kind: SceneKind,
+    /// The scenario's `proximity_horizon` (default: the scenario default, 1 m).
+    pub horizon: Option<f64>,
+}
+
+/// The layouts `bench` can build.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum SceneKind {
+    /// One robot per 4 m^2 among obstacles of 0.2-0.5 m, dt 0.05 s: with
+    /// collisions blocked the swarm jams, the hard case for the response.
+    Jammed,
+    /// The workload of the hand-written loop in `../shared/anchor-soa`: the
+    /// arena side sqrt(N pi / 5) (about 5 robots within 1 m), obstacles of
+    /// 0.3 m, robots of 0.18 m at v_max 1 m/s and omega_max 5.236 rad/s,
+    /// dt 0.1 s, goal tolerance 0.2 m, no walls.
+    Anchor,
 }
 
 impl BenchScene {
-    /// Scenario text: robots at a constant density of one per 4 m^2 among
-    /// random disc obstacles, each driving to a random goal, collisions on.
+    /// Scenario text of this scene for `steps` steps.
     pub fn scenario_text(&self, steps: u64) -> String {
+        match self.kind {
+            SceneKind::Jammed => self.jammed_text(steps),
+            SceneKind::Anchor => self.anchor_text(steps),
+        }
+    }
+
+    /// The anchor's workload. Its arena is sized for `max(robots, 10 x
+    /// obstacles)` robots, so its sonar case (1,000 robots among 1,000
+    /// obstacles) keeps the obstacle density of the others.
+    fn anchor_text(&self, steps: u64) -> String {
+        let sized_for = f64::from(self.robots.max(self.obstacles.saturating_mul(10)));
+        let side = (sized_for * std::f64::consts::PI / 5.0).sqrt().max(5.0);
+        let obstacles = if self.obstacles > 0 {
+            format!(
+                "[[obstacle_groups]]\ntype = \"random_discs\"\ncount = {}\nradius = [0.3, 0.3]\nmin = [0.0, 0.0]\nmax = [{side}, {side}]\n",
+                self.obstacles
+            )
+        } else {
+            String::new()
+        };
+        format!(
+            r#"name = "anchor_{robots}x{obs}"
+seed = 1
+dt = 0.1
+max_steps = {steps}
+end_when = "max_steps"
+collision_response = "{collisions}"
+{horizon}
+[arena]
+min = [0.0, 0.0]
+max = [{side}, {side}]
+walls = false
+
+[defaults]
+preset = "{preset}"
+{radius}v_max = 1.0
+omega_max = 5.236
+goal_tolerance = 0.2
+behaviour = {behaviour}
+
+[[robot_groups]]
+count = {robots}
+layout = {{ type = "random", min = [0.0, 0.0], max = [{side}, {side}] }}
+goals = {{ type = "random", min = [0.0, 0.0], max = [{side}, {side}] }}
+
+{obstacles}"#,
+            robots = self.robots,
+            obs = self.obstacles,
+            behaviour = self.behaviour,
+            collisions = self.collisions,
+            preset = self.preset,
+            radius = if self.preset == "disc" { "radius = 0.18\n" } else { "" },
+            horizon = self.horizon_line(),
+        )
+    }
+
+    fn horizon_line(&self) -> String {
+        self.horizon
+            .map_or_else(String::new, |h| format!("proximity_horizon = {h:?}\n"))
+    }
+
+    /// Robots at a constant density of one per 4 m^2 among random disc
+    /// obstacles, each driving to a random goal, collisions on.
+    fn jammed_text(&self, steps: u64) -> String {
         let side = (4.0 * f64::from(self.robots.max(self.obstacles)))
             .sqrt()
             .max(10.0)
@@ -50,7 +130,7 @@ dt = 0.05
 max_steps = {steps}
 end_when = "max_steps"
 collision_response = "{collisions}"
-
+{horizon}
 [arena]
 min = [0.0, 0.0]
 max = [{side}, {side}]
@@ -72,6 +152,7 @@ goals = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
             preset = self.preset,
             radius = if self.preset == "disc" { "radius = 0.2\n" } else { "" },
             inner = side - 0.5,
+            horizon = self.horizon_line(),
         )
     }
 }
@@ -193,11 +274,22 @@ fn measure_recorded(scene: &BenchScene, config: &BenchConfig, steps: u64, sinks:
 /// Times every configured scene and prints one table row each.
 pub fn run(config: &BenchConfig) -> Result<()> {
     println!(
-        "threads {}, behaviour {}, {} obstacles, preset {}{}",
+        "{} scene, threads {}, behaviour {}, {} obstacles, preset {}, collisions {}{}",
+        match config.scene {
+            SceneKind::Jammed => "jammed",
+            SceneKind::Anchor => "anchor",
+        },
         config.threads,
         config.behaviour,
-        config.obstacles,
+        config.obstacles.map_or_else(
+            || match config.scene {
+                SceneKind::Jammed => "1000".to_owned(),
+                SceneKind::Anchor => "robots / 10".to_owned(),
+            },
+            |n| n.to_string()
+        ),
         config.preset,
+        config.collisions,
         if config.repeat > 1 {
             format!(", fastest of {} runs each", config.repeat)
         } else {
@@ -216,12 +308,18 @@ pub fn run(config: &BenchConfig) -> Result<()> {
     }
     println!("{header}");
     for &robots in &config.robots {
+        let obstacles = config.obstacles.unwrap_or(match config.scene {
+            SceneKind::Jammed => 1000,
+            SceneKind::Anchor => robots / 10,
+        });
         let scene = BenchScene {
             robots,
-            obstacles: config.obstacles,
+            obstacles,
             behaviour: config.behaviour.clone(),
             collisions: config.collisions.clone(),
             preset: config.preset.clone(),
+            kind: config.scene,
+            horizon: config.horizon,
         };
         let steps = config.steps.unwrap_or_else(|| default_steps(robots));
         let sinks = config.record;

@@ -174,12 +174,16 @@ pub struct TuneConfig {
 }
 
 /// `bench`: step throughput on generated scenes.
-#[derive(Clone, Debug, PartialEq, Eq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct BenchConfig {
     /// Robot counts to measure.
     pub robots: Vec<u32>,
-    /// Disc obstacles in every scene.
-    pub obstacles: u32,
+    /// Disc obstacles in every scene (default: 1,000 in the jammed scene, robots / 10 in the anchor's).
+    pub obstacles: Option<u32>,
+    /// Which scene to build.
+    pub scene: crate::bench::SceneKind,
+    /// The scenes' `proximity_horizon`, m (default: the scenario default).
+    pub horizon: Option<f64>,
     /// The behaviour table every robot runs.
     pub behaviour: String,
     /// Timed steps per scene (default: about two million robot-steps).
