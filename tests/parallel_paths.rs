@@ -736,3 +736,77 @@ layout = {{ type = "grid", origin = [1.5, 1.5], columns = 50, spacing = [1.2, 1.
         setup: command_every_robot,
     });
 }
+
+/// Every robot's measures, proximity and contacts, in id order, as plain data.
+fn contact_state(sim: &mut Simulation) -> Vec<String> {
+    use swarmsim_core::collision::Contacts;
+    use swarmsim_core::components::RobotId;
+    use swarmsim_core::measures::Proximity;
+    let mut rows: Vec<(u32, String)> = sim
+        .world_mut()
+        .query::<(&RobotId, &Proximity, &Contacts)>()
+        .iter(sim.world())
+        .map(|(id, p, c)| {
+            (
+                id.0,
+                format!(
+                    "{:?} {:?} {:?}",
+                    p.clearance.to_bits(),
+                    p.separation.to_bits(),
+                    c.current
+                ),
+            )
+        })
+        .collect();
+    rows.sort();
+    let measures = sim.summaries();
+    rows.into_iter()
+        .zip(measures)
+        .map(|((_, row), m)| {
+            format!(
+                "{row} {:?} {}",
+                m.measures.min_separation.to_bits(),
+                m.measures.collisions
+            )
+        })
+        .collect()
+}
+
+#[test]
+fn robot_pairs_are_measured_the_same_on_one_two_and_three_threads() {
+    // A dense crowd passing through itself: thousands of touching pairs and
+    // near misses, which the pair sweep finds in stripes of grid rows on more
+    // than one thread.
+    let text = common::crowd(4000, 40)
+        .replace("collision_response = \"block\"", "collision_response = \"ignore\"")
+        .replace("max = [120.0, 120.0]\n\n[defaults]", "max = [60.0, 60.0]\n\n[defaults]")
+        .replace("max = [119.0, 119.0]", "max = [59.0, 59.0]")
+        .replace("max = [115.0, 115.0]", "max = [55.0, 55.0]");
+    let scenario = common::parse(&text);
+    let engine = common::engine();
+    let run = |threads: usize| {
+        let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads)).unwrap();
+        let mut states = Vec::new();
+        for _ in 0..40 {
+            sim.step();
+            states.push(contact_state(&mut sim));
+        }
+        states
+    };
+    let one = run(1);
+    let touching: usize = one.last().unwrap().iter().filter(|r| r.contains("Robot(")).count();
+    assert!(
+        touching > 500,
+        "the crowd is dense enough to touch ({touching} robots touching)"
+    );
+    for threads in [2, 3] {
+        let other = run(threads);
+        for (step, (a, b)) in one.iter().zip(&other).enumerate() {
+            assert!(
+                a == b,
+                "step {}: {threads} threads measure robot pairs differently",
+                step + 1
+            );
+        }
+    }
+}

@@ -8,7 +8,7 @@ use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
 use crate::geometry::{Aabb, PlacedBody};
 use crate::index::{Arena, MovedBack, ObstacleIndex, RobotIndex, RobotsMovedBack};
 use crate::measures::{Proximity, RobotMeasures};
-use crate::parallel::for_each_item;
+use crate::parallel::{for_each_item, map_stripes, stripe_count};
 use crate::schedule::SimClock;
 use crate::spatial::counting_sort;
 
@@ -77,48 +77,106 @@ impl PairScratch {
     /// once: sweeping the index cell by cell costs a fraction of one query per robot.
     fn measure(&mut self, index: &RobotIndex, horizon: f64) {
         let robots = index.by_slot();
-        self.separation.clear();
-        self.separation.resize(robots.len(), f64::INFINITY);
-        self.pair_slots.clear();
-        self.pair_others.clear();
         let reach = horizon + 2.0 * index.max_radius();
-        index.for_each_pair_within(
-            reach,
-            #[inline(always)]
-            |a, b, d2| {
-                let (ra, rb) = (&robots[a], &robots[b]);
-                // A pair clearly no nearer than either robot's nearest so far
-                // cannot matter: that test needs no square root. (The margin
-                // keeps it to pairs the exact test below would skip too.)
-                let nearest = self.separation[a].max(self.separation[b]) + ra.radius + rb.radius;
-                if d2 > nearest * nearest * (1.0 + 1e-9) {
-                    return;
-                }
-                // Centre distance less both radii never exceeds the body distance:
-                // skip the exact test when it cannot matter.
-                let bound = d2.sqrt() - ra.radius - rb.radius;
-                if bound > horizon || (bound > 0.0 && bound >= self.separation[a] && bound >= self.separation[b]) {
-                    return;
-                }
-                let d = rb.distance_within_bound(&ra.placed(), bound);
-                self.separation[a] = self.separation[a].min(d);
-                self.separation[b] = self.separation[b].min(d);
-                if d <= 0.0 {
-                    self.pair_slots.extend([a as u32, b as u32]);
-                    self.pair_others.extend([rb.id, ra.id]);
-                }
-            },
-        );
+        if stripe_count(index.grid_rows(), robots.len()) == 1 {
+            // One stripe: in this scratch's own buffers, kept from step to step.
+            let mut part = StripePairs {
+                separation: std::mem::take(&mut self.separation),
+                pair_slots: std::mem::take(&mut self.pair_slots),
+                pair_others: std::mem::take(&mut self.pair_others),
+            };
+            part.separation.clear();
+            part.separation.resize(robots.len(), f64::INFINITY);
+            part.pair_slots.clear();
+            part.pair_others.clear();
+            index.for_each_pair_within(
+                reach,
+                #[inline(always)]
+                |a, b, d2| part.test(robots, horizon, a, b, d2),
+            );
+            (self.separation, self.pair_slots, self.pair_others) = (part.separation, part.pair_slots, part.pair_others);
+            self.sort_touching(robots.len());
+            return;
+        }
+        // Stripes of grid rows, each with separations of its own, merged by
+        // minimum: a pair skipped against a stripe's (larger) separations
+        // could lower neither robot's, so the result is the serial one.
+        let stripes = map_stripes(index.grid_rows(), robots.len(), |rows| {
+            let mut part = StripePairs {
+                separation: vec![f64::INFINITY; robots.len()],
+                ..StripePairs::default()
+            };
+            index.for_each_pair_within_rows(
+                reach,
+                rows,
+                #[inline(always)]
+                |a, b, d2| part.test(robots, horizon, a, b, d2),
+            );
+            part
+        });
+        let mut stripes = stripes.into_iter();
+        let first = stripes.next().expect("at least one stripe");
+        self.separation = first.separation;
+        self.pair_slots = first.pair_slots;
+        self.pair_others = first.pair_others;
+        for part in stripes {
+            for (s, p) in self.separation.iter_mut().zip(&part.separation) {
+                *s = s.min(*p);
+            }
+            self.pair_slots.extend(&part.pair_slots);
+            self.pair_others.extend(&part.pair_others);
+        }
+        self.sort_touching(robots.len());
+    }
+
+    /// Groups the touching pairs by slot.
+    fn sort_touching(&mut self, slots: usize) {
         self.touching.clear();
         self.touching.resize(self.pair_others.len(), RobotId(0));
         let (touching, others) = (&mut self.touching, &self.pair_others);
-        counting_sort(&self.pair_slots, robots.len(), &mut self.starts, |i, at| {
+        counting_sort(&self.pair_slots, slots, &mut self.starts, |i, at| {
             touching[at] = others[i];
         });
     }
 
     fn touching(&self, slot: usize) -> &[RobotId] {
         &self.touching[self.starts[slot] as usize..self.starts[slot + 1] as usize]
+    }
+}
+
+/// One stripe's share of the robot pairs: the nearest other robot of each
+/// robot as far as the stripe has seen, and the touching pairs it found.
+#[derive(Default)]
+struct StripePairs {
+    separation: Vec<f64>,
+    pair_slots: Vec<u32>,
+    pair_others: Vec<RobotId>,
+}
+
+impl StripePairs {
+    #[inline(always)]
+    fn test(&mut self, robots: &[crate::index::RobotEntry], horizon: f64, a: usize, b: usize, d2: f64) {
+        let (ra, rb) = (&robots[a], &robots[b]);
+        // A pair clearly no nearer than either robot's nearest so far
+        // cannot matter: that test needs no square root. (The margin
+        // keeps it to pairs the exact test below would skip too.)
+        let nearest = self.separation[a].max(self.separation[b]) + ra.radius + rb.radius;
+        if d2 > nearest * nearest * (1.0 + 1e-9) {
+            return;
+        }
+        // Centre distance less both radii never exceeds the body distance:
+        // skip the exact test when it cannot matter.
+        let bound = d2.sqrt() - ra.radius - rb.radius;
+        if bound > horizon || (bound > 0.0 && bound >= self.separation[a] && bound >= self.separation[b]) {
+            return;
+        }
+        let d = rb.distance_within_bound(&ra.placed(), bound);
+        self.separation[a] = self.separation[a].min(d);
+        self.separation[b] = self.separation[b].min(d);
+        if d <= 0.0 {
+            self.pair_slots.extend([a as u32, b as u32]);
+            self.pair_others.extend([rb.id, ra.id]);
+        }
     }
 }
 

@@ -181,7 +181,24 @@ impl UniformGrid {
     /// point items at most `reach` apart, sweeping the grid cell by cell so
     /// each pair is tested once and neighbours are read in runs. The order
     /// depends only on the items. Only for grids built by [`Self::rebuild_points`].
-    pub fn for_each_pair_within(&self, reach: f64, mut f: impl FnMut(usize, usize, f64)) {
+    pub fn for_each_pair_within(&self, reach: f64, f: impl FnMut(usize, usize, f64)) {
+        self.for_each_pair_within_rows(reach, 0..self.ny, f);
+    }
+
+    /// Rows of cells in the grid.
+    pub fn rows(&self) -> usize {
+        self.ny
+    }
+
+    /// [`Self::for_each_pair_within`] for the pairs whose first point lies in
+    /// a cell of `rows`. The pairs of consecutive row ranges, one after the
+    /// other, are every pair, once each, in the order of the whole.
+    pub fn for_each_pair_within_rows(
+        &self,
+        reach: f64,
+        rows_of_cells: std::ops::Range<usize>,
+        mut f: impl FnMut(usize, usize, f64),
+    ) {
         debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
         if reach.is_nan() || reach < 0.0 {
             return;
@@ -196,7 +213,7 @@ impl UniformGrid {
         // less than the mispredictions. The order is the same as testing in place.
         let mut close: Vec<(u32, u32, f64)> = Vec::new();
         let mut rows = Vec::with_capacity(m + 1);
-        for cy in 0..self.ny {
+        for cy in rows_of_cells.start..rows_of_cells.end.min(self.ny) {
             for cx in 0..self.nx {
                 let c = cy * self.nx + cx;
                 let (a0, a1) = (self.starts[c] as usize, self.starts[c + 1] as usize);
