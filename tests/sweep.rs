@@ -132,7 +132,7 @@ fn the_shipped_plan_runs_writes_a_table_and_a_plot_and_then_does_no_work() {
     ]);
     assert!(plot.status.success(), "{}", text(&plot));
     let png =
-        dir.join("convergence_gain/convergence_gain_metric.max_distance_to_centre_vs_defaults_behaviour_gain.png");
+        dir.join("convergence_gain/convergence_gain_metric.max_distance_to_centre_vs_defaults_behaviour_gain_by_defaults_behaviour_separation.png");
     assert!(std::fs::read(&png).unwrap().starts_with(b"\x89PNG"));
 
     let before = std::fs::read(&journal).unwrap();
@@ -189,6 +189,15 @@ fn three_shards_merged_equal_the_unsharded_table_run_for_run() {
     assert!(said.contains("4 runs missing"), "{said}");
     assert!(said.contains("4 runs present twice"), "{said}");
     assert!(!said.contains("different outcomes"), "{said}");
+    // ... and leaves the complete table from the first merge as it was.
+    assert_eq!(
+        identities(&whole.join("small.jsonl")),
+        identities(&sharded.join("small.jsonl"))
+    );
+    // A shard past the plan's runs holds none, and says so.
+    let empty = swarmsim(&["sweep", plan, "--out", sharded.to_str().unwrap(), "--shard", "13/13"]);
+    assert!(empty.status.success(), "{}", text(&empty));
+    assert!(text(&empty).contains("0 ran"), "{}", text(&empty));
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -354,5 +363,32 @@ fn a_bad_plan_gets_a_located_error_exit_2_and_no_rows() {
     }
     let shard = swarmsim(&["sweep", "x.toml", "--shard", "4/3"]);
     assert_eq!(shard.status.code(), Some(2), "{}", text(&shard));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_plan_asking_for_a_measure_or_recording_its_rows_lack_runs_them_again() {
+    let dir = common::temp_dir("sweep", "stale");
+    let out = dir.join("out");
+    let base = SMALL.replace("recordings = { first = 1 }\n", "measures = [\"collisions\"]\n");
+    let plan = plan_file(&dir, "small", &base);
+    let args = ["sweep", plan.to_str().unwrap(), "--out", out.to_str().unwrap()];
+    let first = swarmsim(&args);
+    assert!(first.status.success(), "{}", text(&first));
+    let more = base.replace(
+        "measures = [\"collisions\"]",
+        "measures = [\"collisions\", \"sim_time\"]",
+    );
+    std::fs::write(&plan, &more).unwrap();
+    let again = swarmsim(&args);
+    assert!(text(&again).contains("12 ran"), "{}", text(&again));
+    let kept = more.replace("measures =", "recordings = { first = 1 }\nmeasures =");
+    std::fs::write(&plan, kept).unwrap();
+    let recorded = swarmsim(&args);
+    assert!(text(&recorded).contains("6 ran"), "{}", text(&recorded));
+    let rows = identities(&out.join("small.jsonl"));
+    assert_eq!(rows.len(), 12);
+    assert_eq!(rows.iter().filter(|r| r["recording"].is_string()).count(), 6);
+    assert!(rows.iter().all(|r| r["measures"].as_array().unwrap().len() == 2));
     std::fs::remove_dir_all(&dir).unwrap();
 }

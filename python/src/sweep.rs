@@ -10,7 +10,7 @@ use std::path::{Path, PathBuf};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use swarmsim_sweep::local::{LocalOptions, run_local};
-use swarmsim_sweep::table::JournalWriter;
+use swarmsim_sweep::table::{JournalWriter, TableLock};
 use swarmsim_sweep::{Row, RunSpec, Shard, Sweep, SweepError};
 
 use crate::errors::{bad_input, guard, to_py};
@@ -19,10 +19,23 @@ fn sweep_error(e: SweepError) -> PyErr {
     to_py(e.is_bad_input(), e.to_string())
 }
 
-/// A sweep plan laid out for one output folder (and shard).
+/// A sweep plan laid out for one output folder (and shard). It takes the
+/// table's lock when it first writes, and keeps it until it is closed or
+/// collected: one writer of a table at a time.
 #[pyclass(module = "swarmsim._core", name = "Sweep")]
 pub struct PySweep {
     sweep: Sweep,
+    held: Option<TableLock>,
+}
+
+impl PySweep {
+    fn hold(&mut self) -> PyResult<()> {
+        if self.held.is_none() {
+            self.sweep.create_out().map_err(sweep_error)?;
+            self.held = Some(self.sweep.files.lock().map_err(sweep_error)?);
+        }
+        Ok(())
+    }
 }
 
 fn path_str(p: &Path) -> String {
@@ -39,7 +52,7 @@ impl PySweep {
     fn new(py: Python<'_>, plan: PathBuf, out: Option<PathBuf>, shard: Option<&str>) -> PyResult<Self> {
         let shard: Option<Shard> = shard.map(str::parse).transpose().map_err(bad_input)?;
         let sweep = py.detach(|| guard(|| Sweep::prepare(&plan, out.as_deref(), shard).map_err(sweep_error)))?;
-        Ok(Self { sweep })
+        Ok(Self { sweep, held: None })
     }
 
     /// The plan's name.
@@ -62,6 +75,11 @@ impl PySweep {
         files.set_item("csv", path_str(&self.sweep.files.csv))?;
         files.set_item("parquet", path_str(&self.sweep.files.parquet))?;
         Ok(files)
+    }
+
+    /// Releases the table's lock (it is released when the sweep is collected, too).
+    fn close(&mut self) {
+        self.held = None;
     }
 
     /// How many runs this sweep (shard) holds.
@@ -87,7 +105,8 @@ impl PySweep {
     /// Appends rows (JSON, from `execute_run`) to the journal, skipping a
     /// run that already has a row there unless that row is an error; returns
     /// how many were written. A row of a run this sweep does not hold is refused.
-    fn add_rows(&self, py: Python<'_>, rows: Vec<String>) -> PyResult<usize> {
+    fn add_rows(&mut self, py: Python<'_>, rows: Vec<String>) -> PyResult<usize> {
+        self.hold()?;
         py.detach(|| {
             guard(|| {
                 let planned: HashSet<&str> = self.sweep.runs.iter().map(|r| r.run_id.as_str()).collect();
@@ -126,10 +145,12 @@ impl PySweep {
 
     /// Writes the CSV and Parquet tables from the journal (this sweep's
     /// runs, in plan order) and returns the table's rows as JSON.
-    fn finish(&self, py: Python<'_>) -> PyResult<Vec<String>> {
+    fn finish(&mut self, py: Python<'_>) -> PyResult<Vec<String>> {
+        self.hold()?;
+        let (sweep, held) = (&self.sweep, self.held.as_ref().expect("held"));
         py.detach(|| {
             guard(|| {
-                let rows = self.sweep.finish().map_err(sweep_error)?;
+                let rows = sweep.finish(held).map_err(sweep_error)?;
                 Ok(rows
                     .iter()
                     .map(|r| serde_json::to_string(r).expect("a row serialises"))
@@ -142,15 +163,17 @@ impl PySweep {
     /// does, and returns the counts: runs, skipped, ran, errors, seconds.
     #[pyo3(signature = (threads=1, retry_errors=false, quiet=true))]
     fn run_local<'py>(
-        &self,
+        &mut self,
         py: Python<'py>,
         threads: usize,
         retry_errors: bool,
         quiet: bool,
     ) -> PyResult<Bound<'py, PyDict>> {
-        if threads == 0 {
-            return Err(bad_input("threads must be at least 1"));
+        if !(1..=1024).contains(&threads) {
+            return Err(bad_input("threads must be 1 to 1024"));
         }
+        // The local runner takes the lock itself.
+        self.held = None;
         let options = LocalOptions {
             threads,
             retry_errors,

@@ -68,9 +68,9 @@ def _check_executor(executor: str) -> None:
 
 def _default_threads(threads: int | None) -> int:
     if threads is None:
-        return os.cpu_count() or 1
-    if not isinstance(threads, int) or threads < 1:
-        raise _core.ScenarioError(f"threads must be a positive integer, not {threads!r}")
+        return min(os.cpu_count() or 1, 1024)
+    if not isinstance(threads, int) or isinstance(threads, bool) or not 1 <= threads <= 1024:
+        raise _core.ScenarioError(f"threads must be an integer from 1 to 1024, not {threads!r}")
     return threads
 
 
@@ -98,12 +98,21 @@ def run(
     """
     _check_executor(executor)
     threads = _default_threads(threads)
+    if executor == "local" and (address is not None or batch_size is not None):
+        raise _core.ScenarioError("address and batch_size are for executor='ray'; the local executor takes threads")
+    if batch_size is not None:
+        _batch_size(1, 1, batch_size)
+    if not isinstance(max_retries, int) or isinstance(max_retries, bool) or max_retries < 0:
+        raise _core.ScenarioError(f"max_retries must be an integer >= 0, not {max_retries!r}")
     sweep = _core.Sweep(os.fspath(plan), None if out is None else os.fspath(out), shard)
-    if executor == "local":
-        counts = sweep.run_local(threads=threads, retry_errors=retry_errors, quiet=True)
-        rows = [json.loads(r) for r in sweep.finish()]
-        return SweepResult(rows, dict(sweep.files), counts["ran"], counts["skipped"], counts["errors"], counts["seconds"])
-    return _run_on_ray(sweep, address, threads, retry_errors, batch_size, max_retries)
+    try:
+        if executor == "local":
+            counts = sweep.run_local(threads=threads, retry_errors=retry_errors, quiet=True)
+            rows = [json.loads(r) for r in sweep.finish()]
+            return SweepResult(rows, dict(sweep.files), counts["ran"], counts["skipped"], counts["errors"], counts["seconds"])
+        return _run_on_ray(sweep, address, threads, retry_errors, batch_size, max_retries)
+    finally:
+        sweep.close()
 
 
 def _run_batch(specs: list[str], out: str) -> list[str]:
@@ -149,7 +158,7 @@ def _chunks(items: Sequence, size: int) -> list[list]:
 
 def _batch_size(count: int, cpus: int, batch_size: int | None) -> int:
     if batch_size is not None:
-        if not isinstance(batch_size, int) or batch_size < 1:
+        if not isinstance(batch_size, int) or isinstance(batch_size, bool) or batch_size < 1:
             raise _core.ScenarioError(f"batch_size must be a positive integer, not {batch_size!r}")
         return batch_size
     return max(1, math.ceil(count / (4 * max(1, cpus))))
@@ -208,6 +217,10 @@ def tune(
     """
     _check_executor(executor)
     threads = _default_threads(threads)
+    if batch_size is not None:
+        _batch_size(1, 1, batch_size)
+    if not isinstance(max_retries, int) or isinstance(max_retries, bool) or max_retries < 0:
+        raise _core.ScenarioError(f"max_retries must be an integer >= 0, not {max_retries!r}")
     if isinstance(scenarios, str):
         scenarios = [scenarios]
     # Files as absolute paths, so workers elsewhere in this file system find them.

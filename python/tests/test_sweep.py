@@ -184,11 +184,25 @@ def test_bad_plans_and_arguments_raise_located_errors(tmp_path):
         sweep.run(plan, executor="dask")
     with pytest.raises(swarmsim.ScenarioError, match="shard"):
         sweep.run(plan, shard="0/2")
-    with pytest.raises(swarmsim.ScenarioError, match="threads"):
-        sweep.run(plan, threads=0)
+    for threads in (0, 10**6, 2**64, True, 1.5):
+        with pytest.raises(swarmsim.ScenarioError, match="threads"):
+            sweep.run(plan, threads=threads)
+    with pytest.raises(swarmsim.ScenarioError, match="executor='ray'"):
+        sweep.run(plan, address="auto")
+    for retries in (-5, "x"):
+        with pytest.raises(swarmsim.ScenarioError, match="max_retries"):
+            sweep.run(plan, executor="ray", max_retries=retries)
+    with pytest.raises(swarmsim.ScenarioError, match="batch_size"):
+        sweep.run(plan, executor="ray", batch_size=0)
     s = swarmsim._core.Sweep(str(plan), str(tmp_path / "rows"))
     with pytest.raises(swarmsim.ScenarioError, match="not a sweep row"):
         s.add_rows(["{}"])
+    # The table is this sweep's until it is closed: a second writer is refused.
+    other = swarmsim._core.Sweep(str(plan), str(tmp_path / "rows"))
+    with pytest.raises(swarmsim.SimulationError, match="another sweep"):
+        other.finish()
+    s.close()
+    other.finish()
     with pytest.raises(swarmsim.ScenarioError, match="not a run spec"):
         swarmsim._core.execute_run("[]", str(tmp_path))
     with pytest.raises(swarmsim.ScenarioError, match="method"):

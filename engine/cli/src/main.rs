@@ -2,6 +2,7 @@
 
 fn main() -> std::process::ExitCode {
     keep_freed_memory();
+    end_quietly_on_a_closed_pipe();
     swarmsim::main_with(std::env::args_os())
 }
 
@@ -18,5 +19,17 @@ fn keep_freed_memory() {
     unsafe {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 32 << 20);
         libc::mallopt(libc::M_TRIM_THRESHOLD, 128 << 20);
+    }
+}
+
+/// Rust ignores SIGPIPE, so printing into a closed pipe (`swarmsim list |
+/// head -1`) would panic; with the default action the process ends quietly,
+/// as other command-line tools do.
+#[allow(unsafe_code)]
+fn end_quietly_on_a_closed_pipe() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: restores the default action of one signal before any other thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
     }
 }

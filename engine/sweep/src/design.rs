@@ -76,6 +76,14 @@ fn grid(axes: &[Axis]) -> Vec<ParameterSet> {
     sets
 }
 
+/// How many values a grid takes from `values`.
+pub fn grid_len(values: &AxisValues) -> usize {
+    match values {
+        AxisValues::List(list) => list.len(),
+        AxisValues::Range { steps, .. } => steps.unwrap_or(1),
+    }
+}
+
 /// A list's values, or a range's `steps` evenly spaced points, ends included.
 fn grid_values(values: &AxisValues) -> Vec<Value> {
     match values {

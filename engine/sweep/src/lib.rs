@@ -64,6 +64,12 @@ pub enum SweepError {
     /// A flag or argument that makes no sense for this plan or table.
     #[error("{0}")]
     Argument(String),
+    /// Another process holds the table's lock.
+    #[error(
+        "{}: another sweep or merge is writing this table; wait for it to end, or give another --out",
+        .0.display()
+    )]
+    Busy(PathBuf),
     /// Merged shards miss runs or hold some twice (the report was printed).
     #[error("{0}")]
     Incomplete(String),

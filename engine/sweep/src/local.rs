@@ -3,7 +3,7 @@
 //! worker thread, each single-threaded and deterministic), append each row
 //! as it ends, and write the tables in plan order.
 
-use std::collections::{HashMap, HashSet};
+use std::collections::HashMap;
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -16,7 +16,7 @@ use crate::SweepError;
 use crate::execute::{Row, execute};
 use crate::plan::Plan;
 use crate::runs::{RunSpec, lay_out};
-use crate::table::{JournalWriter, TableFiles, read_journal, write_journal, write_tables};
+use crate::table::{JournalWriter, TableFiles, TableLock, read_journal, write_journal, write_tables};
 
 /// One of `count` deterministic slices of a plan: runs whose plan index is
 /// `index - 1` modulo `count` (written `i/n`, 1-based, as Slurm's array ids can be).
@@ -61,6 +61,8 @@ pub struct Sweep {
     pub runs: Vec<RunSpec>,
     /// Runs in the whole plan.
     pub plan_runs: usize,
+    /// Runs the design drew more than once (each is laid out once).
+    pub repeated: usize,
     /// The folder for tables and recordings.
     pub out: PathBuf,
     /// This shard's (or the whole plan's) table.
@@ -106,17 +108,11 @@ impl Sweep {
     /// Lays out a checked plan.
     pub fn from_plan(plan: Plan, out: Option<&Path>, shard: Option<Shard>) -> Result<Sweep, SweepError> {
         let engine = swarmsim_runner::engine();
-        let all = lay_out(&plan, &engine)?;
-        let plan_runs = all.len();
-        if let Some(s) = shard
-            && s.count > plan_runs
-        {
-            return Err(SweepError::Argument(format!(
-                "shard {}/{}: the plan has only {plan_runs} runs",
-                s.index, s.count
-            )));
-        }
-        let runs = all
+        let layout = lay_out(&plan, &engine)?;
+        let plan_runs = layout.runs.len();
+        // A shard past the plan's runs holds none: its table is empty, and the merge still works.
+        let runs = layout
+            .runs
             .into_iter()
             .filter(|r| shard.is_none_or(|s| s.holds(r.index)))
             .collect();
@@ -130,6 +126,7 @@ impl Sweep {
             plan,
             runs,
             plan_runs,
+            repeated: layout.repeated,
             out,
             files,
         })
@@ -143,24 +140,28 @@ impl Sweep {
         })
     }
 
-    /// The runs the journal holds no row for (nor, with `retry_errors`, only an error row).
+    /// The runs the journal holds no row for, or a row that does not hold
+    /// what the plan now asks (a recording it keeps, a measure it names), or,
+    /// with `retry_errors`, only an error row.
     pub fn pending(&self, retry_errors: bool) -> Result<Vec<RunSpec>, SweepError> {
-        let done: HashSet<String> = latest(read_journal(&self.files.journal)?)
-            .into_iter()
-            .filter(|r| !(retry_errors && r.error.is_some()))
-            .map(|r| r.run_id)
-            .collect();
+        let rows = latest(read_journal(&self.files.journal)?);
+        let by_id: HashMap<&str, &Row> = rows.iter().map(|r| (r.run_id.as_str(), r)).collect();
         Ok(self
             .runs
             .iter()
-            .filter(|r| !done.contains(&r.run_id))
+            .filter(|spec| {
+                !by_id
+                    .get(spec.run_id.as_str())
+                    .is_some_and(|row| holds(row, spec, retry_errors))
+            })
             .cloned()
             .collect())
     }
 
     /// Writes the CSV and Parquet tables (this shard's runs, in plan order)
-    /// from the journal, which keeps one row per run. Returns the table's rows.
-    pub fn finish(&self) -> Result<Vec<Row>, SweepError> {
+    /// from the journal, which keeps one row per run. Returns the table's
+    /// rows. The caller holds the table's lock.
+    pub fn finish(&self, _held: &TableLock) -> Result<Vec<Row>, SweepError> {
         let rows = latest(read_journal(&self.files.journal)?);
         let mut by_id: HashMap<&str, &Row> = rows.iter().map(|r| (r.run_id.as_str(), r)).collect();
         let table: Vec<Row> = self
@@ -176,6 +177,20 @@ impl Sweep {
         write_tables(&self.files, &table)?;
         Ok(table)
     }
+}
+
+/// Whether `row` is `spec`'s run done as the plan now asks.
+fn holds(row: &Row, spec: &RunSpec, retry_errors: bool) -> bool {
+    if row.error.is_some() {
+        return !retry_errors;
+    }
+    let recorded = !spec.record || row.recording.is_some();
+    let measured = spec
+        .measures
+        .iter()
+        .filter(|m| *m != "metric.*")
+        .all(|m| row.measures.iter().any(|r| &r.name == m));
+    recorded && measured
 }
 
 /// One row per run id: the last written (a retried run's success replaces its error).
@@ -209,6 +224,7 @@ pub struct LocalOptions {
 /// to the journal as they end, then writes the tables.
 pub fn run_local(sweep: &Sweep, options: &LocalOptions) -> Result<SweepReport, SweepError> {
     sweep.create_out()?;
+    let held = sweep.files.lock()?;
     let pending = sweep.pending(options.retry_errors)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(options.threads)
@@ -249,7 +265,7 @@ pub fn run_local(sweep: &Sweep, options: &LocalOptions) -> Result<SweepReport, S
     if let Some(e) = failure {
         return Err(e);
     }
-    let table = sweep.finish()?;
+    let table = sweep.finish(&held)?;
     let report = SweepReport {
         runs: sweep.runs.len(),
         skipped: sweep.runs.len() - pending.len(),
@@ -279,6 +295,12 @@ fn progress_bar(total: u64, name: &str, quiet: bool) -> ProgressBar {
 }
 
 fn print_report(sweep: &Sweep, report: &SweepReport) {
+    if sweep.repeated > 0 {
+        println!(
+            "note: the design drew {} runs more than once; each distinct run runs once",
+            sweep.repeated
+        );
+    }
     let shard = if report.runs == sweep.plan_runs {
         String::new()
     } else {

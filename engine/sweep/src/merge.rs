@@ -83,7 +83,8 @@ pub fn merge(sweep: &Sweep, inputs: &[PathBuf]) -> Result<MergeReport, SweepErro
                 source: std::io::Error::new(std::io::ErrorKind::NotFound, "no such shard table"),
             });
         }
-        for row in read_journal(input)? {
+        // A shard's own journal may hold a run twice (an error, then its retry): its last row counts.
+        for row in crate::local::latest(read_journal(input)?) {
             if !planned.contains_key(row.run_id.as_str()) {
                 report.foreign += 1;
                 continue;
@@ -110,11 +111,16 @@ pub fn merge(sweep: &Sweep, inputs: &[PathBuf]) -> Result<MergeReport, SweepErro
             None => report.missing.push(spec.run_id.clone()),
         }
     }
-    sweep.create_out()?;
-    write_journal(&sweep.files.journal, &rows)?;
-    write_tables(&sweep.files, &rows)?;
     report.rows = rows.len();
-    report.files = Some(sweep.files.clone());
+    // An incomplete or conflicting merge writes nothing: the plan's table, if
+    // one is there already, stays as it was.
+    if report.missing.is_empty() && report.conflicting.is_empty() {
+        sweep.create_out()?;
+        let _held = sweep.files.lock()?;
+        write_journal(&sweep.files.journal, &rows)?;
+        write_tables(&sweep.files, &rows)?;
+        report.files = Some(sweep.files.clone());
+    }
     Ok(report)
 }
 
@@ -150,6 +156,9 @@ pub fn describe(report: &MergeReport, sweep: &Sweep) -> String {
     describe_runs("missing", &report.missing, &mut out);
     describe_runs("present twice", &report.duplicates, &mut out);
     describe_runs("present twice with different outcomes", &report.conflicting, &mut out);
+    if report.files.is_none() {
+        out.push_str("\nnothing written: the plan's table is left as it was");
+    }
     if report.foreign > 0 {
         out.push_str(&format!(
             "\n{} rows belong to no run of this plan (left out)",

@@ -25,7 +25,7 @@ pub struct Plan {
     /// Seeds every cell runs with.
     pub seeds: Vec<u64>,
     /// Parameters set in every run, in file order.
-    pub fixed: Vec<(String, Value)>,
+    pub fixed: Vec<Setting>,
     /// How the axes' values combine.
     pub design: Design,
     /// The parameter axes, in file order.
@@ -58,6 +58,20 @@ pub enum Design {
         seed: u64,
     },
 }
+
+/// A parameter every run gets: a scenario path, where the plan writes it, and its value.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Setting {
+    /// The dotted scenario path.
+    pub path: String,
+    /// Where it is written in the plan.
+    pub at: FieldPath,
+    /// Its value.
+    pub value: Value,
+}
+
+/// The most runs a plan may lay out; a bigger study is several plans.
+pub const MAX_RUNS: usize = 500_000;
 
 /// One parameter axis: a scenario path and the values it takes.
 #[derive(Clone, Debug, PartialEq)]
@@ -132,9 +146,22 @@ impl Problems<'_> {
 impl Plan {
     /// Reads and checks the plan file at `path`.
     pub fn load(path: &Path) -> Result<Plan, crate::SweepError> {
-        let text = std::fs::read_to_string(path).map_err(|source| crate::SweepError::Read {
+        let bytes = std::fs::read(path).map_err(|source| crate::SweepError::Read {
             path: path.to_owned(),
             source,
+        })?;
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let valid = &e.as_bytes()[..e.utf8_error().valid_up_to()];
+            let (line, column) = line_col(std::str::from_utf8(valid).unwrap_or(""), valid.len());
+            crate::SweepError::Plan(ScenarioIssues {
+                file: path.display().to_string(),
+                issues: vec![Issue {
+                    field: "(file)".into(),
+                    line,
+                    column,
+                    message: "the plan is not UTF-8 text".into(),
+                }],
+            })
         })?;
         let dir = path.parent().map_or_else(PathBuf::new, Path::to_path_buf);
         Ok(Plan::parse(&text, &path.display().to_string(), &dir)?)
@@ -199,13 +226,27 @@ impl Plan {
         let axes = read_axes(&doc, &mut p, design);
         let measures = read_measures(&doc, &mut p);
         let recordings = read_recordings(&doc, &mut p);
-        for (path, _) in &fixed {
-            if axes.iter().any(|a| &a.path == path) {
+        for setting in &fixed {
+            if axes.iter().any(|a| a.path == setting.path) {
                 p.at(
-                    &root.key("set").key(path),
-                    format!("`{path}` is also an axis; set it in one place"),
+                    &setting.at,
+                    format!("`{}` is also an axis; set it in one place", setting.path),
                 );
             }
+        }
+        let sets = match design {
+            Design::Grid => axes
+                .iter()
+                .map(|a| crate::design::grid_len(&a.values))
+                .product::<usize>(),
+            Design::Random { samples, .. } | Design::LatinHypercube { samples, .. } => samples,
+        };
+        let runs = (scenarios.len().max(1) as u128) * (sets as u128) * (seeds.len().max(1) as u128);
+        if runs > MAX_RUNS as u128 {
+            p.at(
+                &root,
+                format!("the plan lays out {runs} runs, more than {MAX_RUNS}: split the study into several plans"),
+            );
         }
         let _ = p.file;
         if !p.issues.is_empty() {
@@ -253,6 +294,9 @@ fn read_scenarios(doc: &toml::Table, p: &mut Problems) -> Vec<String> {
             let mut out = Vec::new();
             for (i, item) in items.iter().enumerate() {
                 match item {
+                    Value::String(s) if out.contains(s) => {
+                        p.at(&at.index(i), format!("scenario `{s}` is listed twice"))
+                    }
                     Value::String(s) if !s.is_empty() => out.push(s.clone()),
                     other => p.at(
                         &at.index(i),
@@ -342,7 +386,7 @@ fn flatten<'v>(
     }
 }
 
-fn read_fixed(doc: &toml::Table, p: &mut Problems) -> Vec<(String, Value)> {
+fn read_fixed(doc: &toml::Table, p: &mut Problems) -> Vec<Setting> {
     let at = FieldPath::root().key("set");
     let Some(value) = doc.get("set") else {
         return Vec::new();
@@ -356,12 +400,20 @@ fn read_fixed(doc: &toml::Table, p: &mut Problems) -> Vec<(String, Value)> {
     };
     let mut leaves = Vec::new();
     flatten(table, &at, "", &|_| false, &mut leaves);
-    let mut out = Vec::new();
+    let mut out: Vec<Setting> = Vec::new();
     for (path, here, value) in leaves {
         if let Err(m) = parse_path(&path) {
             p.at(&here, m);
         }
-        out.push((path, value.clone()));
+        if out.iter().any(|s| s.path == path) {
+            p.at(&here, format!("`{path}` is set twice"));
+            continue;
+        }
+        out.push(Setting {
+            path,
+            at: here,
+            value: value.clone(),
+        });
     }
     out
 }
@@ -460,7 +512,7 @@ fn read_design(doc: &toml::Table, p: &mut Problems) -> Design {
 }
 
 fn is_range(t: &toml::Table) -> bool {
-    t.contains_key("min") || t.contains_key("max")
+    ["min", "max", "steps"].iter().any(|k| t.contains_key(*k))
 }
 
 fn read_axes(doc: &toml::Table, p: &mut Problems, design: Design) -> Vec<Axis> {
@@ -483,12 +535,23 @@ fn read_axes(doc: &toml::Table, p: &mut Problems, design: Design) -> Vec<Axis> {
             p.at(&here, m);
             continue;
         }
+        if axes.iter().any(|a: &Axis| a.path == path) {
+            p.at(&here, format!("axis `{path}` is written twice"));
+            continue;
+        }
         let values = match value {
             Value::Array(items) if items.is_empty() => {
                 p.at(&here, format!("axis `{path}` is empty: give it at least one value"));
                 continue;
             }
-            Value::Array(items) => AxisValues::List(items.clone()),
+            Value::Array(items) => {
+                // Two equal values would lay out the same runs twice.
+                if let Some(k) = (1..items.len()).find(|&k| items[..k].iter().any(|v| same_value(v, &items[k]))) {
+                    p.at(&here.index(k), format!("axis `{path}` lists {} twice", show(&items[k])));
+                    continue;
+                }
+                AxisValues::List(items.clone())
+            }
             Value::Table(range) => match read_range(range, &here, p, design) {
                 Some(r) => r,
                 None => continue,
@@ -507,6 +570,14 @@ fn read_axes(doc: &toml::Table, p: &mut Problems, design: Design) -> Vec<Axis> {
         axes.push(Axis { path, at: here, values });
     }
     axes
+}
+
+/// Whether two axis values set the same thing (1 and 1.0 do).
+fn same_value(a: &Value, b: &Value) -> bool {
+    match (number(a), number(b)) {
+        (Some(x), Some(y)) => x == y,
+        _ => a == b,
+    }
 }
 
 fn number(v: &Value) -> Option<f64> {
@@ -553,7 +624,7 @@ fn read_range(range: &toml::Table, at: &FieldPath, p: &mut Problems, design: Des
         p.at(at, format!("min ({min}) is above max ({max})"));
         return None;
     }
-    if design == Design::Grid && steps.is_none() {
+    if design == Design::Grid && steps.is_none() && !range.contains_key("steps") {
         p.at(
             at,
             "a grid needs a range's `steps` (how many points from min to max), or a list of values",
@@ -668,12 +739,38 @@ mod tests {
         )
         .unwrap();
         assert_eq!(plan.seeds, vec![1, 2, 3]);
-        assert_eq!(plan.fixed, vec![("max_steps".to_owned(), Value::Integer(500))]);
+        assert_eq!(plan.fixed.len(), 1);
+        assert_eq!(
+            (plan.fixed[0].path.as_str(), &plan.fixed[0].value),
+            ("max_steps", &Value::Integer(500))
+        );
         assert_eq!(plan.design, Design::LatinHypercube { samples: 4, seed: 1 });
         assert_eq!(plan.axes.len(), 2);
         assert_eq!(plan.axes[1].path, "robot_groups.count");
         assert!(matches!(plan.axes[1].values, AxisValues::Range { integer: true, .. }));
         assert_eq!(plan.recordings, KeepRecordings::First(1));
+    }
+
+    #[test]
+    fn repeats_are_refused_where_they_are_written() {
+        let text = "name = \"s\"\nscenarios = [\"a\", \"a\"]\n\n[set.defaults.behaviour]\nq = 1.0\n\n[set]\n\"defaults.behaviour.q\" = 2.0\n\n[axes]\n\"x\" = [1, 2, 1.0]\n\"y.z\" = [1]\ny.z = [2]\n";
+        let issues = parse(text).unwrap_err().issues;
+        let at: Vec<(usize, usize, &str)> = issues.iter().map(|i| (i.line, i.column, i.field.as_str())).collect();
+        assert_eq!(
+            at,
+            vec![
+                (2, 19, "scenarios[1]"),
+                (8, 1, "set.defaults.behaviour.q"),
+                (11, 14, "axes.x[2]"),
+                (12, 1, "axes.y.z")
+            ],
+            "{issues:?}"
+        );
+        // A nested [set] table is located at the key itself.
+        let bad = parse("name = \"s\"\nscenarios = [\"a\"]\n[set.defaults.behaviour]\nq = \"x\"\n[axes]\n\"defaults.behaviour.q\" = [1.0]\n")
+            .unwrap_err()
+            .issues;
+        assert_eq!((bad[0].line, bad[0].column), (4, 1), "{bad:?}");
     }
 
     #[test]

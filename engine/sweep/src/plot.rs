@@ -19,11 +19,11 @@ pub struct PlotConfig {
     pub table: PathBuf,
     /// The measure on the y axis.
     pub measure: String,
-    /// The parameter on the x axis (default: the first that varies).
+    /// The parameter on the x axis (default: the first numeric one that varies, other than `by`).
     pub x: Option<String>,
     /// A second parameter: one line per value (default: one per scenario).
     pub by: Option<String>,
-    /// The PNG (default: beside the table, `<table>_<measure>_vs_<x>.png`).
+    /// The PNG (default: beside the table, `<table>_<measure>_vs_<x>[_by_<by>].png`).
     pub out: Option<PathBuf>,
 }
 
@@ -71,9 +71,17 @@ pub fn plot(config: &PlotConfig) -> Result<PathBuf, SweepError> {
                 list(&params)
             )));
         }
-        None => params.iter().find(|p| varies(p)).cloned().ok_or_else(|| {
-            SweepError::Argument("no parameter varies in this table: nothing to put on the x axis".into())
-        })?,
+        None => params
+            .iter()
+            .filter(|p| Some(*p) != config.by.as_ref())
+            .find(|p| varies(p) && rows.iter().all(|r| param(r, p).is_some_and(|v| v.is_number())))
+            .cloned()
+            .ok_or_else(|| {
+                SweepError::Argument(
+                    "no numeric parameter varies in this table: nothing to put on the x axis (name one with --x)"
+                        .into(),
+                )
+            })?,
     };
     if let Some(by) = &config.by
         && !params.contains(by)
@@ -144,8 +152,12 @@ pub fn plot(config: &PlotConfig) -> Result<PathBuf, SweepError> {
             .unwrap_or("sweep")
             .to_owned();
         let folder = files.journal.parent().unwrap_or(Path::new(""));
+        let by = config
+            .by
+            .as_ref()
+            .map_or_else(String::new, |b| format!("_by_{}", b.replace(['.', '[', ']'], "_")));
         folder.join(format!(
-            "{stem}_{}_vs_{}.png",
+            "{stem}_{}_vs_{}{by}.png",
             config.measure,
             x.replace(['.', '[', ']'], "_")
         ))

@@ -94,7 +94,7 @@ fn to_json(v: &toml::Value) -> serde_json::Value {
 /// Every run of `plan`, in plan order. Each parameterised scenario is parsed
 /// first: any problem is reported at the plan field that caused it, and no
 /// run is laid out.
-pub fn lay_out(plan: &Plan, engine: &Engine) -> Result<Vec<RunSpec>, ScenarioIssues> {
+pub fn lay_out(plan: &Plan, engine: &Engine) -> Result<Layout, ScenarioIssues> {
     let mut issues: Vec<Issue> = Vec::new();
     let mut sources = Vec::new();
     for (i, given) in plan.scenarios.iter().enumerate() {
@@ -140,10 +140,10 @@ pub fn lay_out(plan: &Plan, engine: &Engine) -> Result<Vec<RunSpec>, ScenarioIss
                 true
             }
         };
-        for (path, value) in &plan.fixed {
+        for setting in &plan.fixed {
             check(
-                vec![(path.clone(), value.clone())],
-                &FieldPath::root().key("set").key(path),
+                vec![(setting.path.clone(), setting.value.clone())],
+                &setting.at,
                 &mut issues,
             );
         }
@@ -162,7 +162,12 @@ pub fn lay_out(plan: &Plan, engine: &Engine) -> Result<Vec<RunSpec>, ScenarioIss
     let mut runs = Vec::new();
     for scenario in &sources {
         for set in &sets {
-            let params: Vec<(String, toml::Value)> = plan.fixed.iter().cloned().chain(set.iter().cloned()).collect();
+            let params: Vec<(String, toml::Value)> = plan
+                .fixed
+                .iter()
+                .map(|s| (s.path.clone(), s.value.clone()))
+                .chain(set.iter().cloned())
+                .collect();
             let text = apply_parameters(&scenario.source.text, &scenario.source.file, &params).and_then(|t| {
                 engine
                     .parse(&t, &scenario.source.file, Overrides::default())
@@ -226,7 +231,27 @@ pub fn lay_out(plan: &Plan, engine: &Engine) -> Result<Vec<RunSpec>, ScenarioIss
     if !issues.is_empty() {
         return Err(located(plan, issues));
     }
-    Ok(runs)
+    // A random or Latin-hypercube draw over a list can pick one parameter set
+    // twice: the same run, laid out once.
+    let drawn = runs.len();
+    let mut seen = std::collections::HashSet::new();
+    runs.retain(|r| seen.insert(r.run_id.clone()));
+    for (i, run) in runs.iter_mut().enumerate() {
+        run.index = i;
+    }
+    Ok(Layout {
+        repeated: drawn - runs.len(),
+        runs,
+    })
+}
+
+/// A plan's runs, and how many the design drew again (laid out once each).
+#[derive(Clone, Debug)]
+pub struct Layout {
+    /// Every distinct run, in plan order.
+    pub runs: Vec<RunSpec>,
+    /// Runs the design gave more than once.
+    pub repeated: usize,
 }
 
 /// The values a validation tries for an axis: a list's, or a range's ends.

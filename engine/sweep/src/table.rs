@@ -48,8 +48,38 @@ impl TableFiles {
     }
 }
 
+impl TableFiles {
+    /// Takes the table's lock (`<stem>.lock` beside it), so that one process
+    /// at a time appends to the journal or rewrites the table. Released when
+    /// the returned hold is dropped, or when the process ends however it ends.
+    pub fn lock(&self) -> Result<TableLock, SweepError> {
+        let path = self.journal.with_extension("lock");
+        let file = OpenOptions::new()
+            .create(true)
+            .truncate(false)
+            .write(true)
+            .open(&path)
+            .map_err(|source| SweepError::Write {
+                path: path.clone(),
+                source,
+            })?;
+        match file.try_lock() {
+            Ok(()) => Ok(TableLock { _file: file }),
+            Err(std::fs::TryLockError::WouldBlock) => Err(SweepError::Busy(path)),
+            Err(std::fs::TryLockError::Error(source)) => Err(SweepError::Write { path, source }),
+        }
+    }
+}
+
+/// An exclusive hold on a table's lock file.
+#[derive(Debug)]
+pub struct TableLock {
+    _file: File,
+}
+
 /// Reads a journal's rows (none when the file does not exist). A last line
-/// without its newline, the mark of a killed writer, is cut off the file.
+/// without its newline, the mark of a killed writer, is left out; the file
+/// is not touched.
 pub fn read_journal(path: &Path) -> Result<Vec<Row>, SweepError> {
     let text = match std::fs::read(path) {
         Ok(bytes) => bytes,
@@ -62,14 +92,6 @@ pub fn read_journal(path: &Path) -> Result<Vec<Row>, SweepError> {
         }
     };
     let complete = text.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
-    if complete < text.len() {
-        let file = OpenOptions::new().write(true).open(path);
-        file.and_then(|f| f.set_len(complete as u64))
-            .map_err(|source| SweepError::Write {
-                path: path.to_owned(),
-                source,
-            })?;
-    }
     let mut rows = Vec::new();
     for (i, line) in text[..complete].split(|&b| b == b'\n').enumerate() {
         if line.iter().all(u8::is_ascii_whitespace) {
@@ -92,16 +114,24 @@ pub struct JournalWriter {
 }
 
 impl JournalWriter {
-    /// Opens `path` for appending (creating it).
+    /// Opens `path` for appending (creating it). A last line cut short by a
+    /// killed writer is cut off first, so the next row starts a line of its own.
     pub fn open(path: &Path) -> Result<Self, SweepError> {
+        let io = |source| SweepError::Write {
+            path: path.to_owned(),
+            source,
+        };
         let file = OpenOptions::new()
             .create(true)
             .append(true)
+            .read(true)
             .open(path)
-            .map_err(|source| SweepError::Write {
-                path: path.to_owned(),
-                source,
-            })?;
+            .map_err(io)?;
+        let text = std::fs::read(path).map_err(io)?;
+        let complete = text.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
+        if complete < text.len() {
+            file.set_len(complete as u64).map_err(io)?;
+        }
         Ok(Self {
             file,
             path: path.to_owned(),
@@ -305,4 +335,41 @@ pub fn repeated_ids(rows: &[Row]) -> Vec<String> {
         }
     }
     twice
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn one_writer_holds_a_table_at_a_time() {
+        let dir = std::env::temp_dir().join(format!("swarmsim-lock-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let files = TableFiles::new(&dir, "study.shard-1-of-2");
+        let held = files.lock().unwrap();
+        assert!(matches!(files.lock(), Err(SweepError::Busy(p)) if p.ends_with("study.shard-1-of-2.lock")));
+        drop(held);
+        files.lock().unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_cut_last_line_is_skipped_by_readers_and_cut_by_the_writer() {
+        let dir = std::env::temp_dir().join(format!("swarmsim-journal-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("j.jsonl");
+        std::fs::write(&path, b"{\"run_id\": \"cut").unwrap();
+        assert!(read_journal(&path).unwrap().is_empty());
+        assert_eq!(
+            std::fs::read(&path).unwrap().len(),
+            15,
+            "reading leaves the file as it is"
+        );
+        JournalWriter::open(&path).unwrap();
+        assert!(
+            std::fs::read(&path).unwrap().is_empty(),
+            "the writer starts on a line of its own"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
 }

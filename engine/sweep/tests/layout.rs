@@ -20,6 +20,7 @@ fn plan(name: &str) -> std::path::PathBuf {
 fn the_benchmark_plan_is_200_runs_of_20_latin_hypercube_sets() {
     let sweep = Sweep::prepare(&plan("seed_case_1_200.toml"), Some(Path::new("unused")), None).unwrap();
     assert_eq!(sweep.runs.len(), 200);
+    assert_eq!(sweep.repeated, 0);
     let sets: HashSet<String> = sweep
         .runs
         .iter()
@@ -80,4 +81,22 @@ fn a_row_holds_the_hash_the_parameterised_scenario_reaches() {
     assert_eq!(row.final_hash, format!("{:016x}", sim.state_hash()));
     assert_eq!(row.steps, sim.step_count());
     assert_eq!(row.seed, 2);
+}
+
+#[test]
+fn a_draw_that_repeats_a_parameter_set_lays_its_runs_out_once() {
+    let dir = std::env::temp_dir().join(format!("swarmsim-repeat-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let path = dir.join("draw.toml");
+    std::fs::write(
+        &path,
+        "name = \"draw\"\nscenarios = [\"seed_case_1\"]\nseeds = 2\n[design]\nkind = \"random\"\nsamples = 10\n[axes]\n\"defaults.behaviour.q\" = [1.0, 2.0]\n",
+    )
+    .unwrap();
+    let sweep = Sweep::prepare(&path, Some(&dir), None).unwrap();
+    assert_eq!(sweep.runs.len(), 4, "two values x two seeds");
+    assert_eq!(sweep.repeated, 16);
+    let indexes: Vec<usize> = sweep.runs.iter().map(|r| r.index).collect();
+    assert_eq!(indexes, vec![0, 1, 2, 3]);
+    std::fs::remove_dir_all(&dir).unwrap();
 }
