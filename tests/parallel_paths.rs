@@ -760,16 +760,25 @@ fn contact_state(sim: &mut Simulation) -> Vec<String> {
         .collect();
     rows.sort();
     let measures = sim.summaries();
-    rows.into_iter()
+    let mut state: Vec<String> = rows
+        .into_iter()
         .zip(measures)
         .map(|((_, row), m)| {
             format!(
-                "{row} {:?} {}",
+                "{row} {:?} {} {:?} {:?}",
                 m.measures.min_separation.to_bits(),
-                m.measures.collisions
+                m.measures.collisions,
+                m.measures.path_length.to_bits(),
+                m.measures.steps_to_goal
             )
         })
-        .collect()
+        .collect();
+    // The step's events (collisions, goals reached), in the order they are recorded.
+    state.push(format!(
+        "{:?}",
+        sim.world().resource::<swarmsim_core::events::StepEvents>().0
+    ));
+    state
 }
 
 #[test]

@@ -4,6 +4,7 @@ use bevy_ecs::prelude::*;
 
 use crate::components::{Goal, GoalRef, Pose, PreviousPose, RobotId};
 use crate::events::{EventKind, SimEvent, StepEvents};
+use crate::parallel::filter_map_items;
 use crate::schedule::SimClock;
 
 /// Distances from a robot's body to its surroundings after the last move.
@@ -89,22 +90,26 @@ pub fn update_measures(
         &mut RobotMeasures,
     )>,
 ) {
-    for (id, pose, previous, proximity, goal, mut m) in &mut robots {
+    let step = clock.step;
+    // Robots are measured in parallel; the goals reached are reported in storage order.
+    let reached = filter_map_items(robots.iter_mut(), |(id, pose, previous, proximity, goal, mut m)| {
         m.path_length += (pose.position - previous.0.position).length();
         m.min_clearance = m.min_clearance.min(proximity.clearance);
         m.min_separation = m.min_separation.min(proximity.separation);
-        let Some(goal) = goal.and_then(|g| goals.get(g.0).ok()) else {
-            continue;
-        };
+        let goal = goal.and_then(|g| goals.get(g.0).ok())?;
         m.distance_to_goal = (goal.position - pose.position).length();
         if !m.reached && m.distance_to_goal <= goal.tolerance {
             m.reached = true;
-            m.steps_to_goal = Some(clock.step);
-            events.push(SimEvent {
-                step: clock.step,
-                robot: *id,
-                kind: EventKind::GoalReached,
-            });
+            m.steps_to_goal = Some(step);
+            return Some(*id);
         }
+        None
+    });
+    for robot in reached {
+        events.push(SimEvent {
+            step,
+            robot,
+            kind: EventKind::GoalReached,
+        });
     }
 }

@@ -63,3 +63,39 @@ pub fn stripe_count(len: usize, work: usize) -> usize {
         rayon::current_num_threads().min(len)
     }
 }
+
+/// `f` of every item, in item order, keeping the `Some`s: in parallel when
+/// the current pool has several threads and there are enough items, with the
+/// same result as on one thread.
+pub fn filter_map_items<T: Send, R: Send>(
+    items: impl IntoIterator<Item = T>,
+    f: impl Fn(T) -> Option<R> + Sync + Send,
+) -> Vec<R> {
+    if !in_parallel() {
+        return items.into_iter().filter_map(f).collect();
+    }
+    let items: Vec<T> = items.into_iter().collect();
+    if items.len() < MIN_PARALLEL {
+        items.into_iter().filter_map(f).collect()
+    } else {
+        items.into_par_iter().with_min_len(256).filter_map(f).collect()
+    }
+}
+
+/// The wrapping sum of `f` over the items, in parallel as [`filter_map_items`]:
+/// a wrapping sum does not depend on the order of its terms.
+pub fn wrapping_sum_items<T: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) -> u64 + Sync + Send) -> u64 {
+    if !in_parallel() {
+        return items.into_iter().map(f).fold(0, u64::wrapping_add);
+    }
+    let items: Vec<T> = items.into_iter().collect();
+    if items.len() < MIN_PARALLEL {
+        items.into_iter().map(f).fold(0, u64::wrapping_add)
+    } else {
+        items
+            .into_par_iter()
+            .with_min_len(256)
+            .map(f)
+            .reduce(|| 0, u64::wrapping_add)
+    }
+}

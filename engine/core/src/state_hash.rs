@@ -6,6 +6,7 @@ use bevy_ecs::prelude::*;
 use crate::components::{Pose, RobotId, Twist, VelocityCommand};
 use crate::hashing::StableHasher;
 use crate::measures::RobotMeasures;
+use crate::parallel::wrapping_sum_items;
 use crate::schedule::SimClock;
 
 /// Hash of the world after the current step.
@@ -36,10 +37,9 @@ pub fn hash_state(
     mut hash: ResMut<StateHash>,
     robots: Query<(&RobotId, &Pose, &Twist, &VelocityCommand, &RobotMeasures)>,
 ) {
-    let sum = robots
-        .iter()
-        .map(|(id, pose, twist, command, m)| robot_state_hash(*id, pose, twist, command, m))
-        .fold(0u64, u64::wrapping_add);
+    let sum = wrapping_sum_items(robots.iter(), |(id, pose, twist, command, m)| {
+        robot_state_hash(*id, pose, twist, command, m)
+    });
     hash.0 = StableHasher::new(clock.step)
         .write_u64(sum)
         .write_u64(robots.iter().len() as u64)
