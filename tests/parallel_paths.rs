@@ -783,39 +783,45 @@ fn contact_state(sim: &mut Simulation) -> Vec<String> {
 
 #[test]
 fn robot_pairs_are_measured_the_same_on_one_two_and_three_threads() {
-    // A dense crowd passing through itself: thousands of touching pairs and
-    // near misses, which the pair sweep finds in stripes of grid rows on more
-    // than one thread.
-    let text = common::crowd(4000, 40)
-        .replace("collision_response = \"block\"", "collision_response = \"ignore\"")
-        .replace("max = [120.0, 120.0]\n\n[defaults]", "max = [60.0, 60.0]\n\n[defaults]")
-        .replace("max = [119.0, 119.0]", "max = [59.0, 59.0]")
-        .replace("max = [115.0, 115.0]", "max = [55.0, 55.0]");
-    let scenario = common::parse(&text);
-    let engine = common::engine();
-    let run = |threads: usize| {
-        let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads)).unwrap();
-        let mut states = Vec::new();
-        for _ in 0..40 {
-            sim.step();
-            states.push(contact_state(&mut sim));
-        }
-        states
-    };
-    let one = run(1);
-    let touching: usize = one.last().unwrap().iter().filter(|r| r.contains("Robot(")).count();
-    assert!(
-        touching > 500,
-        "the crowd is dense enough to touch ({touching} robots touching)"
-    );
-    for threads in [2, 3] {
-        let other = run(threads);
-        for (step, (a, b)) in one.iter().zip(&other).enumerate() {
-            assert!(
-                a == b,
-                "step {}: {threads} threads measure robot pairs differently",
-                step + 1
-            );
+    // A dense crowd: thousands of touching pairs and near misses, which the
+    // pair sweep finds in stripes of grid rows, and to which robots respond
+    // in parallel, on more than one thread. Each collision response once.
+    for response in ["ignore", "block", "stop"] {
+        let text = common::crowd(4000, 40)
+            .replace(
+                "collision_response = \"block\"",
+                &format!("collision_response = \"{response}\""),
+            )
+            .replace("max = [120.0, 120.0]\n\n[defaults]", "max = [60.0, 60.0]\n\n[defaults]")
+            .replace("max = [119.0, 119.0]", "max = [59.0, 59.0]")
+            .replace("max = [115.0, 115.0]", "max = [55.0, 55.0]");
+        let scenario = common::parse(&text);
+        let engine = common::engine();
+        let run = |threads: usize| {
+            let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(threads)).unwrap();
+            let mut states = Vec::new();
+            for _ in 0..40 {
+                sim.step();
+                states.push(contact_state(&mut sim));
+            }
+            states
+        };
+        let one = run(1);
+        let touching: usize = one.last().unwrap().iter().filter(|r| r.contains("Robot(")).count();
+        // Under `stop` most robots halt at their first contact, so fewer still touch at the end.
+        assert!(
+            touching > 50,
+            "{response}: the crowd is dense enough to touch ({touching} robots touching)"
+        );
+        for threads in [2, 3] {
+            let other = run(threads);
+            for (step, (a, b)) in one.iter().zip(&other).enumerate() {
+                assert!(
+                    a == b,
+                    "{response}, step {}: {threads} threads measure robot pairs differently",
+                    step + 1
+                );
+            }
         }
     }
 }

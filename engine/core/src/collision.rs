@@ -8,7 +8,7 @@ use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
 use crate::geometry::{Aabb, PlacedBody};
 use crate::index::{Arena, MovedBack, ObstacleIndex, RobotIndex, RobotsMovedBack};
 use crate::measures::{Proximity, RobotMeasures};
-use crate::parallel::{for_each_item, map_stripes, stripe_count};
+use crate::parallel::{filter_map_items, for_each_item, map_stripes, stripe_count};
 use crate::schedule::SimClock;
 use crate::spatial::counting_sort;
 
@@ -247,8 +247,9 @@ fn newly_touched(current: &[ContactWith], previous: &[ContactWith]) -> Vec<Conta
 
 /// Counts new contacts as collisions, reports them, and applies the response.
 /// Robots are visited in storage order: in a jam most robots touch something,
-/// and one pass over all of them beats looking each one up (events are sorted
-/// before anything reads them, and each robot's response is its own).
+/// and one pass over all of them beats looking each one up. Each robot's
+/// response is its own, so robots respond in parallel; what they report
+/// (events, moves back, halts) is then applied in storage order, as on one thread.
 pub fn respond_to_collisions(
     mut commands: Commands,
     clock: Res<SimClock>,
@@ -266,37 +267,45 @@ pub fn respond_to_collisions(
     )>,
 ) {
     moved_back.0.clear();
-    for (entity, id, contacts, previous, mut pose, mut twist, mut measures) in &mut robots {
-        if contacts.current.is_empty() {
-            continue;
-        }
-        let new = newly_touched(&contacts.current, &contacts.previous);
-        let new_contact = !new.is_empty();
-        measures.collisions += new.len() as u32;
+    let policy = policy.0;
+    let responses = filter_map_items(
+        robots.iter_mut(),
+        |(entity, id, contacts, previous, mut pose, mut twist, mut measures)| {
+            if contacts.current.is_empty() {
+                return None;
+            }
+            let new = newly_touched(&contacts.current, &contacts.previous);
+            measures.collisions += new.len() as u32;
+            let undo = match policy {
+                CollisionResponse::Ignore => false,
+                CollisionResponse::Block => true,
+                CollisionResponse::Stop => !new.is_empty(),
+            };
+            let moved = undo.then(|| {
+                *pose = previous.0;
+                *twist = Twist::default();
+                MovedBack {
+                    id: *id,
+                    pose: *pose,
+                    halted: policy == CollisionResponse::Stop,
+                }
+            });
+            (!new.is_empty() || moved.is_some()).then_some((entity, *id, new, moved))
+        },
+    );
+    for (entity, id, new, moved) in responses {
         for with in new {
             events.push(SimEvent {
                 step: clock.step,
-                robot: *id,
+                robot: id,
                 kind: EventKind::Collision { with },
             });
         }
-        let undo = match policy.0 {
-            CollisionResponse::Ignore => false,
-            CollisionResponse::Block => true,
-            CollisionResponse::Stop => new_contact,
-        };
-        if undo {
-            *pose = previous.0;
-            *twist = Twist::default();
-            let halted = policy.0 == CollisionResponse::Stop;
-            moved_back.0.push(MovedBack {
-                id: *id,
-                pose: *pose,
-                halted,
-            });
-            if halted {
+        if let Some(moved) = moved {
+            if moved.halted {
                 commands.entity(entity).insert(Halted);
             }
+            moved_back.0.push(moved);
         }
     }
 }
