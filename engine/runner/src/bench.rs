@@ -47,30 +47,73 @@ pub enum SceneKind {
 impl BenchScene {
     /// Scenario text of this scene for `steps` steps.
     pub fn scenario_text(&self, steps: u64) -> String {
-        match self.kind {
-            SceneKind::Jammed => self.jammed_text(steps),
-            SceneKind::Anchor => self.anchor_text(steps),
-        }
+        let shape = match self.kind {
+            // One robot per 4 m^2 (with at least as many robots as obstacles),
+            // obstacles of 0.2 to 0.5 m, robots 0.5 m in from the walls.
+            SceneKind::Jammed => Shape {
+                prefix: "bench",
+                dt: 0.05,
+                side: (4.0 * f64::from(self.robots.max(self.obstacles)))
+                    .sqrt()
+                    .max(10.0)
+                    .ceil(),
+                walls: true,
+                margin: 0.5,
+                obstacle_radius: (0.2, 0.5),
+                disc_radius: 0.2,
+                limits: "",
+            },
+            // Sized for max(robots, 10 x obstacles) robots, so the sonar case
+            // (1,000 robots among 1,000 obstacles) keeps the others' obstacle density.
+            SceneKind::Anchor => Shape {
+                prefix: "anchor",
+                dt: 0.1,
+                side: (f64::from(self.robots.max(self.obstacles.saturating_mul(10))) * std::f64::consts::PI / 5.0)
+                    .sqrt()
+                    .max(5.0),
+                walls: false,
+                margin: 0.0,
+                obstacle_radius: (0.3, 0.3),
+                disc_radius: 0.18,
+                limits: "v_max = 1.0\nomega_max = 5.236\ngoal_tolerance = 0.2\n",
+            },
+        };
+        shape.text(self, steps)
     }
+}
 
-    /// The anchor's workload. Its arena is sized for `max(robots, 10 x
-    /// obstacles)` robots, so its sonar case (1,000 robots among 1,000
-    /// obstacles) keeps the obstacle density of the others.
-    fn anchor_text(&self, steps: u64) -> String {
-        let sized_for = f64::from(self.robots.max(self.obstacles.saturating_mul(10)));
-        let side = (sized_for * std::f64::consts::PI / 5.0).sqrt().max(5.0);
-        let obstacles = if self.obstacles > 0 {
+/// What the scene kinds differ in.
+struct Shape {
+    prefix: &'static str,
+    dt: f64,
+    side: f64,
+    walls: bool,
+    /// Starts and goals keep this far from the arena's edge, m.
+    margin: f64,
+    /// Obstacle radii are drawn from this range, m.
+    obstacle_radius: (f64, f64),
+    /// The `disc` preset's radius here, m.
+    disc_radius: f64,
+    /// More `[defaults]` lines.
+    limits: &'static str,
+}
+
+impl Shape {
+    fn text(&self, scene: &BenchScene, steps: u64) -> String {
+        let side = self.side;
+        let obstacles = if scene.obstacles > 0 {
             format!(
-                "[[obstacle_groups]]\ntype = \"random_discs\"\ncount = {}\nradius = [0.3, 0.3]\nmin = [0.0, 0.0]\nmax = [{side}, {side}]\n",
-                self.obstacles
+                "[[obstacle_groups]]\ntype = \"random_discs\"\ncount = {}\nradius = [{:?}, {:?}]\nmin = [0.0, 0.0]\nmax = [{side}, {side}]\n",
+                scene.obstacles, self.obstacle_radius.0, self.obstacle_radius.1
             )
         } else {
             String::new()
         };
+        let (low, high) = (self.margin, side - self.margin);
         format!(
-            r#"name = "anchor_{robots}x{obs}"
+            r#"name = "{prefix}_{robots}x{obs}"
 seed = 1
-dt = 0.1
+dt = {dt:?}
 max_steps = {steps}
 end_when = "max_steps"
 collision_response = "{collisions}"
@@ -78,81 +121,34 @@ collision_response = "{collisions}"
 [arena]
 min = [0.0, 0.0]
 max = [{side}, {side}]
-walls = false
-
+{walls}
 [defaults]
 preset = "{preset}"
-{radius}v_max = 1.0
-omega_max = 5.236
-goal_tolerance = 0.2
-behaviour = {behaviour}
+{radius}{limits}behaviour = {behaviour}
 
 [[robot_groups]]
 count = {robots}
-layout = {{ type = "random", min = [0.0, 0.0], max = [{side}, {side}] }}
-goals = {{ type = "random", min = [0.0, 0.0], max = [{side}, {side}] }}
+layout = {{ type = "random", min = [{low:?}, {low:?}], max = [{high}, {high}] }}
+goals = {{ type = "random", min = [{low:?}, {low:?}], max = [{high}, {high}] }}
 
 {obstacles}"#,
-            robots = self.robots,
-            obs = self.obstacles,
-            behaviour = self.behaviour,
-            collisions = self.collisions,
-            preset = self.preset,
-            radius = if self.preset == "disc" { "radius = 0.18\n" } else { "" },
-            horizon = self.horizon_line(),
-        )
-    }
-
-    fn horizon_line(&self) -> String {
-        self.horizon
-            .map_or_else(String::new, |h| format!("proximity_horizon = {h:?}\n"))
-    }
-
-    /// Robots at a constant density of one per 4 m^2 among random disc
-    /// obstacles, each driving to a random goal, collisions on.
-    fn jammed_text(&self, steps: u64) -> String {
-        let side = (4.0 * f64::from(self.robots.max(self.obstacles)))
-            .sqrt()
-            .max(10.0)
-            .ceil();
-        let obstacles = if self.obstacles > 0 {
-            format!(
-                "[[obstacle_groups]]\ntype = \"random_discs\"\ncount = {}\nradius = [0.2, 0.5]\nmin = [0.0, 0.0]\nmax = [{side}, {side}]\n",
-                self.obstacles
-            )
-        } else {
-            String::new()
-        };
-        format!(
-            r#"name = "bench_{robots}x{obs}"
-seed = 1
-dt = 0.05
-max_steps = {steps}
-end_when = "max_steps"
-collision_response = "{collisions}"
-{horizon}
-[arena]
-min = [0.0, 0.0]
-max = [{side}, {side}]
-
-[defaults]
-preset = "{preset}"
-{radius}behaviour = {behaviour}
-
-[[robot_groups]]
-count = {robots}
-layout = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
-goals = {{ type = "random", min = [0.5, 0.5], max = [{inner}, {inner}] }}
-
-{obstacles}"#,
-            robots = self.robots,
-            obs = self.obstacles,
-            behaviour = self.behaviour,
-            collisions = self.collisions,
-            preset = self.preset,
-            radius = if self.preset == "disc" { "radius = 0.2\n" } else { "" },
-            inner = side - 0.5,
-            horizon = self.horizon_line(),
+            prefix = self.prefix,
+            robots = scene.robots,
+            obs = scene.obstacles,
+            dt = self.dt,
+            behaviour = scene.behaviour,
+            collisions = scene.collisions,
+            preset = scene.preset,
+            radius = if scene.preset == "disc" {
+                format!("radius = {:?}\n", self.disc_radius)
+            } else {
+                String::new()
+            },
+            limits = self.limits,
+            walls = if self.walls { "" } else { "walls = false\n" },
+            horizon = scene
+                .horizon
+                .map_or_else(String::new, |h| format!("proximity_horizon = {h:?}\n")),
         )
     }
 }
@@ -362,4 +358,60 @@ pub fn run(config: &BenchConfig) -> Result<()> {
         println!("{line}");
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(kind: SceneKind, robots: u32, obstacles: u32, preset: &str) -> BenchScene {
+        BenchScene {
+            robots,
+            obstacles,
+            behaviour: "{ type = \"go_to_goal\" }".into(),
+            collisions: "ignore".into(),
+            preset: preset.into(),
+            kind,
+            horizon: Some(0.3),
+        }
+    }
+
+    #[test]
+    fn the_anchor_scene_is_the_anchor_workload() {
+        let text = scene(SceneKind::Anchor, 10_000, 1_000, "disc").scenario_text(100);
+        // sqrt(10,000 pi / 5) m: about 5 robots within 1 m.
+        let side = (10_000.0 * std::f64::consts::PI / 5.0_f64).sqrt();
+        assert!((side - 79.266).abs() < 1e-3);
+        for line in [
+            "dt = 0.1\n".to_owned(),
+            "proximity_horizon = 0.3\n".to_owned(),
+            format!("max = [{side}, {side}]\nwalls = false\n"),
+            "radius = 0.18\nv_max = 1.0\nomega_max = 5.236\ngoal_tolerance = 0.2\n".to_owned(),
+            "count = 1000\nradius = [0.3, 0.3]\n".to_owned(),
+            format!("layout = {{ type = \"random\", min = [0.0, 0.0], max = [{side}, {side}] }}"),
+        ] {
+            assert!(text.contains(&line), "missing {line:?} in\n{text}");
+        }
+        let engine = crate::engine();
+        let scenario = engine.parse(&text, "anchor", Default::default()).unwrap();
+        assert_eq!(scenario.robots.len(), 10_000);
+        // The sonar case keeps the others' obstacle density: 1,000 robots in the 10,000-robot arena.
+        let sonar = scene(SceneKind::Anchor, 1_000, 1_000, "p3dx").scenario_text(100);
+        assert!(sonar.contains(&format!("max = [{side}, {side}]")), "{sonar}");
+        assert!(!sonar.contains("radius = 0.18"), "the p3dx preset keeps its own body");
+    }
+
+    #[test]
+    fn the_jammed_scene_has_one_robot_per_4_square_metres_and_walls() {
+        let text = scene(SceneKind::Jammed, 10_000, 1_000, "disc").scenario_text(100);
+        for line in [
+            "dt = 0.05\n",
+            "max = [200, 200]\n\n[defaults]",
+            "radius = 0.2\nbehaviour",
+            "radius = [0.2, 0.5]",
+            "min = [0.5, 0.5], max = [199.5, 199.5]",
+        ] {
+            assert!(text.contains(line), "missing {line:?} in\n{text}");
+        }
+    }
 }
