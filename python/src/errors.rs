@@ -62,11 +62,7 @@ pub fn guard<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
 
 /// The exception for a caught panic.
 pub fn panic_error(payload: Box<dyn std::any::Any + Send>) -> PyErr {
-    let what = payload
-        .downcast_ref::<&str>()
-        .map(|s| (*s).to_owned())
-        .or_else(|| payload.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "unknown panic".to_owned());
+    let what = swarmsim_runner::error::panic_message(payload.as_ref()).unwrap_or_else(|| "unknown panic".to_owned());
     SimulationError::new_err(format!(
         "internal error in the engine (a bug; the simulation is no longer usable): {what}"
     ))

@@ -25,16 +25,31 @@ fn sweep_error(e: SweepError) -> PyErr {
 #[pyclass(module = "swarmsim._core", name = "Sweep")]
 pub struct PySweep {
     sweep: Sweep,
-    held: Option<TableLock>,
+    /// While this sweep writes: the lock, the journal it appends to, and the
+    /// runs still to be written (pending as `retry_errors` sees them).
+    writing: Option<Writing>,
+}
+
+struct Writing {
+    held: TableLock,
+    journal: JournalWriter,
+    open: HashSet<String>,
 }
 
 impl PySweep {
-    fn hold(&mut self) -> PyResult<()> {
-        if self.held.is_none() {
+    fn writing(&mut self) -> PyResult<&mut Writing> {
+        if self.writing.is_none() {
             self.sweep.create_out().map_err(sweep_error)?;
-            self.held = Some(self.sweep.files.lock().map_err(sweep_error)?);
+            let held = self.sweep.files.lock().map_err(sweep_error)?;
+            let open = self.sweep.pending(true).map_err(sweep_error)?;
+            let journal = JournalWriter::open(&self.sweep.files.journal).map_err(sweep_error)?;
+            self.writing = Some(Writing {
+                held,
+                journal,
+                open: open.into_iter().map(|r| r.run_id).collect(),
+            });
         }
-        Ok(())
+        Ok(self.writing.as_mut().expect("just opened"))
     }
 }
 
@@ -52,7 +67,7 @@ impl PySweep {
     fn new(py: Python<'_>, plan: PathBuf, out: Option<PathBuf>, shard: Option<&str>) -> PyResult<Self> {
         let shard: Option<Shard> = shard.map(str::parse).transpose().map_err(bad_input)?;
         let sweep = py.detach(|| guard(|| Sweep::prepare(&plan, out.as_deref(), shard).map_err(sweep_error)))?;
-        Ok(Self { sweep, held: None })
+        Ok(Self { sweep, writing: None })
     }
 
     /// The plan's name.
@@ -79,7 +94,7 @@ impl PySweep {
 
     /// Releases the table's lock (it is released when the sweep is collected, too).
     fn close(&mut self) {
-        self.held = None;
+        self.writing = None;
     }
 
     /// How many runs this sweep (shard) holds.
@@ -102,43 +117,37 @@ impl PySweep {
         })
     }
 
-    /// Appends rows (JSON, from `execute_run`) to the journal, skipping a
-    /// run that already has a row there unless that row is an error; returns
-    /// how many were written. A row of a run this sweep does not hold is refused.
+    /// Appends rows (JSON, from `execute_run`) to the journal, once per run,
+    /// skipping a run whose row there already holds what the plan asks (an
+    /// error row does not); returns how many were written. A row of a run
+    /// this sweep does not hold is refused.
     fn add_rows(&mut self, py: Python<'_>, rows: Vec<String>) -> PyResult<usize> {
-        self.hold()?;
+        // The table is this sweep's from its first write on, even one that is refused.
+        self.writing()?;
+        let planned: HashSet<&str> = self.sweep.runs.iter().map(|r| r.run_id.as_str()).collect();
+        let mut parsed = Vec::new();
+        for (i, row) in rows.iter().enumerate() {
+            let row: Row =
+                serde_json::from_str(row).map_err(|e| bad_input(format!("rows[{i}] is not a sweep row: {e}")))?;
+            if !planned.contains(row.run_id.as_str()) {
+                return Err(bad_input(format!(
+                    "rows[{i}]: run {} is not a run of this sweep",
+                    row.run_id
+                )));
+            }
+            parsed.push(row);
+        }
+        let writing = self.writing()?;
         py.detach(|| {
             guard(|| {
-                let planned: HashSet<&str> = self.sweep.runs.iter().map(|r| r.run_id.as_str()).collect();
-                let kept: HashSet<String> = swarmsim_sweep::local::latest(
-                    swarmsim_sweep::table::read_journal(&self.sweep.files.journal).map_err(sweep_error)?,
-                )
-                .into_iter()
-                .filter(|r| r.error.is_none())
-                .map(|r| r.run_id)
-                .collect();
-                let mut parsed = Vec::new();
-                for (i, row) in rows.iter().enumerate() {
-                    let row: Row = serde_json::from_str(row)
-                        .map_err(|e| bad_input(format!("rows[{i}] is not a sweep row: {e}")))?;
-                    if !planned.contains(row.run_id.as_str()) {
-                        return Err(bad_input(format!(
-                            "rows[{i}]: run {} is not a run of this sweep",
-                            row.run_id
-                        )));
-                    }
-                    parsed.push(row);
-                }
-                self.sweep.create_out().map_err(sweep_error)?;
-                let mut journal = JournalWriter::open(&self.sweep.files.journal).map_err(sweep_error)?;
-                let mut written = HashSet::new();
+                let mut written = 0;
                 for row in parsed {
-                    if kept.contains(&row.run_id) || !written.insert(row.run_id.clone()) {
-                        continue;
+                    if writing.open.remove(&row.run_id) {
+                        writing.journal.append(&row).map_err(sweep_error)?;
+                        written += 1;
                     }
-                    journal.append(&row).map_err(sweep_error)?;
                 }
-                Ok(written.len())
+                Ok(written)
             })
         })
     }
@@ -146,8 +155,8 @@ impl PySweep {
     /// Writes the CSV and Parquet tables from the journal (this sweep's
     /// runs, in plan order) and returns the table's rows as JSON.
     fn finish(&mut self, py: Python<'_>) -> PyResult<Vec<String>> {
-        self.hold()?;
-        let (sweep, held) = (&self.sweep, self.held.as_ref().expect("held"));
+        self.writing()?;
+        let (sweep, held) = (&self.sweep, &self.writing.as_ref().expect("writing").held);
         py.detach(|| {
             guard(|| {
                 let rows = sweep.finish(held).map_err(sweep_error)?;
@@ -173,7 +182,7 @@ impl PySweep {
             return Err(bad_input("threads must be 1 to 1024"));
         }
         // The local runner takes the lock itself.
-        self.held = None;
+        self.writing = None;
         let options = LocalOptions {
             threads,
             retry_errors,

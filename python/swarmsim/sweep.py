@@ -69,7 +69,7 @@ def _check_executor(executor: str) -> None:
 def _default_threads(threads: int | None) -> int:
     if threads is None:
         return min(os.cpu_count() or 1, 1024)
-    if not isinstance(threads, int) or isinstance(threads, bool) or not 1 <= threads <= 1024:
+    if not (_is_count(threads) and 1 <= threads <= 1024):
         raise _core.ScenarioError(f"threads must be an integer from 1 to 1024, not {threads!r}")
     return threads
 
@@ -100,10 +100,7 @@ def run(
     threads = _default_threads(threads)
     if executor == "local" and (address is not None or batch_size is not None):
         raise _core.ScenarioError("address and batch_size are for executor='ray'; the local executor takes threads")
-    if batch_size is not None:
-        _batch_size(1, 1, batch_size)
-    if not isinstance(max_retries, int) or isinstance(max_retries, bool) or max_retries < 0:
-        raise _core.ScenarioError(f"max_retries must be an integer >= 0, not {max_retries!r}")
+    _check_ray_arguments(batch_size, max_retries)
     sweep = _core.Sweep(os.fspath(plan), None if out is None else os.fspath(out), shard)
     try:
         if executor == "local":
@@ -152,14 +149,25 @@ class _Ray:
             self.ray.shutdown()
 
 
+def _is_count(value) -> bool:
+    return isinstance(value, int) and not isinstance(value, bool)
+
+
+def _check_ray_arguments(batch_size: int | None, max_retries: int) -> None:
+    """Refuses bad Ray settings before Ray starts."""
+    if batch_size is not None and not (_is_count(batch_size) and batch_size >= 1):
+        raise _core.ScenarioError(f"batch_size must be a positive integer, not {batch_size!r}")
+    if not (_is_count(max_retries) and max_retries >= 0):
+        raise _core.ScenarioError(f"max_retries must be an integer >= 0, not {max_retries!r}")
+
+
 def _chunks(items: Sequence, size: int) -> list[list]:
     return [list(items[i : i + size]) for i in range(0, len(items), size)]
 
 
 def _batch_size(count: int, cpus: int, batch_size: int | None) -> int:
+    """The runs (or particles) per task: as asked, else about four tasks per CPU."""
     if batch_size is not None:
-        if not isinstance(batch_size, int) or isinstance(batch_size, bool) or batch_size < 1:
-            raise _core.ScenarioError(f"batch_size must be a positive integer, not {batch_size!r}")
         return batch_size
     return max(1, math.ceil(count / (4 * max(1, cpus))))
 
@@ -217,10 +225,7 @@ def tune(
     """
     _check_executor(executor)
     threads = _default_threads(threads)
-    if batch_size is not None:
-        _batch_size(1, 1, batch_size)
-    if not isinstance(max_retries, int) or isinstance(max_retries, bool) or max_retries < 0:
-        raise _core.ScenarioError(f"max_retries must be an integer >= 0, not {max_retries!r}")
+    _check_ray_arguments(batch_size, max_retries)
     if isinstance(scenarios, str):
         scenarios = [scenarios]
     # Files as absolute paths, so workers elsewhere in this file system find them.

@@ -62,11 +62,8 @@ pub struct ProximityHorizon(pub f64);
 /// Robot-to-robot distances of one step, from a single sweep over close pairs.
 #[derive(Default)]
 pub struct PairScratch {
-    /// Smallest distance to another robot, by index slot (infinite when none is close).
-    separation: Vec<f64>,
-    /// Touching pairs as found, both ways round: a slot, and the robot it touches.
-    pair_slots: Vec<u32>,
-    pair_others: Vec<RobotId>,
+    /// Separations and touching pairs of the whole sweep, kept from step to step.
+    pairs: StripePairs,
     /// `touching[starts[s]..starts[s + 1]]`: the robots slot `s` touches.
     starts: Vec<u32>,
     touching: Vec<RobotId>,
@@ -78,53 +75,28 @@ impl PairScratch {
     fn measure(&mut self, index: &RobotIndex, horizon: f64) {
         let robots = index.by_slot();
         let reach = horizon + 2.0 * index.max_radius();
-        if stripe_count(index.grid_rows(), robots.len()) == 1 {
-            // One stripe: in this scratch's own buffers, kept from step to step.
-            let mut part = StripePairs {
-                separation: std::mem::take(&mut self.separation),
-                pair_slots: std::mem::take(&mut self.pair_slots),
-                pair_others: std::mem::take(&mut self.pair_others),
-            };
-            part.separation.clear();
-            part.separation.resize(robots.len(), f64::INFINITY);
-            part.pair_slots.clear();
-            part.pair_others.clear();
-            index.for_each_pair_within(
-                reach,
-                #[inline(always)]
-                |a, b, d2| part.test(robots, horizon, a, b, d2),
-            );
-            (self.separation, self.pair_slots, self.pair_others) = (part.separation, part.pair_slots, part.pair_others);
-            self.sort_touching(robots.len());
-            return;
-        }
-        // Stripes of grid rows, each with separations of its own, merged by
-        // minimum: a pair skipped against a stripe's (larger) separations
-        // could lower neither robot's, so the result is the serial one.
-        let stripes = map_stripes(index.grid_rows(), robots.len(), |rows| {
-            let mut part = StripePairs {
-                separation: vec![f64::INFINITY; robots.len()],
-                ..StripePairs::default()
-            };
+        let rows = index.grid_rows();
+        let sweep = |part: &mut StripePairs, rows: std::ops::Range<usize>| {
+            part.reset(robots.len());
             index.for_each_pair_within_rows(
                 reach,
                 rows,
                 #[inline(always)]
                 |a, b, d2| part.test(robots, horizon, a, b, d2),
             );
-            part
-        });
-        let mut stripes = stripes.into_iter();
-        let first = stripes.next().expect("at least one stripe");
-        self.separation = first.separation;
-        self.pair_slots = first.pair_slots;
-        self.pair_others = first.pair_others;
-        for part in stripes {
-            for (s, p) in self.separation.iter_mut().zip(&part.separation) {
-                *s = s.min(*p);
-            }
-            self.pair_slots.extend(&part.pair_slots);
-            self.pair_others.extend(&part.pair_others);
+        };
+        if stripe_count(rows, robots.len()) == 1 {
+            sweep(&mut self.pairs, 0..rows);
+        } else {
+            // Stripes of grid rows, each with separations of its own, merged by
+            // minimum: a pair skipped against a stripe's (larger) separations
+            // could lower neither robot's, so the result is the serial one.
+            let stripes = map_stripes(rows, robots.len(), |rows| {
+                let mut part = StripePairs::default();
+                sweep(&mut part, rows);
+                part
+            });
+            self.pairs = StripePairs::merge(stripes);
         }
         self.sort_touching(robots.len());
     }
@@ -132,9 +104,9 @@ impl PairScratch {
     /// Groups the touching pairs by slot.
     fn sort_touching(&mut self, slots: usize) {
         self.touching.clear();
-        self.touching.resize(self.pair_others.len(), RobotId(0));
-        let (touching, others) = (&mut self.touching, &self.pair_others);
-        counting_sort(&self.pair_slots, slots, &mut self.starts, |i, at| {
+        self.touching.resize(self.pairs.pair_others.len(), RobotId(0));
+        let (touching, others) = (&mut self.touching, &self.pairs.pair_others);
+        counting_sort(&self.pairs.pair_slots, slots, &mut self.starts, |i, at| {
             touching[at] = others[i];
         });
     }
@@ -144,16 +116,40 @@ impl PairScratch {
     }
 }
 
-/// One stripe's share of the robot pairs: the nearest other robot of each
-/// robot as far as the stripe has seen, and the touching pairs it found.
+/// A sweep's (or one stripe's) share of the robot pairs: the nearest other
+/// robot of each robot as far as it has seen, and the touching pairs it found.
 #[derive(Default)]
 struct StripePairs {
+    /// Smallest distance to another robot, by index slot (infinite when none is close).
     separation: Vec<f64>,
+    /// Touching pairs as found, both ways round: a slot, and the robot it touches.
     pair_slots: Vec<u32>,
     pair_others: Vec<RobotId>,
 }
 
 impl StripePairs {
+    /// Empty, for `slots` robots, keeping the buffers.
+    fn reset(&mut self, slots: usize) {
+        self.separation.clear();
+        self.separation.resize(slots, f64::INFINITY);
+        self.pair_slots.clear();
+        self.pair_others.clear();
+    }
+
+    /// Stripes in row order as one sweep: separations by minimum, pairs in order.
+    fn merge(stripes: Vec<StripePairs>) -> StripePairs {
+        let mut stripes = stripes.into_iter();
+        let mut whole = stripes.next().unwrap_or_default();
+        for part in stripes {
+            for (s, p) in whole.separation.iter_mut().zip(&part.separation) {
+                *s = s.min(*p);
+            }
+            whole.pair_slots.extend(&part.pair_slots);
+            whole.pair_others.extend(&part.pair_others);
+        }
+        whole
+    }
+
     #[inline(always)]
     fn test(&mut self, robots: &[crate::index::RobotEntry], horizon: f64, a: usize, b: usize, d2: f64) {
         let (ra, rb) = (&robots[a], &robots[b]);
@@ -210,7 +206,7 @@ pub fn detect_contacts(
         });
         // The index describes the poses this system sees, so every robot has a slot.
         let slot = robots_index.slot_of(*id);
-        let separation = slot.map_or(f64::INFINITY, |s| pairs.separation[s]);
+        let separation = slot.map_or(f64::INFINITY, |s| pairs.pairs.separation[s]);
         if let Some(slot) = slot {
             contacts
                 .current

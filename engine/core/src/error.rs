@@ -15,6 +15,20 @@ pub struct Issue {
     pub message: String,
 }
 
+impl Issue {
+    /// A problem with the field at `path` of the TOML `text`, located where
+    /// the text writes it (or its nearest written parent).
+    pub fn at(text: &str, path: &crate::scenario::FieldPath, message: impl Into<String>) -> Self {
+        let (line, column) = crate::scenario::line_col(text, crate::scenario::locate(text, path));
+        Issue {
+            field: path.to_string(),
+            line,
+            column,
+            message: message.into(),
+        }
+    }
+}
+
 /// All problems found in one scenario file.
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ScenarioIssues {

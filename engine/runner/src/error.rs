@@ -62,5 +62,13 @@ impl RunError {
     }
 }
 
+/// The text a panic was raised with, when it was a string (as `panic!` makes it).
+pub fn panic_message(payload: &(dyn std::any::Any + Send)) -> Option<String> {
+    payload
+        .downcast_ref::<&str>()
+        .map(|s| (*s).to_owned())
+        .or_else(|| payload.downcast_ref::<String>().cloned())
+}
+
 /// The runner's result type.
 pub type Result<T, E = RunError> = std::result::Result<T, E>;

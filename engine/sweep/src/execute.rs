@@ -8,9 +8,10 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 use swarmsim_core::scenario::Overrides;
-use swarmsim_core::sim::{SimOptions, Simulation};
+use swarmsim_core::sim::{Engine, SimOptions, Simulation};
 use swarmsim_core::swarm_metrics::SwarmMetrics;
 use swarmsim_runner::config::{RecordOptions, RerunOutput};
+use swarmsim_runner::error::panic_message;
 
 use crate::measures::{Measure, collect};
 use crate::runs::{ENGINE_VERSION, Param, RunSpec};
@@ -63,8 +64,10 @@ impl Row {
 /// Runs `spec` to its end, recording under `out` when it keeps a recording.
 pub fn execute(spec: &RunSpec, out: &Path) -> Row {
     let started = Instant::now();
-    let outcome = catch_unwind(AssertUnwindSafe(|| simulate(spec, out)))
-        .unwrap_or_else(|panic| Err(format!("the run panicked: {}", panic_message(&panic))));
+    let outcome = catch_unwind(AssertUnwindSafe(|| simulate(spec, out))).unwrap_or_else(|panic| {
+        let message = panic_message(panic.as_ref()).unwrap_or_else(|| "(no message)".into());
+        Err(format!("the run panicked: {message}"))
+    });
     let (steps, final_hash, measures, error) = match outcome {
         Ok((steps, hash, measures)) => (steps, format!("{hash:016x}"), measures, None),
         Err(e) => (0, String::new(), Vec::new(), Some(e)),
@@ -88,7 +91,7 @@ pub fn execute(spec: &RunSpec, out: &Path) -> Row {
 }
 
 fn simulate(spec: &RunSpec, out: &Path) -> Result<(u64, u64, Vec<Measure>), String> {
-    let engine = swarmsim_runner::engine();
+    let engine = engine();
     let overrides = Overrides {
         seed: Some(spec.seed),
         max_steps: None,
@@ -96,7 +99,7 @@ fn simulate(spec: &RunSpec, out: &Path) -> Result<(u64, u64, Vec<Measure>), Stri
     let scenario = engine
         .parse(&spec.text, &spec.scenario_file, overrides)
         .map_err(|e| e.to_string())?;
-    let mut sim = Simulation::new(&engine, &scenario, SimOptions::with_threads(1)).map_err(|e| e.to_string())?;
+    let mut sim = Simulation::new(engine, &scenario, SimOptions::with_threads(1)).map_err(|e| e.to_string())?;
     match spec.recording() {
         Some(relative) => {
             let file = out.join(relative);
@@ -124,16 +127,20 @@ fn simulate(spec: &RunSpec, out: &Path) -> Result<(u64, u64, Vec<Measure>), Stri
     Ok((sim.step_count(), sim.state_hash(), measures))
 }
 
-fn panic_message(panic: &Box<dyn std::any::Any + Send>) -> String {
-    panic
-        .downcast_ref::<&str>()
-        .map(|s| s.to_string())
-        .or_else(|| panic.downcast_ref::<String>().cloned())
-        .unwrap_or_else(|| "(no message)".into())
+/// The engine every run builds its simulation with, made once: making one
+/// builds every plugin on a scratch world, a real share of a short run.
+fn engine() -> &'static Engine {
+    static ENGINE: std::sync::OnceLock<Engine> = std::sync::OnceLock::new();
+    ENGINE.get_or_init(swarmsim_runner::engine)
 }
 
-/// This machine's name.
+/// This machine's name (read once: every row asks).
 pub fn host() -> String {
+    static HOST: std::sync::OnceLock<String> = std::sync::OnceLock::new();
+    HOST.get_or_init(read_host).clone()
+}
+
+fn read_host() -> String {
     std::fs::read_to_string("/proc/sys/kernel/hostname")
         .ok()
         .or_else(|| std::env::var("HOSTNAME").ok())

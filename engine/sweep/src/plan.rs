@@ -6,7 +6,7 @@
 use std::path::{Path, PathBuf};
 
 use swarmsim_core::error::{Issue, ScenarioIssues};
-use swarmsim_core::scenario::{FieldPath, line_col, locate, parse_path};
+use swarmsim_core::scenario::{FieldPath, line_col, parse_path};
 use toml::Value;
 
 use crate::measures::MEASURES;
@@ -126,20 +126,13 @@ const TOP_KEYS: &[&str] = &[
 
 /// Collects located problems in the plan's text.
 struct Problems<'a> {
-    file: &'a str,
     text: &'a str,
     issues: Vec<Issue>,
 }
 
 impl Problems<'_> {
     fn at(&mut self, at: &FieldPath, message: impl Into<String>) {
-        let (line, column) = line_col(self.text, locate(self.text, at));
-        self.issues.push(Issue {
-            field: at.to_string(),
-            line,
-            column,
-            message: message.into(),
-        });
+        self.issues.push(Issue::at(self.text, at, message));
     }
 }
 
@@ -170,7 +163,6 @@ impl Plan {
     /// Checks plan `text` (named `file` in errors; scenario paths relative to `dir`).
     pub fn parse(text: &str, file: &str, dir: &Path) -> Result<Plan, ScenarioIssues> {
         let mut p = Problems {
-            file,
             text,
             issues: Vec::new(),
         };
@@ -248,7 +240,6 @@ impl Plan {
                 format!("the plan lays out {runs} runs, more than {MAX_RUNS}: split the study into several plans"),
             );
         }
-        let _ = p.file;
         if !p.issues.is_empty() {
             p.issues.sort_by_key(|i| (i.line, i.column));
             return Err(ScenarioIssues {
@@ -273,13 +264,7 @@ impl Plan {
 
     /// A located problem at `at` in this plan.
     pub fn issue(&self, at: &FieldPath, message: String) -> Issue {
-        let (line, column) = line_col(&self.text, locate(&self.text, at));
-        Issue {
-            field: at.to_string(),
-            line,
-            column,
-            message,
-        }
+        Issue::at(&self.text, at, message)
     }
 }
 

@@ -6,7 +6,7 @@
 use serde::{Deserialize, Serialize};
 use sha2::{Digest, Sha256};
 use swarmsim_core::error::{Issue, ScenarioIssues};
-use swarmsim_core::scenario::{FieldPath, Overrides, apply_parameters};
+use swarmsim_core::scenario::{FieldPath, Overrides, Scenario, apply_parameters};
 use swarmsim_core::sim::Engine;
 
 use crate::design::parameter_sets;
@@ -118,27 +118,13 @@ pub fn lay_out(plan: &Plan, engine: &Engine) -> Result<Layout, ScenarioIssues> {
     // Each fixed parameter and each axis value alone first: a problem then
     // names the plan field that holds it.
     for scenario in &sources {
-        let text = &scenario.source.text;
-        let file = &scenario.source.file;
         let check = |params: Vec<(String, toml::Value)>, at: &FieldPath, issues: &mut Vec<Issue>| {
-            let result = apply_parameters(text, file, &params)
-                .map_err(|e| e.to_string())
-                .and_then(|t| engine.parse(&t, file, Overrides::default()).map_err(|e| e.to_string()));
-            if let Err(message) = result {
-                let values: Vec<String> = params.iter().map(|(p, v)| format!("{p} = {v}")).collect();
-                issues.push(plan.issue(
-                    at,
-                    format!(
-                        "in scenario `{}` with {}: {}",
-                        scenario.name,
-                        values.join(", "),
-                        strip_location(&message)
-                    ),
-                ));
-                false
-            } else {
-                true
+            let result = parameterised(engine, scenario, &params);
+            if let Err(message) = &result {
+                let message = format!("in scenario `{}` with {}: {message}", scenario.name, listed(&params));
+                issues.push(plan.issue(at, message));
             }
+            result.is_ok()
         };
         for setting in &plan.fixed {
             check(
@@ -168,36 +154,15 @@ pub fn lay_out(plan: &Plan, engine: &Engine) -> Result<Layout, ScenarioIssues> {
                 .map(|s| (s.path.clone(), s.value.clone()))
                 .chain(set.iter().cloned())
                 .collect();
-            let text = apply_parameters(&scenario.source.text, &scenario.source.file, &params).and_then(|t| {
-                engine
-                    .parse(&t, &scenario.source.file, Overrides::default())
-                    .map(|_| t)
-                    .map_err(|e| match e {
-                        swarmsim_core::EngineError::Scenario(s) => s,
-                        other => ScenarioIssues {
-                            file: scenario.source.file.clone(),
-                            issues: vec![Issue {
-                                field: "(file)".into(),
-                                line: 1,
-                                column: 1,
-                                message: other.to_string(),
-                            }],
-                        },
-                    })
-            });
-            let text = match text {
+            let text = match parameterised(engine, scenario, &params) {
                 Ok(t) => t,
-                Err(e) => {
-                    let values: Vec<String> = params.iter().map(|(p, v)| format!("{p} = {v}")).collect();
-                    issues.push(plan.issue(
-                        &FieldPath::root().key("axes"),
-                        format!(
-                            "in scenario `{}` the combination {} fails: {}",
-                            scenario.name,
-                            values.join(", "),
-                            strip_location(&e.to_string())
-                        ),
-                    ));
+                Err(message) => {
+                    let message = format!(
+                        "in scenario `{}` the combination {} fails: {message}",
+                        scenario.name,
+                        listed(&params)
+                    );
+                    issues.push(plan.issue(&FieldPath::root().key("axes"), message));
                     continue;
                 }
             };
@@ -252,6 +217,23 @@ pub struct Layout {
     pub runs: Vec<RunSpec>,
     /// Runs the design gave more than once.
     pub repeated: usize,
+}
+
+/// `scenario`'s text with `params` set, checked by parsing it; else the
+/// scenario's message without its locations (they are in text the user never sees).
+fn parameterised(engine: &Engine, scenario: &Scenario, params: &[(String, toml::Value)]) -> Result<String, String> {
+    let (text, file) = (&scenario.source.text, &scenario.source.file);
+    let applied = apply_parameters(text, file, params).map_err(|e| strip_location(&e.to_string()))?;
+    match engine.parse(&applied, file, Overrides::default()) {
+        Ok(_) => Ok(applied),
+        Err(e) => Err(strip_location(&e.to_string())),
+    }
+}
+
+/// `path = value, ...` as messages quote a parameter set.
+fn listed(params: &[(String, toml::Value)]) -> String {
+    let values: Vec<String> = params.iter().map(|(p, v)| format!("{p} = {v}")).collect();
+    values.join(", ")
 }
 
 /// The values a validation tries for an axis: a list's, or a range's ends.

@@ -96,13 +96,7 @@ fn root() -> FieldPath {
 
 impl Checker<'_> {
     fn fail(&mut self, path: &FieldPath, message: impl Into<String>) {
-        let (line, column) = line_col(self.text, locate(self.text, path));
-        self.issues.push(Issue {
-            field: path.to_string(),
-            line,
-            column,
-            message: message.into(),
-        });
+        self.issues.push(Issue::at(self.text, path, message));
     }
 
     fn finite(&mut self, path: &FieldPath, values: &[f64]) -> bool {
