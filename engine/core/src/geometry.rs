@@ -272,6 +272,7 @@ impl PlacedBody {
     }
 
     /// Signed distance from world point `p` to the perimeter (negative inside).
+    #[inline]
     pub fn distance_to_point(&self, p: DVec2) -> f64 {
         match self.body {
             Footprint::Disc { radius } => (p - self.position).length() - radius,
@@ -406,10 +407,19 @@ impl ObstacleShape {
     }
 
     /// Distance from the obstacle to a placed body (0 when they touch or overlap).
+    #[inline]
     pub fn distance_to_placed(&self, body: &PlacedBody) -> f64 {
+        // Discs, the common obstacle, inline into the caller's loop.
+        match self {
+            ObstacleShape::Disc { centre, radius } => (body.distance_to_point(*centre) - radius).max(0.0),
+            _ => self.distance_to_placed_other(body),
+        }
+    }
+
+    fn distance_to_placed_other(&self, body: &PlacedBody) -> f64 {
         match self {
             ObstacleShape::Point(q) => body.distance_to_point(*q).max(0.0),
-            ObstacleShape::Disc { centre, radius } => (body.distance_to_point(*centre) - radius).max(0.0),
+            ObstacleShape::Disc { .. } => unreachable!("discs are measured inline"),
             ObstacleShape::Segment(a, b) => body.distance_to_segment(*a, *b),
             ObstacleShape::Polygon(ring) => {
                 if point_in_polygon(body.position, ring) {

@@ -161,6 +161,8 @@ pub struct RobotIndex {
     positions: Vec<DVec2>,
     grid: UniformGrid,
     max_radius: f64,
+    /// The radius every robot has, when every robot is a disc of that one radius.
+    equal_discs: Option<f64>,
     /// Robots were moved back since the last rebuild and the index was left
     /// as it was (no reader wanted it): its positions may not be the robots'.
     stale: bool,
@@ -301,6 +303,8 @@ impl RobotIndex {
         self.stored.extend(robots);
         self.slots.iter_mut().for_each(|s| *s = NO_ROBOT);
         self.max_radius = 0.0;
+        let first_disc = self.stored.first().map(|e| e.body);
+        let mut equal_discs = matches!(first_disc, Some(Footprint::Disc { .. }));
         for (k, entry) in self.stored.iter().enumerate() {
             let i = entry.id.0 as usize;
             if i >= self.slots.len() {
@@ -308,7 +312,9 @@ impl RobotIndex {
             }
             self.slots[i] = k as u32;
             self.max_radius = self.max_radius.max(entry.radius);
+            equal_discs &= Some(entry.body) == first_disc;
         }
+        self.equal_discs = equal_discs.then_some(self.max_radius);
         self.by_rank.clear();
         for slot in self.slots.iter_mut().filter(|s| **s != NO_ROBOT) {
             self.by_rank.push(*slot);
@@ -358,21 +364,83 @@ impl RobotIndex {
         self.grid.for_each_pair_within(reach, f);
     }
 
-    /// Rows of cells in the index's grid (see [`Self::for_each_pair_within_rows`]).
-    pub fn grid_rows(&self) -> usize {
-        self.grid.rows()
-    }
-
-    /// [`Self::for_each_pair_within`] for the pairs whose first robot lies in
-    /// a grid row of `rows`: consecutive ranges give every pair once, in order.
-    pub fn for_each_pair_within_rows(
-        &self,
-        reach: f64,
-        rows: std::ops::Range<usize>,
-        f: impl FnMut(usize, usize, f64),
-    ) {
+    /// The body distance from the robot in `slot` (of [`Self::by_slot`]) to
+    /// the nearest other robot, if that lies within `horizon` (else
+    /// infinity), and `touching(id)` for every robot it touches, in no
+    /// particular order. The answers are those of measuring every pair of
+    /// robots once, each pair the same way round whichever robot asks, so
+    /// robots can ask in parallel and agree.
+    pub fn nearest_and_touching(&self, slot: usize, horizon: f64, mut touching: impl FnMut(RobotId)) -> f64 {
         self.check_fresh();
-        self.grid.for_each_pair_within_rows(reach, rows, f);
+        // The position from the grid's own compact copy: a robot's entry is
+        // read only when the bodies need it (entries are large, and robots ask in storage order).
+        let p = self.grid.point_in_slot(slot);
+        let reach = horizon + 2.0 * self.max_radius;
+        if let Some(r) = self.equal_discs {
+            // Between equal discs the body distance rises with the centre
+            // distance: the nearest centre gives the separation, so the loop
+            // is a minimum of squared distances, with a rare exact test for touching.
+            let touch2 = 4.0 * r * r * (1.0 + 1e-9);
+            let mut nearest2 = f64::INFINITY;
+            let mut scan = |from: usize, points: &[DVec2]| {
+                // Branch-free: a minimum and a flag; the touching robots, rarer, get a second look.
+                let mut touches = false;
+                for q in points {
+                    let d2 = (*q - p).length_squared();
+                    nearest2 = if d2 < nearest2 { d2 } else { nearest2 };
+                    touches |= d2 <= touch2;
+                }
+                if touches {
+                    for (k, q) in points.iter().enumerate() {
+                        let d2 = (*q - p).length_squared();
+                        if d2 <= touch2 && d2.sqrt() - r - r <= 0.0 {
+                            touching(self.by_slot[from + k].id);
+                        }
+                    }
+                }
+            };
+            self.grid.for_each_run_near(p, reach, |from, points| {
+                // The robot itself is in one run: scan around it.
+                match slot.checked_sub(from).filter(|&k| k < points.len()) {
+                    Some(k) => {
+                        scan(from, &points[..k]);
+                        scan(slot + 1, &points[k + 1..]);
+                    }
+                    None => scan(from, points),
+                }
+            });
+            let bound = nearest2.sqrt() - r - r;
+            return if bound <= horizon {
+                bound.max(0.0)
+            } else {
+                f64::INFINITY
+            };
+        }
+        let me = &self.by_slot[slot];
+        let mut nearest = f64::INFINITY;
+        self.grid.for_each_slot_within(p, reach, |s, d2| {
+            if s == slot {
+                return;
+            }
+            // The lower slot first, as a sweep over pairs would have it.
+            let (a, b) = if slot < s {
+                (me, &self.by_slot[s])
+            } else {
+                (&self.by_slot[s], me)
+            };
+            // Centre distance less both radii never exceeds the body distance:
+            // skip the exact test when it cannot matter.
+            let bound = d2.sqrt() - a.radius - b.radius;
+            if bound > horizon || (bound > 0.0 && bound >= nearest) {
+                return;
+            }
+            let d = b.distance_within_bound(&a.placed(), bound);
+            nearest = nearest.min(d);
+            if d <= 0.0 {
+                touching(self.by_slot[s].id);
+            }
+        });
+        if nearest <= horizon { nearest } else { f64::INFINITY }
     }
 
     /// Puts robots back where the collision response left them, then re-grids.
@@ -495,6 +563,88 @@ mod tests {
         odd.push(subset[0]); // twice
         for rows in [all, subset, odd] {
             assert_eq!(index.order_by_id(rows.clone()), sorted(&rows));
+        }
+    }
+
+    /// Every robot's nearest other robot and touching robots, by measuring every pair.
+    fn brute_force(robots: &[RobotEntry], horizon: f64) -> Vec<(f64, Vec<u32>)> {
+        robots
+            .iter()
+            .map(|me| {
+                let mut nearest = f64::INFINITY;
+                let mut touching = Vec::new();
+                for other in robots.iter().filter(|o| o.id != me.id) {
+                    let d = me.distance_to(&other.placed());
+                    nearest = nearest.min(d);
+                    if d <= 0.0 {
+                        touching.push(other.id.0);
+                    }
+                }
+                (if nearest <= horizon { nearest } else { f64::INFINITY }, touching)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn nearest_and_touching_robots_match_measuring_every_pair() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        let arena = Aabb::around(DVec2::splat(6.0), 6.0); // [0, 12]^2
+        let equal = |_: &mut rand_chacha::ChaCha8Rng| Footprint::Disc { radius: 0.2 };
+        let unequal = |rng: &mut rand_chacha::ChaCha8Rng| Footprint::Disc {
+            radius: rng.random_range(0.1..0.4),
+        };
+        let mixed = |rng: &mut rand_chacha::ChaCha8Rng| {
+            if rng.random_bool(0.5) {
+                Footprint::Rect {
+                    front: rng.random_range(0.1..0.4),
+                    back: rng.random_range(0.1..0.3),
+                    half_width: rng.random_range(0.1..0.3),
+                }
+            } else {
+                Footprint::Disc { radius: 0.25 }
+            }
+        };
+        let bodies: [&dyn Fn(&mut rand_chacha::ChaCha8Rng) -> Footprint; 3] = [&equal, &unequal, &mixed];
+        for (case, body) in bodies.iter().enumerate() {
+            // Crowded enough that many robots touch, some outside the arena (edge cells).
+            let robots: Vec<RobotEntry> = (0..400)
+                .map(|i| {
+                    let pose = Pose {
+                        position: DVec2::new(rng.random_range(-0.5..12.5), rng.random_range(-0.5..12.5)),
+                        heading: rng.random_range(-3.0..3.0),
+                    };
+                    RobotEntry::new(
+                        Entity::from_raw_u32(i + 1).unwrap(),
+                        RobotId(i),
+                        pose,
+                        body(&mut rng),
+                        false,
+                    )
+                })
+                .collect();
+            let mut index = RobotIndex::new(&arena, robots.len(), 0.4);
+            index.rebuild(robots.iter().copied());
+            assert_eq!(index.equal_discs.is_some(), case == 0);
+            for horizon in [0.05, 0.5, 2.0] {
+                let want = brute_force(&robots, horizon);
+                let mut touches = 0;
+                for (robot, (nearest, touching)) in robots.iter().zip(&want) {
+                    let slot = index.slot_of(robot.id).unwrap();
+                    let mut found = Vec::new();
+                    let got = index.nearest_and_touching(slot, horizon, |id| found.push(id.0));
+                    found.sort();
+                    // The same up to rounding: the index subtracts the radii in slot order.
+                    let close = got == *nearest || (got - nearest).abs() <= 1e-12;
+                    assert!(
+                        close,
+                        "case {case}, horizon {horizon}, robot {}: {got} != {nearest}",
+                        robot.id.0
+                    );
+                    assert_eq!(found, *touching, "case {case}, robot {}", robot.id.0);
+                    touches += found.len();
+                }
+                assert!(touches > 20, "case {case}: the crowd touches ({touches})");
+            }
         }
     }
 

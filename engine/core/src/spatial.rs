@@ -26,7 +26,9 @@ pub struct UniformGrid {
     /// `starts[c]..starts[c + 1]` indexes `entries` for cell `c`.
     starts: Vec<u32>,
     entries: Vec<u32>,
-    /// Cell range (x0, y0, x1, y1) of each item.
+    /// Number of items.
+    items: usize,
+    /// Cell range (x0, y0, x1, y1) of each item (boxes only: a point's is its cell).
     ranges: Vec<[u32; 4]>,
     /// Whether every item sits in a single cell (points), so queries need no de-duplication.
     single_cell_items: bool,
@@ -60,6 +62,7 @@ impl UniformGrid {
             ny,
             starts: vec![0; nx * ny + 1],
             entries: Vec::new(),
+            items: 0,
             ranges: Vec::new(),
             single_cell_items: true,
             entry_points: Vec::new(),
@@ -74,12 +77,12 @@ impl UniformGrid {
 
     /// Number of items in the grid.
     pub fn len(&self) -> usize {
-        self.ranges.len()
+        self.items
     }
 
     /// Whether the grid holds no items.
     pub fn is_empty(&self) -> bool {
-        self.ranges.is_empty()
+        self.items == 0
     }
 
     fn cell_of(&self, p: DVec2) -> (u32, u32) {
@@ -103,6 +106,7 @@ impl UniformGrid {
             let r = self.range_of(&b);
             self.ranges.push(r);
         }
+        self.items = self.ranges.len();
         self.single_cell_items = self.ranges.iter().all(|r| r[0] == r[2] && r[1] == r[3]);
         self.starts.iter_mut().for_each(|s| *s = 0);
         for r in &self.ranges {
@@ -136,13 +140,13 @@ impl UniformGrid {
     /// buffers; such a grid also answers [`Self::for_each_slot_within`].
     pub fn rebuild_points(&mut self, points: &[DVec2]) {
         let n = points.len();
+        self.items = n;
         self.ranges.clear();
         self.single_cell_items = true;
         let mut cells = std::mem::take(&mut self.scratch);
         cells.clear();
         cells.extend(points.iter().map(|p| {
             let (cx, cy) = self.cell_of(*p);
-            self.ranges.push([cx, cy, cx, cy]);
             cy * self.nx as u32 + cx
         }));
         self.entries.resize(n, 0);
@@ -160,20 +164,37 @@ impl UniformGrid {
     /// keep per-item data in slot order read it contiguously too. Only for
     /// grids built by [`Self::rebuild_points`].
     pub fn for_each_slot_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(usize, f64)) {
-        debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
-        let q = self.range_of(&Aabb::around(p, reach));
         let reach2 = reach * reach;
-        for cy in q[1]..=q[3] {
-            // Cells of one row are contiguous in `entries`.
-            let row = cy as usize * self.nx;
-            let from = self.starts[row + q[0] as usize] as usize;
-            let to = self.starts[row + q[2] as usize + 1] as usize;
-            for (slot, &point) in self.entry_points[from..to].iter().enumerate() {
+        self.for_each_run_near(p, reach, |from, points| {
+            for (slot, &point) in points.iter().enumerate() {
                 let d2 = (point - p).length_squared();
                 if d2 <= reach2 {
                     f(from + slot, d2);
                 }
             }
+        });
+    }
+
+    /// The position of the point item in `slot` (grids built by [`Self::rebuild_points`]).
+    #[inline]
+    pub fn point_in_slot(&self, slot: usize) -> DVec2 {
+        self.entry_points[slot]
+    }
+
+    /// Calls `f(first_slot, points)` for each row of cells that the box of
+    /// half-side `reach` around `p` covers: the point items of that row's
+    /// covered cells, which are contiguous in slot order, starting at
+    /// `first_slot`. Every point within `reach` of `p` is in one of them.
+    /// Only for grids built by [`Self::rebuild_points`].
+    #[inline]
+    pub fn for_each_run_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(usize, &[DVec2])) {
+        debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
+        let q = self.range_of(&Aabb::around(p, reach));
+        for cy in q[1]..=q[3] {
+            let row = cy as usize * self.nx;
+            let from = self.starts[row + q[0] as usize] as usize;
+            let to = self.starts[row + q[2] as usize + 1] as usize;
+            f(from, &self.entry_points[from..to]);
         }
     }
 
