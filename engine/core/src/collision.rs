@@ -141,12 +141,13 @@ pub fn respond_to_collisions(
 ) {
     moved_back.0.clear();
     let policy = policy.0;
+    // Only robots touching something are handed to the pool.
+    let touching = robots
+        .iter_mut()
+        .filter(|(_, _, contacts, ..)| !contacts.current.is_empty());
     let responses = filter_map_items(
-        robots.iter_mut(),
+        touching,
         |(entity, id, contacts, previous, mut pose, mut twist, mut measures)| {
-            if contacts.current.is_empty() {
-                return None;
-            }
             let new = newly_touched(&contacts.current, &contacts.previous).count();
             if new > 0 {
                 measures.collisions += new as u32;

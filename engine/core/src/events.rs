@@ -96,12 +96,67 @@ impl StepEvents {
 /// Puts the step's events in a canonical order: by robot, then kind, then
 /// detail. The sort is stable, so equal keys keep the order systems wrote them.
 pub fn sort_step_events(mut events: ResMut<StepEvents>) {
-    events.0.sort_by(|a, b| {
-        (a.robot, a.rank())
-            .cmp(&(b.robot, b.rank()))
-            .then_with(|| match (&a.kind, &b.kind) {
-                (EventKind::Collision { with: x }, EventKind::Collision { with: y }) => x.cmp(y),
-                _ => std::cmp::Ordering::Equal,
-            })
-    });
+    let events = &mut events.0;
+    let ids = events.iter().map(|e| e.robot.0 as usize + 1).max().unwrap_or(0);
+    if events.len() < 64 || ids > 8 * events.len() {
+        events.sort_by(canonical_order);
+        return;
+    }
+    // Many events (a crowd's collisions): a stable counting sort by robot,
+    // then each robot's few events by the rest of the key, gives the same order in linear time.
+    let robots: Vec<u32> = events.iter().map(|e| e.robot.0).collect();
+    let mut order = vec![0u32; events.len()];
+    let mut starts = Vec::new();
+    crate::spatial::counting_sort(&robots, ids, &mut starts, |event, at| order[at] = event as u32);
+    let mut unsorted: Vec<Option<SimEvent>> = std::mem::take(events).into_iter().map(Some).collect();
+    events.extend(order.iter().filter_map(|&i| unsorted[i as usize].take()));
+    for robot in events.chunk_by_mut(|a, b| a.robot == b.robot) {
+        robot.sort_by(canonical_order);
+    }
+}
+
+fn canonical_order(a: &SimEvent, b: &SimEvent) -> std::cmp::Ordering {
+    (a.robot, a.rank())
+        .cmp(&(b.robot, b.rank()))
+        .then_with(|| match (&a.kind, &b.kind) {
+            (EventKind::Collision { with: x }, EventKind::Collision { with: y }) => x.cmp(y),
+            _ => std::cmp::Ordering::Equal,
+        })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn many_events_sort_as_a_stable_sort_would() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
+        let kinds = |rng: &mut rand_chacha::ChaCha8Rng| match rng.random_range(0..4) {
+            0 => EventKind::GoalReached,
+            1 => EventKind::Note(format!("n{}", rng.random_range(0..3))),
+            _ => EventKind::Collision {
+                with: ContactWith::Obstacle(ObstacleId(rng.random_range(0..4))),
+            },
+        };
+        for (count, robots) in [(10, 5), (500, 100), (3000, 4000)] {
+            let events: Vec<SimEvent> = (0..count)
+                .map(|_| SimEvent {
+                    step: 1,
+                    robot: RobotId(rng.random_range(0..robots)),
+                    kind: kinds(&mut rng),
+                })
+                .collect();
+            let mut want = events.clone();
+            want.sort_by(canonical_order);
+            let mut world = bevy_ecs::world::World::new();
+            world.insert_resource(StepEvents(events));
+            world.run_system_cached(sort_step_events).unwrap();
+            assert_eq!(
+                world.resource::<StepEvents>().0,
+                want,
+                "{count} events of {robots} robots"
+            );
+        }
+    }
 }

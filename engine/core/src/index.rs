@@ -7,6 +7,7 @@ use glam::DVec2;
 
 use crate::components::{Body, Footprint, Halted, ObstacleId, ObstacleShape, Pose, RobotId};
 use crate::geometry::{Aabb, PlacedBody};
+use crate::parallel::map_items;
 use crate::spatial::UniformGrid;
 
 /// The arena: its bounds, and whether its edges are walls.
@@ -328,14 +329,9 @@ impl RobotIndex {
         self.positions
             .extend(self.by_rank.iter().map(|&k| self.stored[k as usize].pose.position));
         self.grid.rebuild_points(&self.positions);
-        self.by_slot.clear();
+        // The copy into slot order reads entries all over storage: on the pool when there is one.
         let (stored, by_rank) = (&self.stored, &self.by_rank);
-        self.by_slot.extend(
-            self.grid
-                .entries()
-                .iter()
-                .map(|&r| stored[by_rank[r as usize] as usize]),
-        );
+        self.by_slot = map_items(self.grid.entries(), |&r| stored[by_rank[r as usize] as usize]);
         self.slot_of_rank.resize(self.by_rank.len(), 0);
         for (slot, &r) in self.grid.entries().iter().enumerate() {
             self.slot_of_rank[r as usize] = slot as u32;
@@ -475,11 +471,10 @@ pub struct RobotsMovedBack(pub Vec<MovedBack>);
 
 /// Rebuilds the robot index from the current poses.
 pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>) {
-    index.rebuild(
-        robots
-            .iter()
-            .map(|(entity, id, pose, body, halted)| RobotEntry::new(entity, *id, *pose, body.0, halted)),
-    );
+    let entries = map_items(robots.iter(), |(entity, id, pose, body, halted)| {
+        RobotEntry::new(entity, *id, *pose, body.0, halted)
+    });
+    index.rebuild(entries.into_iter());
 }
 
 /// Updates the robot index when the collision response moved robots back,

@@ -47,19 +47,30 @@ pub fn integrate_unicycles(
     )>,
 ) {
     let dt = clock.dt;
-    for_each_item(
-        robots.iter_mut(),
-        |(limits, command, mut twist, mut pose, mut previous, halted)| {
-            previous.0 = *pose;
-            if halted {
-                *twist = Twist::default();
-                return;
-            }
-            let next = limited_twist(limits, *twist, *command, dt);
-            *twist = next;
-            *pose = integrate_pose(*pose, next, dt);
-        },
-    );
+    // Plain references (every robot's pose changes anyway) make the items
+    // gathered for the pool smaller than change-detecting `Mut`s.
+    let robots = robots
+        .iter_mut()
+        .map(|(limits, command, twist, pose, previous, halted)| {
+            (
+                limits,
+                command,
+                twist.into_inner(),
+                pose.into_inner(),
+                previous.into_inner(),
+                halted,
+            )
+        });
+    for_each_item(robots, |(limits, command, twist, pose, previous, halted)| {
+        previous.0 = *pose;
+        if halted {
+            *twist = Twist::default();
+            return;
+        }
+        let next = limited_twist(limits, *twist, *command, dt);
+        *twist = next;
+        *pose = integrate_pose(*pose, next, dt);
+    });
 }
 
 #[cfg(test)]
