@@ -5,6 +5,8 @@
 //! the same number, so a pair costs two field evaluations where querying
 //! around each robot cost four.
 
+use swarmsim_core::index::RobotEntry;
+use swarmsim_core::parallel::{map_stripes, stripe_count};
 use swarmsim_core::prelude::*;
 use swarmsim_core::spatial::counting_sort;
 
@@ -46,55 +48,39 @@ impl NeighbourPushes {
         );
         self.totals.resize(robots.len(), DVec2::ZERO);
         let reach = 2.0 * index.max_radius() + fields.max_reach;
-        let (slot_fields, totals) = (&self.fields, &mut self.totals);
-        let (found_slots, found) = (&mut self.found_slots, &mut self.found);
-        let mut add = |slot: usize, from: DVec2, force: DVec2| {
-            totals[slot] += force;
-            if keep_detail {
-                found_slots.push(slot as u32);
-                found.push((from, force));
-            }
-        };
-        index.for_each_pair_within(reach, |a, b, d2| {
-            let (fa, fb) = (slot_fields[a], slot_fields[b]);
-            if fa.is_none() && fb.is_none() {
-                return;
-            }
-            let (ra, rb) = (&robots[a], &robots[b]);
-            let reach = fa.map_or(0.0, |f| f.reach()).max(fb.map_or(0.0, |f| f.reach()));
-            // Centre distance less both radii never exceeds the body distance:
-            // skip pairs outside both fields without the exact test.
-            let centres = d2.sqrt();
-            let bound = centres - ra.radius - rb.radius;
-            if bound >= reach || centres == 0.0 {
-                return;
-            }
-            let d = ra.distance_within_bound(&rb.placed(), bound);
-            // The unit vector from b to a.
-            let away = (ra.pose.position - rb.pose.position) / centres;
-            let a_field_at_b = fa.map_or(0.0, |f| f.push_at(d, -away.dot(f.direction)));
-            let b_field_at_a = fb.map_or(0.0, |f| f.push_at(d, away.dot(f.direction)));
-            // A robot's own field sees lower-priority robots only in proportion to
-            // their priority, so it keeps its line and they give way; the robot
-            // feels the stronger of that and the other's field. Robots move, so
-            // they get no swirl: priorities settle who gives way.
-            let felt = |own: &Field, own_sees: f64, other: Option<Field>, other_pushes: f64| {
-                let their_priority = other.map_or(own.priority, |f| f.priority);
-                (own_sees * (their_priority / own.priority).min(1.0)).max(other_pushes)
+        let slot_fields = &self.fields;
+        let rows = index.grid_rows();
+        if stripe_count(rows, robots.len()) == 1 {
+            let (totals, found_slots, found) = (&mut self.totals, &mut self.found_slots, &mut self.found);
+            let mut add = |slot: usize, from: DVec2, force: DVec2| {
+                totals[slot] += force;
+                if keep_detail {
+                    found_slots.push(slot as u32);
+                    found.push((from, force));
+                }
             };
-            if let Some(f) = &fa {
-                let magnitude = felt(f, a_field_at_b, fb, b_field_at_a);
-                if magnitude > 0.0 {
-                    add(a, rb.pose.position, away * magnitude);
+            index.for_each_pair_within(reach, |a, b, d2| pair_pushes(robots, slot_fields, a, b, d2, &mut add));
+        } else {
+            // Stripes of grid rows find their pushes in parallel; laid end to
+            // end they are the whole sweep's pushes in its order, so each
+            // robot's total adds the same terms in the same order as one sweep.
+            let stripes = map_stripes(rows, robots.len(), |rows| {
+                let mut pushes: Vec<(u32, DVec2, DVec2)> = Vec::new();
+                index.for_each_pair_within_rows(reach, rows, |a, b, d2| {
+                    pair_pushes(robots, slot_fields, a, b, d2, |slot, from, force| {
+                        pushes.push((slot as u32, from, force));
+                    });
+                });
+                pushes
+            });
+            for &(slot, from, force) in stripes.iter().flatten() {
+                self.totals[slot as usize] += force;
+                if keep_detail {
+                    self.found_slots.push(slot);
+                    self.found.push((from, force));
                 }
             }
-            if let Some(f) = &fb {
-                let magnitude = felt(f, b_field_at_a, fa, a_field_at_b);
-                if magnitude > 0.0 {
-                    add(b, ra.pose.position, -away * magnitude);
-                }
-            }
-        });
+        }
         if keep_detail {
             self.by_robot.resize(self.found.len(), (DVec2::ZERO, DVec2::ZERO));
             let (by_robot, found) = (&mut self.by_robot, &self.found);
@@ -115,6 +101,57 @@ impl NeighbourPushes {
         match (self.starts.get(slot), self.starts.get(slot + 1)) {
             (Some(&from), Some(&to)) => &self.by_robot[from as usize..to as usize],
             _ => &[],
+        }
+    }
+}
+
+/// The pushes between the robots in slots `a` and `b` (`d2` apart, squared):
+/// `push(slot, neighbour's centre, force)` for each robot whose field feels the other.
+#[inline(always)]
+fn pair_pushes(
+    robots: &[RobotEntry],
+    slot_fields: &[Option<Field>],
+    a: usize,
+    b: usize,
+    d2: f64,
+    mut push: impl FnMut(usize, DVec2, DVec2),
+) {
+    let (fa, fb) = (slot_fields[a], slot_fields[b]);
+    if fa.is_none() && fb.is_none() {
+        return;
+    }
+    let (ra, rb) = (&robots[a], &robots[b]);
+    let reach = fa.map_or(0.0, |f| f.reach()).max(fb.map_or(0.0, |f| f.reach()));
+    // Centre distance less both radii never exceeds the body distance:
+    // skip pairs outside both fields without the exact test.
+    let centres = d2.sqrt();
+    let bound = centres - ra.radius - rb.radius;
+    if bound >= reach || centres == 0.0 {
+        return;
+    }
+    let d = ra.distance_within_bound(&rb.placed(), bound);
+    // The unit vector from b to a.
+    let away = (ra.pose.position - rb.pose.position) / centres;
+    let a_field_at_b = fa.map_or(0.0, |f| f.push_at(d, -away.dot(f.direction)));
+    let b_field_at_a = fb.map_or(0.0, |f| f.push_at(d, away.dot(f.direction)));
+    // A robot's own field sees lower-priority robots only in proportion to
+    // their priority, so it keeps its line and they give way; the robot
+    // feels the stronger of that and the other's field. Robots move, so
+    // they get no swirl: priorities settle who gives way.
+    let felt = |own: &Field, own_sees: f64, other: Option<Field>, other_pushes: f64| {
+        let their_priority = other.map_or(own.priority, |f| f.priority);
+        (own_sees * (their_priority / own.priority).min(1.0)).max(other_pushes)
+    };
+    if let Some(f) = &fa {
+        let magnitude = felt(f, a_field_at_b, fb, b_field_at_a);
+        if magnitude > 0.0 {
+            push(a, rb.pose.position, away * magnitude);
+        }
+    }
+    if let Some(f) = &fb {
+        let magnitude = felt(f, b_field_at_a, fa, a_field_at_b);
+        if magnitude > 0.0 {
+            push(b, ra.pose.position, -away * magnitude);
         }
     }
 }

@@ -360,6 +360,23 @@ impl RobotIndex {
         self.grid.for_each_pair_within(reach, f);
     }
 
+    /// Rows of cells in the index's grid (see [`Self::for_each_pair_within_rows`]).
+    pub fn grid_rows(&self) -> usize {
+        self.grid.rows()
+    }
+
+    /// [`Self::for_each_pair_within`] for the pairs whose first robot lies in
+    /// a grid row of `rows`: consecutive ranges give every pair once, in order.
+    pub fn for_each_pair_within_rows(
+        &self,
+        reach: f64,
+        rows: std::ops::Range<usize>,
+        f: impl FnMut(usize, usize, f64),
+    ) {
+        self.check_fresh();
+        self.grid.for_each_pair_within_rows(reach, rows, f);
+    }
+
     /// The body distance from the robot in `slot` (of [`Self::by_slot`]) to
     /// the nearest other robot, if that lies within `horizon` (else
     /// infinity), and `touching(id)` for every robot it touches, in no

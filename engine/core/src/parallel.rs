@@ -71,6 +71,31 @@ pub fn for_each_item<T: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) 
     }
 }
 
+/// Cuts `0..len` into contiguous stripes, one per pool thread when there are
+/// `work` items at least [`MIN_PARALLEL`] and several threads (else one
+/// stripe), runs `f` on each, in parallel, and returns the results in stripe
+/// order. A caller whose merge of them does not depend on where the cuts fall
+/// (a minimum, a concatenation in order) gets the same result on any thread count.
+pub fn map_stripes<R: Send>(len: usize, work: usize, f: impl Fn(std::ops::Range<usize>) -> R + Sync + Send) -> Vec<R> {
+    let stripes = stripe_count(len, work);
+    if stripes == 1 {
+        return vec![f(0..len)];
+    }
+    (0..stripes)
+        .into_par_iter()
+        .map(|k| f(k * len / stripes..(k + 1) * len / stripes))
+        .collect()
+}
+
+/// How many stripes [`map_stripes`] cuts `0..len` into for `work` items (1: it runs `f` once, here).
+pub fn stripe_count(len: usize, work: usize) -> usize {
+    if !in_parallel() || work < MIN_PARALLEL || len < 2 {
+        1
+    } else {
+        rayon::current_num_threads().min(len)
+    }
+}
+
 /// `f` of every item, in item order, keeping the `Some`s: in parallel when
 /// the current pool has several threads and there are enough items, with the
 /// same result as on one thread.
