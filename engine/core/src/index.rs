@@ -295,13 +295,17 @@ impl RobotIndex {
 
     /// Replaces the contents with `robots` (the engine does this after every move).
     pub fn rebuild(&mut self, robots: impl Iterator<Item = RobotEntry>) {
+        self.rebuild_from(robots.collect());
+    }
+
+    /// [`Self::rebuild`] from entries already gathered, which the index keeps.
+    pub fn rebuild_from(&mut self, robots: Vec<RobotEntry>) {
         // Queries come in storage order, which need not be id order (robots
         // are spawned in spatial order). Ids are unique and dense, so robots
         // are ranked in id order by one pass over the ids, not a sort, and
         // the entries stay where they arrived.
         self.stale = false;
-        self.stored.clear();
-        self.stored.extend(robots);
+        self.stored = robots;
         self.slots.iter_mut().for_each(|s| *s = NO_ROBOT);
         self.max_radius = 0.0;
         let first_disc = self.stored.first().map(|e| e.body);
@@ -491,7 +495,7 @@ pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &Robot
     let entries = map_items(robots.iter(), |(entity, id, pose, body, halted)| {
         RobotEntry::new(entity, *id, *pose, body.0, halted)
     });
-    index.rebuild(entries.into_iter());
+    index.rebuild_from(entries);
 }
 
 /// Updates the robot index when the collision response moved robots back,
