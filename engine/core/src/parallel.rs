@@ -19,38 +19,6 @@ pub fn sequentially<R>(f: impl FnOnce() -> R) -> R {
     result
 }
 
-/// Runs `f` on the current pool thread while the pool's other threads stay
-/// awake: they spin, picking up the parallel work of `f` as soon as it is
-/// offered, instead of sleeping between a step's parallel parts. Waking a
-/// sleeping thread takes long on virtual machines (about a millisecond per
-/// step of ten here), longer than many of a step's parallel parts last.
-/// Only speed depends on this, never results.
-pub fn keeping_pool_awake<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    let others = rayon::current_num_threads().saturating_sub(1);
-    let runner = rayon::current_thread_index();
-    if others == 0 || runner.is_none() {
-        return f();
-    }
-    let done = std::sync::atomic::AtomicBool::new(false);
-    let done = &done;
-    rayon::scope(|scope| {
-        for _ in 0..others {
-            scope.spawn(move |_| {
-                // The runner itself may pick a spinner up while it waits inside
-                // `f`: it returns at once, or `f` could never finish.
-                while rayon::current_thread_index() != runner && !done.load(std::sync::atomic::Ordering::Acquire) {
-                    if rayon::yield_now() != Some(rayon::Yield::Executed) {
-                        std::hint::spin_loop();
-                    }
-                }
-            });
-        }
-        let result = f();
-        done.store(true, std::sync::atomic::Ordering::Release);
-        result
-    })
-}
-
 fn in_parallel() -> bool {
     !SEQUENTIAL.with(|s| s.get()) && rayon::current_num_threads() > 1
 }

@@ -298,7 +298,7 @@ impl Simulation {
         self.world.resource_mut::<VisualLayers>().clear();
         self.world.resource_mut::<SimClock>().step += 1;
         match &self.pool {
-            Some(pool) => pool.install(|| crate::parallel::keeping_pool_awake(|| self.schedule.run(&mut self.world))),
+            Some(pool) => pool.install(|| self.schedule.run(&mut self.world)),
             None => crate::parallel::sequentially(|| self.schedule.run(&mut self.world)),
         }
     }
