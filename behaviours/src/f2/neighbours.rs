@@ -50,35 +50,31 @@ impl NeighbourPushes {
         let reach = 2.0 * index.max_radius() + fields.max_reach;
         let slot_fields = &self.fields;
         let rows = index.grid_rows();
+        let (totals, found_slots, found) = (&mut self.totals, &mut self.found_slots, &mut self.found);
+        let mut add = |slot: usize, from: DVec2, force: DVec2| {
+            totals[slot] += force;
+            if keep_detail {
+                found_slots.push(slot as u32);
+                found.push((from, force));
+            }
+        };
         if stripe_count(rows, robots.len()) == 1 {
-            let (totals, found_slots, found) = (&mut self.totals, &mut self.found_slots, &mut self.found);
-            let mut add = |slot: usize, from: DVec2, force: DVec2| {
-                totals[slot] += force;
-                if keep_detail {
-                    found_slots.push(slot as u32);
-                    found.push((from, force));
-                }
-            };
             index.for_each_pair_within(reach, |a, b, d2| pair_pushes(robots, slot_fields, a, b, d2, &mut add));
         } else {
             // Stripes of grid rows find their pushes in parallel; laid end to
             // end they are the whole sweep's pushes in its order, so each
             // robot's total adds the same terms in the same order as one sweep.
             let stripes = map_stripes(rows, robots.len(), |rows| {
-                let mut pushes: Vec<(u32, DVec2, DVec2)> = Vec::new();
+                let mut pushes: Vec<(usize, DVec2, DVec2)> = Vec::new();
                 index.for_each_pair_within_rows(reach, rows, |a, b, d2| {
                     pair_pushes(robots, slot_fields, a, b, d2, |slot, from, force| {
-                        pushes.push((slot as u32, from, force));
+                        pushes.push((slot, from, force));
                     });
                 });
                 pushes
             });
             for &(slot, from, force) in stripes.iter().flatten() {
-                self.totals[slot as usize] += force;
-                if keep_detail {
-                    self.found_slots.push(slot);
-                    self.found.push((from, force));
-                }
+                add(slot, from, force);
             }
         }
         if keep_detail {

@@ -2,6 +2,7 @@
 //! their own item, so the result is the same on any number of threads; the
 //! pool is the rayon pool the simulation was started with.
 
+use rayon::iter::Either;
 use rayon::prelude::*;
 
 /// Below this many items a step runs sequentially: spawning tasks costs more.
@@ -23,19 +24,33 @@ fn in_parallel() -> bool {
     !SEQUENTIAL.with(|s| s.get()) && rayon::current_num_threads() > 1
 }
 
+/// The items of one parallel call: on the pool, gathered, or here as they
+/// come (one thread, or too few to be worth splitting).
+enum Split<I: Iterator> {
+    Pool(Vec<I::Item>),
+    Here(Either<I, std::vec::IntoIter<I::Item>>),
+}
+
+/// Where `items` run: items are gathered only when the pool will share them.
+fn split<I: IntoIterator>(items: I) -> Split<I::IntoIter> {
+    if !in_parallel() {
+        return Split::Here(Either::Left(items.into_iter()));
+    }
+    let items: Vec<I::Item> = items.into_iter().collect();
+    if items.len() < MIN_PARALLEL {
+        Split::Here(Either::Right(items.into_iter()))
+    } else {
+        Split::Pool(items)
+    }
+}
+
 /// Runs `f` on every item (a query's `iter_mut()`, say), in parallel when the
 /// current pool has several threads. On one thread the items are visited as
 /// they come, without being gathered first.
 pub fn for_each_item<T: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) + Sync + Send) {
-    if !in_parallel() {
-        items.into_iter().for_each(f);
-        return;
-    }
-    let items: Vec<T> = items.into_iter().collect();
-    if items.len() < MIN_PARALLEL {
-        items.into_iter().for_each(f);
-    } else {
-        items.into_par_iter().with_min_len(256).for_each(f);
+    match split(items) {
+        Split::Pool(items) => items.into_par_iter().with_min_len(256).for_each(f),
+        Split::Here(items) => items.for_each(f),
     }
 }
 
@@ -71,45 +86,30 @@ pub fn filter_map_items<T: Send, R: Send>(
     items: impl IntoIterator<Item = T>,
     f: impl Fn(T) -> Option<R> + Sync + Send,
 ) -> Vec<R> {
-    if !in_parallel() {
-        return items.into_iter().filter_map(f).collect();
-    }
-    let items: Vec<T> = items.into_iter().collect();
-    if items.len() < MIN_PARALLEL {
-        items.into_iter().filter_map(f).collect()
-    } else {
-        items.into_par_iter().with_min_len(256).filter_map(f).collect()
+    match split(items) {
+        Split::Pool(items) => items.into_par_iter().with_min_len(256).filter_map(f).collect(),
+        Split::Here(items) => items.filter_map(f).collect(),
     }
 }
 
 /// `f` of every item, in item order: in parallel as [`filter_map_items`],
 /// each result written straight to its place.
 pub fn map_items<T: Send, R: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) -> R + Sync + Send) -> Vec<R> {
-    if !in_parallel() {
-        return items.into_iter().map(f).collect();
-    }
-    let items: Vec<T> = items.into_iter().collect();
-    if items.len() < MIN_PARALLEL {
-        items.into_iter().map(f).collect()
-    } else {
-        items.into_par_iter().with_min_len(256).map(f).collect()
+    match split(items) {
+        Split::Pool(items) => items.into_par_iter().with_min_len(256).map(f).collect(),
+        Split::Here(items) => items.map(f).collect(),
     }
 }
 
 /// The wrapping sum of `f` over the items, in parallel as [`filter_map_items`]:
 /// a wrapping sum does not depend on the order of its terms.
 pub fn wrapping_sum_items<T: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) -> u64 + Sync + Send) -> u64 {
-    if !in_parallel() {
-        return items.into_iter().map(f).fold(0, u64::wrapping_add);
-    }
-    let items: Vec<T> = items.into_iter().collect();
-    if items.len() < MIN_PARALLEL {
-        items.into_iter().map(f).fold(0, u64::wrapping_add)
-    } else {
-        items
+    match split(items) {
+        Split::Pool(items) => items
             .into_par_iter()
             .with_min_len(256)
             .map(f)
-            .reduce(|| 0, u64::wrapping_add)
+            .reduce(|| 0, u64::wrapping_add),
+        Split::Here(items) => items.map(f).fold(0, u64::wrapping_add),
     }
 }
