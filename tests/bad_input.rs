@@ -491,3 +491,28 @@ fn scenes_that_cannot_do_anything_are_refused() {
         "above and right",
     );
 }
+
+#[test]
+fn goals_that_move_on_arrival() {
+    let group = |goals: &str| {
+        format!(
+            "{BASE}\n[[robot_groups]]\ncount = 3\nlayout = {{ type = \"random\", min = [1, 1], max = [3, 3] }}\ngoals = {goals}\n"
+        )
+    };
+    common::parse(&group(
+        "{ type = \"random\", min = [6, 6], max = [9, 9], on_arrival = \"redraw\" }",
+    ));
+    expect(
+        &group("{ type = \"random\", min = [6, 6], max = [9, 9], on_arrival = \"teleport\" }"),
+        "goals",
+        25,
+        "unknown variant `teleport`, expected `stay` or `redraw`",
+    );
+    // Only random goals have a box to draw the next one from.
+    expect(
+        &group("{ type = \"offset\", by = [1, 0], on_arrival = \"redraw\" }"),
+        "goals",
+        25,
+        "unknown field `on_arrival`",
+    );
+}

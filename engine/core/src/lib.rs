@@ -12,6 +12,7 @@ pub mod components;
 pub mod error;
 pub mod events;
 pub mod geometry;
+pub mod goals;
 pub mod index;
 pub mod kinematics;
 pub mod layers;

@@ -4,7 +4,9 @@ use bevy_ecs::prelude::*;
 
 use crate::components::{Goal, GoalRef, Pose, PreviousPose, RobotId};
 use crate::events::{EventKind, SimEvent, StepEvents};
+use crate::index::ObstacleIndex;
 use crate::parallel::filter_map_items;
+use crate::rng::SimSeed;
 use crate::schedule::SimClock;
 
 /// Distances from a robot's body to its surroundings after the last move.
@@ -30,7 +32,9 @@ impl Default for Proximity {
 pub struct RobotMeasures {
     /// True distance travelled, m (sum of step displacements).
     pub path_length: f64,
-    /// Straight-line distance from start to goal, m (0 without a goal).
+    /// Straight-line distance from start to goal, m (0 without a goal); for
+    /// goals that move on arrival, the sum over every goal of the distance
+    /// from where the robot took it.
     pub straight_line: f64,
     /// Current distance from the robot's origin to its goal, m.
     pub distance_to_goal: f64,
@@ -76,12 +80,19 @@ impl RobotMeasures {
     }
 }
 
-/// Updates path length, goal distance and clearances, and reports goals reached.
+/// Updates path length, goal distance and clearances, reports goals reached,
+/// and moves on the goals of robots that arrived at a [`GoalRedraw`] goal.
+///
+/// [`GoalRedraw`]: crate::goals::GoalRedraw
+#[allow(clippy::type_complexity)]
 pub fn update_measures(
     clock: Res<SimClock>,
+    seed: Res<SimSeed>,
+    obstacles: Res<ObstacleIndex>,
     mut events: ResMut<StepEvents>,
-    goals: Query<&Goal>,
+    mut goals: Query<&mut Goal>,
     mut robots: Query<(
+        Entity,
         &RobotId,
         &Pose,
         &PreviousPose,
@@ -92,24 +103,42 @@ pub fn update_measures(
 ) {
     let step = clock.step;
     // Robots are measured in parallel; the goals reached are reported in storage order.
-    let reached = filter_map_items(robots.iter_mut(), |(id, pose, previous, proximity, goal, mut m)| {
-        m.path_length += (pose.position - previous.0.position).length();
-        m.min_clearance = m.min_clearance.min(proximity.clearance);
-        m.min_separation = m.min_separation.min(proximity.separation);
-        let goal = goal.and_then(|g| goals.get(g.0).ok())?;
-        m.distance_to_goal = (goal.position - pose.position).length();
-        if !m.reached && m.distance_to_goal <= goal.tolerance {
-            m.reached = true;
-            m.steps_to_goal = Some(step);
-            return Some(*id);
-        }
-        None
-    });
-    for robot in reached {
+    let arrived = filter_map_items(
+        robots.iter_mut(),
+        |(entity, id, pose, previous, proximity, goal_ref, mut m)| {
+            m.path_length += (pose.position - previous.0.position).length();
+            m.min_clearance = m.min_clearance.min(proximity.clearance);
+            m.min_separation = m.min_separation.min(proximity.separation);
+            let goal_ref = goal_ref?;
+            let goal = goals.get(goal_ref.0).ok()?;
+            m.distance_to_goal = (goal.position - pose.position).length();
+            if m.distance_to_goal > goal.tolerance || (m.reached && goal.redraw.is_none()) {
+                return None;
+            }
+            if !m.reached {
+                m.reached = true;
+                m.steps_to_goal = Some(step);
+            }
+            Some((*id, entity, goal_ref.0, goal.redraw.is_some()))
+        },
+    );
+    for (robot, entity, goal, redraws) in arrived {
         events.push(SimEvent {
             step,
             robot,
             kind: EventKind::GoalReached,
         });
+        if redraws {
+            // Arrivals are few in a step: goals move on here, one by one.
+            let (Ok(mut goal), Ok((.., pose, _, _, _, mut m))) = (goals.get_mut(goal), robots.get_mut(entity)) else {
+                continue;
+            };
+            let Some(redraw) = &mut goal.redraw else { continue };
+            if let Some(next) = redraw.next(seed.0, robot.0, &obstacles) {
+                goal.position = next;
+                m.distance_to_goal = (next - pose.position).length();
+                m.straight_line += m.distance_to_goal;
+            }
+        }
     }
 }

@@ -24,7 +24,8 @@ pub struct RobotInfo {
     pub name: String,
     /// The robot's body outline.
     pub footprint: Footprint,
-    /// Where its goal is, m, if it has one.
+    /// Where its goal is, m, if it has one that stays put (goals that move
+    /// on arrival are in every frame's `goal_x`/`goal_y` columns).
     pub goal: Option<DVec2>,
 }
 
@@ -74,7 +75,7 @@ impl SceneInfo {
                     id: r.id,
                     name: r.name.clone(),
                     footprint: r.footprint,
-                    goal: r.goal.map(|g| g.position),
+                    goal: r.goal.filter(|g| g.redraw.is_none()).map(|g| g.position),
                 })
                 .collect(),
         }
@@ -184,6 +185,15 @@ impl SceneInfo {
         }
         robots.lines.push(headings);
         let mut entities = vec![robots];
+        if !r.goal_x.is_empty() {
+            let mut goals = fg::entity("goals", time);
+            for (&x, &y) in r.goal_x.iter().zip(&r.goal_y).filter(|(x, _)| x.is_finite()) {
+                goals
+                    .spheres
+                    .push(fg::sphere(DVec2::new(x, y), fg::vector(0.12, 0.12, 0.02), GOAL_COLOR));
+            }
+            entities.push(goals);
+        }
         for (name, layer) in &frame.layers.0 {
             let mut e = fg::entity(&format!("layers/{name}"), time);
             for (origin, vector, color) in &layer.arrows {

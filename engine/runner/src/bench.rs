@@ -40,7 +40,7 @@ pub enum SceneKind {
     /// The workload of the hand-written loop in `../shared/anchor-soa`: the
     /// arena side sqrt(N pi / 5) (about 5 robots within 1 m), obstacles of
     /// 0.3 m, robots of 0.18 m at v_max 1 m/s and omega_max 5.236 rad/s,
-    /// dt 0.1 s, goal tolerance 0.2 m, no walls.
+    /// dt 0.1 s, goal tolerance 0.2 m, a new goal on arrival, no walls.
     Anchor,
 }
 
@@ -62,6 +62,7 @@ impl BenchScene {
                 obstacle_radius: (0.2, 0.5),
                 disc_radius: 0.2,
                 limits: "",
+                redraw_goals: false,
             },
             // Sized for max(robots, 10 x obstacles) robots, so the sonar case
             // (1,000 robots among 1,000 obstacles) keeps the others' obstacle density.
@@ -76,6 +77,7 @@ impl BenchScene {
                 obstacle_radius: (0.3, 0.3),
                 disc_radius: 0.18,
                 limits: "v_max = 1.0\nomega_max = 5.236\ngoal_tolerance = 0.2\n",
+                redraw_goals: true,
             },
         };
         shape.text(self, steps)
@@ -96,6 +98,8 @@ struct Shape {
     disc_radius: f64,
     /// More `[defaults]` lines.
     limits: &'static str,
+    /// Robots take a new goal on arrival, so the swarm keeps moving.
+    redraw_goals: bool,
 }
 
 impl Shape {
@@ -129,7 +133,7 @@ preset = "{preset}"
 [[robot_groups]]
 count = {robots}
 layout = {{ type = "random", min = [{low:?}, {low:?}], max = [{high}, {high}] }}
-goals = {{ type = "random", min = [{low:?}, {low:?}], max = [{high}, {high}] }}
+goals = {{ type = "random", min = [{low:?}, {low:?}], max = [{high}, {high}]{on_arrival} }}
 
 {obstacles}"#,
             prefix = self.prefix,
@@ -145,6 +149,11 @@ goals = {{ type = "random", min = [{low:?}, {low:?}], max = [{high}, {high}] }}
                 String::new()
             },
             limits = self.limits,
+            on_arrival = if self.redraw_goals {
+                ", on_arrival = \"redraw\""
+            } else {
+                ""
+            },
             walls = if self.walls { "" } else { "walls = false\n" },
             horizon = scene
                 .horizon
@@ -395,6 +404,13 @@ mod tests {
         let engine = crate::engine();
         let scenario = engine.parse(&text, "anchor", Default::default()).unwrap();
         assert_eq!(scenario.robots.len(), 10_000);
+        // Goals are re-drawn on arrival over the whole arena, so the swarm keeps moving.
+        assert!(text.contains("on_arrival = \"redraw\""), "{text}");
+        let redraw = scenario.robots[0]
+            .goal
+            .and_then(|g| g.redraw)
+            .expect("a goal that moves on");
+        assert!((redraw.area.max.x - side).abs() < 1e-9 && redraw.area.min.x == 0.0);
         // The sonar case keeps the others' obstacle density: 1,000 robots in the 10,000-robot arena.
         let sonar = scene(SceneKind::Anchor, 1_000, 1_000, "p3dx").scenario_text(100);
         assert!(sonar.contains(&format!("max = [{side}, {side}]")), "{sonar}");

@@ -4,7 +4,7 @@
 use bevy_ecs::prelude::*;
 use serde::{Deserialize, Serialize};
 
-use crate::components::{Halted, Pose, RobotId, Twist, VelocityCommand};
+use crate::components::{Goal, GoalRef, Halted, Pose, RobotId, Twist, VelocityCommand};
 use crate::events::{EventKind, SimEvent, StepEvents};
 use crate::index::RobotIndex;
 use crate::layers::VisualLayers;
@@ -12,6 +12,7 @@ use crate::measures::Proximity;
 use crate::measures::RobotMeasures;
 use crate::schedule::SimClock;
 use crate::state_hash::StateHash;
+use glam::DVec2;
 
 /// Per-robot columns, all of one length, in ascending robot id.
 ///
@@ -71,6 +72,13 @@ pub struct RobotColumns {
     /// Every sonar's latest reading, m, robot by robot in ring order.
     #[serde(with = "le::f64s", default)]
     pub sonar_ranges: Vec<f64>,
+    /// Goal x, m (NaN without a goal). Only in runs whose goals move on
+    /// arrival; absent otherwise, where the goals are the scenario's.
+    #[serde(with = "le::f64s", default, skip_serializing_if = "Vec::is_empty")]
+    pub goal_x: Vec<f64>,
+    /// Goal y, m (NaN without a goal), alongside `goal_x`.
+    #[serde(with = "le::f64s", default, skip_serializing_if = "Vec::is_empty")]
+    pub goal_y: Vec<f64>,
 }
 
 /// Columns as little-endian byte strings.
@@ -182,6 +190,8 @@ impl RobotColumns {
             halted: Vec::with_capacity(n),
             sonar_counts: Vec::with_capacity(n),
             sonar_ranges: Vec::new(),
+            goal_x: Vec::new(),
+            goal_y: Vec::new(),
         }
     }
 
@@ -196,6 +206,7 @@ impl RobotColumns {
     pub fn xor(&self, base: &RobotColumns) -> Option<RobotColumns> {
         if self.id != base.id
             || self.sonar_counts != base.sonar_counts
+            || self.goal_x.len() != base.goal_x.len()
             || self.check().is_err()
             || base.check().is_err()
         {
@@ -226,6 +237,8 @@ impl RobotColumns {
             reached: flags(&self.reached, &base.reached),
             halted: flags(&self.halted, &base.halted),
             sonar_ranges: f(&self.sonar_ranges, &base.sonar_ranges),
+            goal_x: f(&self.goal_x, &base.goal_x),
+            goal_y: f(&self.goal_y, &base.goal_y),
         })
     }
 
@@ -250,6 +263,13 @@ impl RobotColumns {
         ];
         if !lengths.iter().all(|&l| l == n) {
             return Err(format!("robot columns of unequal length ({n} ids)"));
+        }
+        if !(self.goal_x.len() == self.goal_y.len() && (self.goal_x.is_empty() || self.goal_x.len() == n)) {
+            return Err(format!(
+                "goal columns do not match: {} x and {} y for {n} robots",
+                self.goal_x.len(),
+                self.goal_y.len()
+            ));
         }
         let sonars: u64 = self.sonar_counts.iter().map(|&c| u64::from(c)).sum();
         if !(self.sonar_counts.is_empty() || self.sonar_counts.len() == n) || sonars != self.sonar_ranges.len() as u64 {
@@ -378,18 +398,23 @@ type FrameQuery = (
     &'static Proximity,
     Has<Halted>,
     Option<&'static crate::sensing::SonarReadings>,
+    Option<&'static GoalRef>,
 );
 
 /// Reads frames out of a world; keeps its query state between steps.
 pub struct FrameCapture {
     query: QueryState<FrameQuery>,
+    /// Whether any goal moves on arrival, so frames carry the goals.
+    moving_goals: bool,
 }
 
 impl FrameCapture {
     /// Prepares the query over `world`'s robots.
     pub fn new(world: &mut World) -> Self {
+        let moving_goals = world.query::<&Goal>().iter(world).any(|g| g.redraw.is_some());
         Self {
             query: world.query::<FrameQuery>(),
+            moving_goals,
         }
     }
 
@@ -404,7 +429,7 @@ impl FrameCapture {
         let order = world.get_resource::<RobotIndex>().unwrap_or(&no_index).id_order(&ids);
         let mut r = RobotColumns::with_capacity(rows.len());
         for &i in &order {
-            let (id, pose, twist, command, m, proximity, halted, sonar) = rows[i as usize];
+            let (id, pose, twist, command, m, proximity, halted, sonar, goal) = rows[i as usize];
             r.id.push(id.0);
             r.x.push(pose.position.x);
             r.y.push(pose.position.y);
@@ -423,6 +448,13 @@ impl FrameCapture {
             let ranges = sonar.map_or(&[][..], |s| &s.ranges[..]);
             r.sonar_counts.push(ranges.len() as u32);
             r.sonar_ranges.extend_from_slice(ranges);
+            if self.moving_goals {
+                let at = goal
+                    .and_then(|g| world.get::<Goal>(g.0))
+                    .map_or(DVec2::NAN, |g| g.position);
+                r.goal_x.push(at.x);
+                r.goal_y.push(at.y);
+            }
         }
         if r.sonar_ranges.is_empty() {
             r.sonar_counts.clear(); // no ring anywhere: no column

@@ -12,7 +12,8 @@ use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
 use crate::collision::Contacts;
-use crate::components::{Halted, Pose, PreviousPose, RobotId, Twist, VelocityCommand};
+use crate::components::{Goal, GoalRef, Halted, Pose, PreviousPose, RobotId, Twist, VelocityCommand};
+use crate::goals::MovedGoal;
 use crate::measures::Proximity;
 use crate::measures::RobotMeasures;
 
@@ -37,6 +38,9 @@ pub struct RobotState {
     pub proximity: Proximity,
     /// Whether a collision has stopped the robot for good ([`Halted`]).
     pub halted: bool,
+    /// The robot's goal, once it has moved on arrival (absent before, and for goals that stay).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub moved_goal: Option<MovedGoal>,
 }
 
 /// The whole restorable state of a world after a step.
@@ -170,11 +174,13 @@ pub fn capture_keyframe(world: &mut World) -> Keyframe {
         &Contacts,
         &Proximity,
         Has<Halted>,
+        Option<&GoalRef>,
     )>();
+    let world_now: &World = world;
     let mut robots: Vec<RobotState> = query
-        .iter(world)
+        .iter(world_now)
         .map(
-            |(id, pose, previous, twist, command, measures, contacts, proximity, halted)| RobotState {
+            |(id, pose, previous, twist, command, measures, contacts, proximity, halted, goal)| RobotState {
                 id: *id,
                 pose: *pose,
                 previous_pose: previous.0,
@@ -184,6 +190,11 @@ pub fn capture_keyframe(world: &mut World) -> Keyframe {
                 contacts: contacts.clone(),
                 proximity: *proximity,
                 halted,
+                moved_goal: goal
+                    .and_then(|g| world_now.get::<Goal>(g.0))
+                    .and_then(|g| Some((g.position, g.redraw?.draws)))
+                    .filter(|&(_, draws)| draws > 0)
+                    .map(|(position, draws)| MovedGoal { position, draws }),
             },
         )
         .collect();
@@ -214,8 +225,10 @@ pub fn capture_keyframe(world: &mut World) -> Keyframe {
 pub fn restore_keyframe(world: &mut World, keyframe: &Keyframe) -> Result<(), RestoreError> {
     let by_id: BTreeMap<RobotId, &RobotState> = keyframe.robots.iter().map(|r| (r.id, r)).collect();
     let mut halt = Vec::new();
+    let mut moved_goals = Vec::new();
     let mut query = world.query::<(
         Entity,
+        Option<&GoalRef>,
         &RobotId,
         &mut Pose,
         &mut PreviousPose,
@@ -226,7 +239,7 @@ pub fn restore_keyframe(world: &mut World, keyframe: &Keyframe) -> Result<(), Re
         &mut Proximity,
     )>();
     let mut seen = 0;
-    for (entity, id, mut pose, mut previous, mut twist, mut command, mut measures, mut contacts, mut proximity) in
+    for (entity, goal, id, mut pose, mut previous, mut twist, mut command, mut measures, mut contacts, mut proximity) in
         query.iter_mut(world)
     {
         let Some(saved) = by_id.get(id) else {
@@ -243,6 +256,9 @@ pub fn restore_keyframe(world: &mut World, keyframe: &Keyframe) -> Result<(), Re
         if saved.halted {
             halt.push(entity);
         }
+        if let (Some(goal), Some(moved)) = (goal, saved.moved_goal) {
+            moved_goals.push((goal.0, moved));
+        }
     }
     if seen != keyframe.robots.len() {
         return Err(RestoreError::RobotCount {
@@ -252,6 +268,14 @@ pub fn restore_keyframe(world: &mut World, keyframe: &Keyframe) -> Result<(), Re
     }
     for entity in halt {
         world.entity_mut(entity).insert(Halted);
+    }
+    for (entity, moved) in moved_goals {
+        if let Some(mut goal) = world.get_mut::<Goal>(entity) {
+            goal.position = moved.position;
+            if let Some(redraw) = &mut goal.redraw {
+                redraw.draws = moved.draws;
+            }
+        }
     }
     let registry = world.get_resource::<PersistRegistry>().cloned().unwrap_or_default();
     for (name, (_, restore)) in &registry.entries {

@@ -160,7 +160,23 @@ pub enum GoalPattern {
     /// The start moved by a fixed offset.
     Offset { by: Vec2 },
     /// Uniformly at random in a box (seeded).
-    Random { min: Vec2, max: Vec2 },
+    Random {
+        min: Vec2,
+        max: Vec2,
+        #[serde(default)]
+        on_arrival: OnArrival,
+    },
+}
+
+/// What a random goal does once its robot arrives.
+#[derive(Deserialize, Debug, Clone, Copy, Default, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum OnArrival {
+    /// The goal stays: the robot has arrived.
+    #[default]
+    Stay,
+    /// The robot takes a new goal drawn in the same box, and drives on.
+    Redraw,
 }
 
 #[derive(Deserialize, Debug, Clone)]

@@ -100,9 +100,13 @@ impl RerunSink {
             .send_properties(true)
             .recording_started(0_i64)
             .with_blueprint(default_blueprint())
+            // Chunks end only where the logger flushes (every body block) or at
+            // 4,096 rows: never on a clock, and never on Rerun's estimate of a
+            // row's bytes, which differs between runs of one seed.
             .batcher_config(rerun::log::ChunkBatcherConfig {
                 flush_tick: std::time::Duration::MAX,
                 flush_num_rows: 4096,
+                flush_num_bytes: u64::MAX,
                 ..rerun::log::ChunkBatcherConfig::DEFAULT
             });
         let (rec, file) = match target {
@@ -176,6 +180,8 @@ struct Logger {
     body_steps: usize,
     /// Robot colours as last sent (they change only when a robot arrives or halts).
     colours_sent: Option<Vec<[u8; 4]>>,
+    /// The moving goals as last logged.
+    goals_sent: Option<(Vec<f64>, Vec<f64>)>,
     /// By robot id: drawn as a disc (else as an outline). Footprints never change.
     is_disc: Vec<bool>,
 }
@@ -210,6 +216,7 @@ impl Logger {
             bodies: BodyBlock::default(),
             body_steps: (BODY_BLOCK_INSTANCES / n.max(1)).clamp(1, MAX_BODY_STEPS),
             colours_sent: None,
+            goals_sent: None,
             is_disc: (scene.robots.iter())
                 .map(|r| matches!(r.footprint, swarmsim_core::components::Footprint::Disc { .. }))
                 .collect(),

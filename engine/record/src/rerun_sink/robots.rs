@@ -39,6 +39,21 @@ impl Logger {
             b.heading_colours.push_row(colours.iter().copied());
             self.colours_sent = Some(colours);
         }
+        // Goals that move on arrival: logged when one moves (and on the first frame).
+        let goals_now = (&r.goal_x, &r.goal_y);
+        if !r.goal_x.is_empty() && self.goals_sent.as_ref().map(|(x, y)| (x, y)) != Some(goals_now) {
+            let goals = (r.goal_x.iter().zip(&r.goal_y))
+                .filter(|(x, _)| x.is_finite())
+                .map(|(&x, &y)| v2(DVec2::new(x, y)));
+            rec.log(
+                "world/goals",
+                &rerun::Points2D::new(goals)
+                    .with_radii([0.06])
+                    .with_colors([scene::GOAL_COLOR]),
+            )
+            .map_err(rerun_error)?;
+            self.goals_sent = Some((r.goal_x.clone(), r.goal_y.clone()));
+        }
         if n <= 20 {
             let labels = r.id.iter().map(|&id| self.scene.robots[id as usize].name.clone());
             rec.log(

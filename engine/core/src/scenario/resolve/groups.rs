@@ -3,6 +3,8 @@
 use glam::DVec2;
 use rand::Rng;
 
+use crate::goals::{GoalRedraw, draw_clear_point};
+
 use super::*;
 
 impl Checker<'_> {
@@ -105,6 +107,7 @@ impl Checker<'_> {
             }
         };
         let goals_path = path.key("goals");
+        let mut redraw = None;
         let goals: Vec<Option<DVec2>> = match &group.goals {
             GoalPattern::None => vec![None; n],
             GoalPattern::Antipodal => {
@@ -120,31 +123,24 @@ impl Checker<'_> {
                 }
                 starts.iter().map(|(p, _)| Some(*p + vec2(*by))).collect()
             }
-            GoalPattern::Random { min, max } => {
+            GoalPattern::Random { min, max, on_arrival } => {
                 let Some(area) = self.region(&goals_path, *min, *max) else {
                     return;
                 };
                 let mut goals = Vec::with_capacity(n);
                 for _ in 0..n {
                     // Goals land clear of obstacles, with room for the body.
-                    let goal = (0..1000).find_map(|_| {
-                        let g = DVec2::new(
-                            rng.random_range(area.min.x..area.max.x),
-                            rng.random_range(area.min.y..area.max.y),
-                        );
-                        let mut clear = true;
-                        ctx.obstacle_index
-                            .for_each_near(Aabb::around(g, 1.1 * body_radius), |_, shape| {
-                                clear &= shape.distance_to_point(g) > 1.1 * body_radius;
-                            });
-                        clear.then_some(g)
-                    });
-                    let Some(goal) = goal else {
+                    let Some(goal) = draw_clear_point(&mut rng, area, 1.1 * body_radius, ctx.obstacle_index) else {
                         self.fail(&goals_path, "no room for a goal clear of obstacles in this box");
                         return;
                     };
                     goals.push(Some(goal));
                 }
+                redraw = (*on_arrival == OnArrival::Redraw).then_some(GoalRedraw {
+                    area,
+                    clearance: 1.1 * body_radius,
+                    draws: 0,
+                });
                 goals
             }
         };
@@ -182,7 +178,10 @@ impl Checker<'_> {
                 }
                 continue;
             }
-            if let Some(robot) = robot {
+            if let Some(mut robot) = robot {
+                if let Some(goal) = &mut robot.goal {
+                    goal.redraw = redraw;
+                }
                 robots.push((robot, path.clone()));
             }
         }

@@ -22,7 +22,8 @@ use crate::rng::derive_stream;
 use crate::scenario::locate::{FieldPath, line_col, locate};
 use crate::scenario::presets::{DEFAULT_DISC_RADIUS, preset};
 use crate::scenario::schema::{
-    GoalPattern, Layout, ObstacleGroupSpec, ObstacleSpec, RobotFields, RobotGroupSpec, ScenarioFile, SonarModelSpec,
+    GoalPattern, Layout, ObstacleGroupSpec, ObstacleSpec, OnArrival, RobotFields, RobotGroupSpec, ScenarioFile,
+    SonarModelSpec,
 };
 use crate::scenario::{Overrides, RobotSetup, Scenario, ScenarioSource, vec2};
 use crate::sensing::{SonarModel, SonarPose};

@@ -71,7 +71,11 @@ impl Checker<'_> {
                 if self.finite(&goal_path, &[g.x, g.y]) {
                     self.check_goal(ctx, &goal_path, &footprint, g);
                 }
-                Some(Goal { position: g, tolerance })
+                Some(Goal {
+                    position: g,
+                    tolerance,
+                    redraw: None,
+                })
             }
             None => None,
         };
