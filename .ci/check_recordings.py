@@ -100,6 +100,28 @@ def load_mcap(path):
     return channels, metadata, attachments, messages
 
 
+def undo_xor(states):
+    """Between keyframes a state stores its columns XORed bit for bit with the
+    state before (named by xor_base); ids and sonar counts are kept as they are.
+    Puts the values back in place; returns how many states were differences."""
+    previous = None
+    differenced = 0
+    for _, s in states:
+        base = s.pop("xor_base", None)
+        if base is not None:
+            expect(previous is not None and previous["step"] == base,
+                   f"step {s['step']}: stored against step {base}, not the state before")
+            for k, v in s["robots"].items():
+                if k not in ("id", "sonar_counts"):
+                    before = previous["robots"][k]
+                    expect(len(before) == len(v), f"step {s['step']}: column {k} changed length")
+                    s["robots"][k] = (int.from_bytes(v, "little") ^ int.from_bytes(before, "little")).to_bytes(
+                        len(v), "little")
+            differenced += 1
+        previous = s
+    return differenced
+
+
 def check_mcap(mcap_path):
     with check("MCAP opens and its summary reads"):
         channels, meta, attachments, messages = load_mcap(mcap_path)
@@ -159,21 +181,7 @@ def check_mcap(mcap_path):
     # Between keyframes a state stores its columns XORed bit for bit with the
     # state before (named by xor_base); ids and sonar counts are kept as they are.
     with check("every xor_base names the state just before, whose columns undo the difference"):
-        previous = None
-        differenced = 0
-        for _, s in states:
-            base = s.pop("xor_base", None)
-            if base is not None:
-                expect(previous is not None and previous["step"] == base,
-                       f"step {s['step']}: stored against step {base}, not the state before")
-                for k, v in s["robots"].items():
-                    if k not in ("id", "sonar_counts"):
-                        before = previous["robots"][k]
-                        expect(len(before) == len(v), f"step {s['step']}: column {k} changed length")
-                        s["robots"][k] = bytes(a ^ b for a, b in zip(v, before))
-                differenced += 1
-            previous = s
-        expect(differenced, "no state is stored as a difference")
+        expect(undo_xor(states), "no state is stored as a difference")
     with check("robots is a dict of equal-length little-endian columns with id, x, y, heading, v, omega"):
         for _, s in states:
             robots = s["robots"]
@@ -316,6 +324,41 @@ def check_tune_rrd(swarmsim, rerun, workdir):
             expect(p.returncode == 0, (p.stdout + p.stderr)[-500:])
 
 
+def check_moving_goals(swarmsim, rerun, workdir):
+    """roaming_200 re-draws each goal on arrival: every state carries goal_x and
+    goal_y, a robot's goal moves only on a step where it reached its goal, and
+    two runs give .rrd files rerun calls equal."""
+    outputs = []
+    for name in ("roaming", "roaming_second"):
+        with check(f"swarmsim run roaming_200 --out {workdir / name} -q"):
+            outputs.append(run_swarmsim(swarmsim, "roaming_200", workdir / name))
+    if len(outputs) < 2:
+        return
+    with check("roaming_200: goals move only where their robot reached its goal, and stay in their box"):
+        with open(outputs[0][0], "rb") as f:
+            states = [(m.log_time, cbor2.loads(m.data))
+                      for _, _, m in make_reader(f).iter_messages(topics=["/world/state"])]
+        undo_xor(states)
+        moves = 0
+        before = None
+        for _, s in states:
+            r = s["robots"]
+            expect("goal_x" in r and "goal_y" in r, f"step {s['step']}: no goal columns")
+            ids = array("I", r["id"])
+            goals = list(zip(array("d", r["goal_x"]), array("d", r["goal_y"])))
+            expect(all(1.0 <= x <= 24.0 and 1.0 <= y <= 24.0 for x, y in goals),
+                   f"step {s['step']}: a goal outside the scenario's box [1, 24]^2")
+            arrived = {e["robot"] for e in s["events"] if e["kind"] == "goal_reached"}
+            if before is not None:
+                moved = {ids[k] for k in range(len(ids)) if goals[k] != before[k]}
+                expect(moved <= arrived, f"step {s['step']}: goals of {sorted(moved - arrived)[:5]} moved unreached")
+                expect(arrived <= moved, f"step {s['step']}: {sorted(arrived - moved)[:5]} arrived, goal kept")
+                moves += len(moved)
+            before = goals
+        expect(moves >= 200, f"only {moves} goals moved in the run")
+    check_rrd(rerun, outputs[0][1], outputs[1][1])
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("workdir", nargs="?", default="recordings", type=Path,
@@ -334,6 +377,7 @@ def main():
     if len(outputs) == 2:
         check_rrd(rerun_command(args.rerun), outputs[0][1], outputs[1][1])
     check_recovered(args.swarmsim, args.workdir)
+    check_moving_goals(args.swarmsim, rerun_command(args.rerun), args.workdir)
     check_tune_rrd(args.swarmsim, rerun_command(args.rerun), args.workdir)
 
     passed = sum(RESULTS)
