@@ -36,7 +36,12 @@ fn split<I: IntoIterator>(items: I) -> Split<I::IntoIter> {
     if !in_parallel() {
         return Split::Here(Either::Left(items.into_iter()));
     }
-    let items: Vec<I::Item> = items.into_iter().collect();
+    // Room for every item up front: a filtered query's lower bound is 0, and
+    // growing the list would copy it several times over.
+    let items = items.into_iter();
+    let mut gathered = Vec::with_capacity(items.size_hint().1.unwrap_or(0));
+    gathered.extend(items);
+    let items = gathered;
     if items.len() < MIN_PARALLEL {
         Split::Here(Either::Right(items.into_iter()))
     } else {
