@@ -40,7 +40,7 @@ fn split<I: IntoIterator>(items: I) -> Split<I::IntoIter> {
     // growing the list would copy it several times over.
     let items = items.into_iter();
     let mut gathered = Vec::with_capacity(items.size_hint().1.unwrap_or(0));
-    gathered.extend(items);
+    items.for_each(|item| gathered.push(item));
     let items = gathered;
     if items.len() < MIN_PARALLEL {
         Split::Here(Either::Right(items.into_iter()))
@@ -93,7 +93,11 @@ pub fn filter_map_items<T: Send, R: Send>(
 ) -> Vec<R> {
     match split(items) {
         Split::Pool(items) => items.into_par_iter().with_min_len(256).filter_map(f).collect(),
-        Split::Here(items) => items.filter_map(f).collect(),
+        Split::Here(items) => {
+            let mut kept = Vec::new();
+            items.for_each(|item| kept.extend(f(item)));
+            kept
+        }
     }
 }
 
@@ -102,7 +106,11 @@ pub fn filter_map_items<T: Send, R: Send>(
 pub fn map_items<T: Send, R: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) -> R + Sync + Send) -> Vec<R> {
     match split(items) {
         Split::Pool(items) => items.into_par_iter().with_min_len(256).map(f).collect(),
-        Split::Here(items) => items.map(f).collect(),
+        Split::Here(items) => {
+            let mut results = Vec::with_capacity(items.size_hint().1.unwrap_or(0));
+            items.for_each(|item| results.push(f(item)));
+            results
+        }
     }
 }
 
