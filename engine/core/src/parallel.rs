@@ -37,7 +37,9 @@ fn split<I: IntoIterator>(items: I) -> Split<I::IntoIter> {
         return Split::Here(Either::Left(items.into_iter()));
     }
     // Room for every item up front: a filtered query's lower bound is 0, and
-    // growing the list would copy it several times over.
+    // growing the list would copy it several times over. Items are read with
+    // `for_each` here and below: a query's own fold walks its tables densely,
+    // where `next` (what `extend` and `collect` use) steps a cursor row by row.
     let items = items.into_iter();
     let mut gathered = Vec::with_capacity(items.size_hint().1.unwrap_or(0));
     items.for_each(|item| gathered.push(item));
