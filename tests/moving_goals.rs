@@ -8,6 +8,7 @@ use std::collections::BTreeMap;
 
 use swarmsim_core::components::{Goal, GoalRef, RobotId};
 use swarmsim_core::events::{EventKind, StepEvents};
+use swarmsim_core::goals::GoalRedraw;
 use swarmsim_core::index::ObstacleIndex;
 use swarmsim_core::measures::RobotMeasures;
 use swarmsim_core::sim::{SimOptions, Simulation};
@@ -22,7 +23,7 @@ fn roaming(steps: u64) -> String {
 }
 
 /// Every robot's goal now, by robot id.
-fn goals(sim: &mut Simulation) -> BTreeMap<u32, Goal> {
+fn goals(sim: &mut Simulation) -> BTreeMap<u32, (Goal, Option<GoalRedraw>)> {
     let world = sim.world_mut();
     let links: Vec<(u32, bevy_ecs::entity::Entity)> = world
         .query::<(&RobotId, &GoalRef)>()
@@ -31,7 +32,12 @@ fn goals(sim: &mut Simulation) -> BTreeMap<u32, Goal> {
         .collect();
     links
         .into_iter()
-        .map(|(id, e)| (id, *world.get::<Goal>(e).unwrap()))
+        .map(|(id, e)| {
+            (
+                id,
+                (*world.get::<Goal>(e).unwrap(), world.get::<GoalRedraw>(e).copied()),
+            )
+        })
         .collect()
 }
 
@@ -80,8 +86,8 @@ fn robots_keep_arriving_at_new_goals_clear_of_obstacles() {
     let mut moved = 0;
     for robot in &scenario.robots {
         let first = robot.goal.unwrap();
-        let goal = now[&robot.id];
-        let redraw = goal.redraw.unwrap();
+        let (goal, redraw) = now[&robot.id];
+        let redraw = redraw.unwrap();
         let n = arrivals.get(&robot.id).copied().unwrap_or(0);
         // A robot may still be on the goal it drew last: draws trail arrivals by none.
         assert_eq!(redraw.draws, n, "robot {}: draws vs arrivals", robot.id);
@@ -128,7 +134,7 @@ fn goals_that_stay_are_reached_once() {
     assert!(arrivals.values().all(|&n| n == 1), "{arrivals:?}");
     let scenario = common::parse(&text);
     for robot in &scenario.robots {
-        assert_eq!(goals(&mut sim)[&robot.id], robot.goal.unwrap());
+        assert_eq!(goals(&mut sim)[&robot.id].0, robot.goal.unwrap());
     }
 }
 
@@ -181,7 +187,7 @@ fn recordings_carry_the_goals_as_they_move_and_resume_exactly() {
     let last = frames.last().unwrap();
     let now = goals(&mut sim);
     for (k, id) in last.robots.id.iter().enumerate() {
-        let g = now[id].position;
+        let g = now[id].0.position;
         assert_eq!((last.robots.goal_x[k], last.robots.goal_y[k]), (g.x, g.y), "robot {id}");
     }
     let changes = frames

@@ -20,7 +20,6 @@ fn drives_straight_at_a_goal_ahead() {
     let goal = Goal {
         position: DVec2::new(0.5, 0.0),
         tolerance: 0.1,
-        redraw: None,
     };
     let c = command_towards(&GoToGoal::default(), &limits(), &pose, &goal);
     assert!((c.v - 0.5).abs() < 1e-12 && c.omega.abs() < 1e-12);
@@ -35,7 +34,6 @@ fn turns_in_place_when_the_goal_is_behind_and_stops_inside_tolerance() {
     let behind = Goal {
         position: DVec2::new(-2.0, 0.1),
         tolerance: 0.1,
-        redraw: None,
     };
     let c = command_towards(&GoToGoal::default(), &limits(), &pose, &behind);
     assert_eq!(c.v, 0.0);
@@ -43,7 +41,6 @@ fn turns_in_place_when_the_goal_is_behind_and_stops_inside_tolerance() {
     let here = Goal {
         position: DVec2::new(0.05, 0.0),
         tolerance: 0.1,
-        redraw: None,
     };
     assert_eq!(
         command_towards(&GoToGoal::default(), &limits(), &pose, &here),

@@ -114,8 +114,6 @@ pub struct Goal {
     pub position: DVec2,
     /// A robot is at the goal when its origin is within this distance.
     pub tolerance: f64,
-    /// Where the next goal comes from once the robot arrives (`None`: the goal stays).
-    pub redraw: Option<crate::goals::GoalRedraw>,
 }
 
 /// Stable obstacle id: the obstacle's index in the scenario.

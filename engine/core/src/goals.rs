@@ -7,6 +7,7 @@
 //! so neither thread count nor the order robots arrive in can change a goal,
 //! and a keyframe only needs the goal and the number of draws.
 
+use bevy_ecs::prelude::Component;
 use glam::DVec2;
 use rand::Rng;
 use serde::{Deserialize, Serialize};
@@ -15,8 +16,10 @@ use crate::geometry::Aabb;
 use crate::index::ObstacleIndex;
 use crate::rng::derive_stream;
 
-/// Where a goal's next positions come from.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Where a goal's next positions come from: a component of the goal entities
+/// that move on arrival, apart from [`crate::components::Goal`], which every
+/// robot's steering reads each step and so stays small.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
 pub struct GoalRedraw {
     /// New goals are drawn uniformly in this box.
     pub area: Aabb,
@@ -79,20 +82,25 @@ mod tests {
         }
     }
 
-    #[test]
-    fn draws_are_reproducible_clear_and_differ_by_robot_and_count() {
-        let obstacles = ObstacleIndex::new(
-            &arena(),
-            vec![ObstacleShape::Disc {
-                centre: DVec2::splat(5.0),
-                radius: 3.0,
-            }],
-        );
-        let redraw = GoalRedraw {
+    /// The arena with one disc of `radius` at its centre.
+    fn disc_in_the_middle(radius: f64) -> ObstacleIndex {
+        let centre = DVec2::splat(5.0);
+        ObstacleIndex::new(&arena(), vec![ObstacleShape::Disc { centre, radius }])
+    }
+
+    /// Redraws over the whole arena, 0.5 m clear, after `draws` draws.
+    fn redraw_after(draws: u32) -> GoalRedraw {
+        GoalRedraw {
             area: arena(),
             clearance: 0.5,
-            draws: 0,
-        };
+            draws,
+        }
+    }
+
+    #[test]
+    fn draws_are_reproducible_clear_and_differ_by_robot_and_count() {
+        let obstacles = disc_in_the_middle(3.0);
+        let redraw = redraw_after(0);
         let (mut a, mut b, mut c) = (redraw, redraw, redraw);
         let firsts: Vec<DVec2> = (0..50).map(|_| a.next(7, 3, &obstacles).unwrap()).collect();
         let again: Vec<DVec2> = (0..50).map(|_| b.next(7, 3, &obstacles).unwrap()).collect();
@@ -105,24 +113,14 @@ mod tests {
             assert!((*p - DVec2::splat(5.0)).length() > 3.5, "{p} is within the clearance");
         }
         // Draw k depends only on k: resuming from a count gives the same goal.
-        let mut resumed = GoalRedraw { draws: 20, ..redraw };
+        let mut resumed = redraw_after(20);
         assert_eq!(resumed.next(7, 3, &obstacles), Some(firsts[20]));
     }
 
     #[test]
     fn a_box_with_no_room_leaves_the_goal_and_the_count() {
-        let obstacles = ObstacleIndex::new(
-            &arena(),
-            vec![ObstacleShape::Disc {
-                centre: DVec2::splat(5.0),
-                radius: 20.0,
-            }],
-        );
-        let mut redraw = GoalRedraw {
-            area: arena(),
-            clearance: 0.5,
-            draws: 2,
-        };
+        let obstacles = disc_in_the_middle(20.0);
+        let mut redraw = redraw_after(2);
         assert_eq!(redraw.next(1, 0, &obstacles), None);
         assert_eq!(redraw.draws, 2);
     }

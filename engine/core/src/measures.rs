@@ -4,6 +4,7 @@ use bevy_ecs::prelude::*;
 
 use crate::components::{Goal, GoalRef, Pose, PreviousPose, RobotId};
 use crate::events::{EventKind, SimEvent, StepEvents};
+use crate::goals::GoalRedraw;
 use crate::index::ObstacleIndex;
 use crate::parallel::filter_map_items;
 use crate::rng::SimSeed;
@@ -82,15 +83,13 @@ impl RobotMeasures {
 
 /// Updates path length, goal distance and clearances, reports goals reached,
 /// and moves on the goals of robots that arrived at a [`GoalRedraw`] goal.
-///
-/// [`GoalRedraw`]: crate::goals::GoalRedraw
 #[allow(clippy::type_complexity)]
 pub fn update_measures(
     clock: Res<SimClock>,
     seed: Res<SimSeed>,
     obstacles: Res<ObstacleIndex>,
     mut events: ResMut<StepEvents>,
-    mut goals: Query<&mut Goal>,
+    mut goals: Query<(&mut Goal, Option<&mut GoalRedraw>)>,
     mut robots: Query<(
         Entity,
         &RobotId,
@@ -110,16 +109,16 @@ pub fn update_measures(
             m.min_clearance = m.min_clearance.min(proximity.clearance);
             m.min_separation = m.min_separation.min(proximity.separation);
             let goal_ref = goal_ref?;
-            let goal = goals.get(goal_ref.0).ok()?;
+            let (goal, redraw) = goals.get(goal_ref.0).ok()?;
             m.distance_to_goal = (goal.position - pose.position).length();
-            if m.distance_to_goal > goal.tolerance || (m.reached && goal.redraw.is_none()) {
+            if m.distance_to_goal > goal.tolerance || (m.reached && redraw.is_none()) {
                 return None;
             }
             if !m.reached {
                 m.reached = true;
                 m.steps_to_goal = Some(step);
             }
-            Some((*id, entity, goal_ref.0, goal.redraw.is_some()))
+            Some((*id, entity, goal_ref.0, redraw.is_some()))
         },
     );
     for (robot, entity, goal, redraws) in arrived {
@@ -130,10 +129,11 @@ pub fn update_measures(
         });
         if redraws {
             // Arrivals are few in a step: goals move on here, one by one.
-            let (Ok(mut goal), Ok((.., pose, _, _, _, mut m))) = (goals.get_mut(goal), robots.get_mut(entity)) else {
+            let (Ok((mut goal, Some(mut redraw))), Ok((.., pose, _, _, _, mut m))) =
+                (goals.get_mut(goal), robots.get_mut(entity))
+            else {
                 continue;
             };
-            let Some(redraw) = &mut goal.redraw else { continue };
             if let Some(next) = redraw.next(seed.0, robot.0, &obstacles) {
                 goal.position = next;
                 m.distance_to_goal = (next - pose.position).length();

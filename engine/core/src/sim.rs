@@ -413,7 +413,13 @@ fn spatial_spawn_key(robot: &RobotSetup, arena: &Aabb) -> (u64, u64) {
 }
 
 fn spawn_robot(world: &mut World, registry: &BehaviourRegistry, robot: &RobotSetup, seed: u64) -> Result<()> {
-    let goal = robot.goal.map(|goal| world.spawn((GoalId(robot.id), goal)).id());
+    let goal = robot.goal.map(|goal| {
+        let mut goal = world.spawn((GoalId(robot.id), goal));
+        if let Some(redraw) = robot.goal_redraw {
+            goal.insert(redraw);
+        }
+        goal.id()
+    });
     let mut entity = world.spawn((
         (
             RobotId(robot.id),

@@ -75,7 +75,7 @@ impl SceneInfo {
                     id: r.id,
                     name: r.name.clone(),
                     footprint: r.footprint,
-                    goal: r.goal.filter(|g| g.redraw.is_none()).map(|g| g.position),
+                    goal: r.goal.filter(|_| r.goal_redraw.is_none()).map(|g| g.position),
                 })
                 .collect(),
         }

@@ -406,10 +406,7 @@ mod tests {
         assert_eq!(scenario.robots.len(), 10_000);
         // Goals are re-drawn on arrival over the whole arena, so the swarm keeps moving.
         assert!(text.contains("on_arrival = \"redraw\""), "{text}");
-        let redraw = scenario.robots[0]
-            .goal
-            .and_then(|g| g.redraw)
-            .expect("a goal that moves on");
+        let redraw = scenario.robots[0].goal_redraw.expect("a goal that moves on");
         assert!((redraw.area.max.x - side).abs() < 1e-9 && redraw.area.min.x == 0.0);
         // The sonar case keeps the others' obstacle density: 1,000 robots in the 10,000-robot arena.
         let sonar = scene(SceneKind::Anchor, 1_000, 1_000, "p3dx").scenario_text(100);

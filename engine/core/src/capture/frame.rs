@@ -6,6 +6,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::components::{Goal, GoalRef, Halted, Pose, RobotId, Twist, VelocityCommand};
 use crate::events::{EventKind, SimEvent, StepEvents};
+use crate::goals::GoalRedraw;
 use crate::index::RobotIndex;
 use crate::layers::VisualLayers;
 use crate::measures::Proximity;
@@ -411,7 +412,7 @@ pub struct FrameCapture {
 impl FrameCapture {
     /// Prepares the query over `world`'s robots.
     pub fn new(world: &mut World) -> Self {
-        let moving_goals = world.query::<&Goal>().iter(world).any(|g| g.redraw.is_some());
+        let moving_goals = world.query::<&GoalRedraw>().iter(world).next().is_some();
         Self {
             query: world.query::<FrameQuery>(),
             moving_goals,

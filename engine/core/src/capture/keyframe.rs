@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::collision::Contacts;
 use crate::components::{Goal, GoalRef, Halted, Pose, PreviousPose, RobotId, Twist, VelocityCommand};
-use crate::goals::MovedGoal;
+use crate::goals::{GoalRedraw, MovedGoal};
 use crate::measures::Proximity;
 use crate::measures::RobotMeasures;
 
@@ -190,11 +190,11 @@ pub fn capture_keyframe(world: &mut World) -> Keyframe {
                 contacts: contacts.clone(),
                 proximity: *proximity,
                 halted,
-                moved_goal: goal
-                    .and_then(|g| world_now.get::<Goal>(g.0))
-                    .and_then(|g| Some((g.position, g.redraw?.draws)))
-                    .filter(|&(_, draws)| draws > 0)
-                    .map(|(position, draws)| MovedGoal { position, draws }),
+                moved_goal: goal.and_then(|g| {
+                    let draws = world_now.get::<GoalRedraw>(g.0)?.draws;
+                    let position = world_now.get::<Goal>(g.0)?.position;
+                    (draws > 0).then_some(MovedGoal { position, draws })
+                }),
             },
         )
         .collect();
@@ -272,9 +272,9 @@ pub fn restore_keyframe(world: &mut World, keyframe: &Keyframe) -> Result<(), Re
     for (entity, moved) in moved_goals {
         if let Some(mut goal) = world.get_mut::<Goal>(entity) {
             goal.position = moved.position;
-            if let Some(redraw) = &mut goal.redraw {
-                redraw.draws = moved.draws;
-            }
+        }
+        if let Some(mut redraw) = world.get_mut::<GoalRedraw>(entity) {
+            redraw.draws = moved.draws;
         }
     }
     let registry = world.get_resource::<PersistRegistry>().cloned().unwrap_or_default();

@@ -93,6 +93,8 @@ pub struct RobotSetup {
     pub start: Pose,
     /// The goal point and tolerance, if the robot has one.
     pub goal: Option<Goal>,
+    /// Where the goal's next positions come from, if it moves on once reached.
+    pub goal_redraw: Option<crate::goals::GoalRedraw>,
     /// Name of the registered behaviour that drives the robot.
     pub behaviour: String,
     /// The behaviour table without its `type`.

@@ -179,9 +179,7 @@ impl Checker<'_> {
                 continue;
             }
             if let Some(mut robot) = robot {
-                if let Some(goal) = &mut robot.goal {
-                    goal.redraw = redraw;
-                }
+                robot.goal_redraw = robot.goal.and(redraw);
                 robots.push((robot, path.clone()));
             }
         }

@@ -71,11 +71,7 @@ impl Checker<'_> {
                 if self.finite(&goal_path, &[g.x, g.y]) {
                     self.check_goal(ctx, &goal_path, &footprint, g);
                 }
-                Some(Goal {
-                    position: g,
-                    tolerance,
-                    redraw: None,
-                })
+                Some(Goal { position: g, tolerance })
             }
             None => None,
         };
@@ -95,6 +91,7 @@ impl Checker<'_> {
             priority,
             start: start_pose,
             goal,
+            goal_redraw: None,
             behaviour,
             behaviour_params,
             sonar,
