@@ -394,44 +394,7 @@ impl RobotIndex {
         let p = self.grid.point_in_slot(slot);
         let reach = horizon + 2.0 * self.max_radius;
         if let Some(r) = self.equal_discs {
-            // Between equal discs the body distance rises with the centre
-            // distance: the nearest centre gives the separation, so the loop
-            // is a minimum of squared distances, with a rare exact test for touching.
-            let touch2 = 4.0 * r * r * (1.0 + 1e-9);
-            let mut nearest2 = f64::INFINITY;
-            let mut scan = |from: usize, points: &[DVec2]| {
-                // Branch-free: a minimum and a flag; the touching robots, rarer, get a second look.
-                let mut touches = false;
-                for q in points {
-                    let d2 = (*q - p).length_squared();
-                    nearest2 = if d2 < nearest2 { d2 } else { nearest2 };
-                    touches |= d2 <= touch2;
-                }
-                if touches {
-                    for (k, q) in points.iter().enumerate() {
-                        let d2 = (*q - p).length_squared();
-                        if d2 <= touch2 && d2.sqrt() - r - r <= 0.0 {
-                            touching(self.by_slot[from + k].id);
-                        }
-                    }
-                }
-            };
-            self.grid.for_each_run_near(p, reach, |from, points| {
-                // The robot itself is in one run: scan around it.
-                match slot.checked_sub(from).filter(|&k| k < points.len()) {
-                    Some(k) => {
-                        scan(from, &points[..k]);
-                        scan(slot + 1, &points[k + 1..]);
-                    }
-                    None => scan(from, points),
-                }
-            });
-            let bound = nearest2.sqrt() - r - r;
-            return if bound <= horizon {
-                bound.max(0.0)
-            } else {
-                f64::INFINITY
-            };
+            return self.nearest_and_touching_discs(slot, p, r, horizon, reach, touching);
         }
         let me = &self.by_slot[slot];
         let mut nearest = f64::INFINITY;
@@ -460,6 +423,67 @@ impl RobotIndex {
         if nearest <= horizon { nearest } else { f64::INFINITY }
     }
 
+    /// [`Self::nearest_and_touching`] when every robot is a disc of radius `r`.
+    /// The body distance then rises with the centre distance, so the nearest
+    /// centre gives the separation: a minimum of squared distances, with an
+    /// exact test only for the robots that may touch. The cells within one
+    /// cell width are read first: they hold every robot it touches and, at
+    /// about one robot per cell, nearly always its nearest; the rest of the
+    /// reach is read only when they do not.
+    fn nearest_and_touching_discs(
+        &self,
+        slot: usize,
+        p: DVec2,
+        r: f64,
+        horizon: f64,
+        reach: f64,
+        mut touching: impl FnMut(RobotId),
+    ) -> f64 {
+        let touch2 = 4.0 * r * r * (1.0 + 1e-9);
+        // A margin over the touching distance, so rounding cannot put a touching robot outside.
+        let near = self.grid.cell_size().max(2.0 * r * (1.0 + 1e-6)).min(reach);
+        let mut nearest2 = f64::INFINITY;
+        self.for_each_other_run(slot, p, near, |from, points| {
+            let (least, touches) = least_distance2(p, points, touch2);
+            nearest2 = nearest2.min(least);
+            if touches {
+                for (k, q) in points.iter().enumerate() {
+                    let d2 = (*q - p).length_squared();
+                    if d2 <= touch2 && d2.sqrt() - r - r <= 0.0 {
+                        touching(self.by_slot[from + k].id);
+                    }
+                }
+            }
+        });
+        // A robot outside the cells read lies more than `near` away; the
+        // margin covers rounding, so the minimum is the whole reach's.
+        if near < reach && nearest2 > near * near * (1.0 - 1e-9) {
+            self.for_each_other_run(slot, p, reach, |_, points| {
+                nearest2 = nearest2.min(least_distance2(p, points, touch2).0);
+            });
+        }
+        let bound = nearest2.sqrt() - r - r;
+        if bound <= horizon {
+            bound.max(0.0)
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Calls `f(first slot, positions)` for each run of robots near `p`, the robot in `slot` left out.
+    fn for_each_other_run(&self, slot: usize, p: DVec2, reach: f64, mut f: impl FnMut(usize, &[DVec2])) {
+        self.grid.for_each_run_near(p, reach, |from, points| {
+            // The robot itself is in one run: read around it.
+            match slot.checked_sub(from).filter(|&k| k < points.len()) {
+                Some(k) => {
+                    f(from, &points[..k]);
+                    f(slot + 1, &points[k + 1..]);
+                }
+                None => f(from, points),
+            }
+        });
+    }
+
     /// Puts robots back where the collision response left them, then re-grids.
     fn move_back(&mut self, moved: &[MovedBack]) {
         for m in moved {
@@ -473,6 +497,21 @@ impl RobotIndex {
         }
         self.regrid();
     }
+}
+
+/// The least squared distance from `p` to `points` (infinity for none), and
+/// whether any is within `touch2`: branch-free, a minimum and a flag. Runs
+/// are a few points long, so this is inlined rather than called.
+#[inline(always)]
+fn least_distance2(p: DVec2, points: &[DVec2], touch2: f64) -> (f64, bool) {
+    let mut least = f64::INFINITY;
+    let mut touches = false;
+    for q in points {
+        let d2 = (*q - p).length_squared();
+        least = if d2 < least { d2 } else { least };
+        touches |= d2 <= touch2;
+    }
+    (least, touches)
 }
 
 /// A robot the collision response put back this step: where it now is, and whether it was halted.
@@ -620,10 +659,12 @@ mod tests {
                 Footprint::Disc { radius: 0.25 }
             }
         };
-        let bodies: [&dyn Fn(&mut rand_chacha::ChaCha8Rng) -> Footprint; 3] = [&equal, &unequal, &mixed];
-        for (case, body) in bodies.iter().enumerate() {
-            // Crowded enough that many robots touch, some outside the arena (edge cells).
-            let robots: Vec<RobotEntry> = (0..400)
+        // Crowded enough that many robots touch, some outside the arena (edge
+        // cells); the last case is sparse, so a robot's nearest often lies beyond the cells next to its own.
+        let bodies: [(&dyn Fn(&mut rand_chacha::ChaCha8Rng) -> Footprint, u32); 4] =
+            [(&equal, 400), (&unequal, 400), (&mixed, 400), (&equal, 40)];
+        for (case, (body, count)) in bodies.iter().enumerate() {
+            let robots: Vec<RobotEntry> = (0..*count)
                 .map(|i| {
                     let pose = Pose {
                         position: DVec2::new(rng.random_range(-0.5..12.5), rng.random_range(-0.5..12.5)),
@@ -638,9 +679,10 @@ mod tests {
                     )
                 })
                 .collect();
-            let mut index = RobotIndex::new(&arena, robots.len(), 0.4);
+            // Cells sized for the crowd, as a scenario sizes them for its robots.
+            let mut index = RobotIndex::new(&arena, 400, 0.4);
             index.rebuild(robots.iter().copied());
-            assert_eq!(index.equal_discs.is_some(), case == 0);
+            assert_eq!(index.equal_discs.is_some(), case == 0 || case == 3);
             for horizon in [0.05, 0.5, 2.0] {
                 let want = brute_force(&robots, horizon);
                 let mut touches = 0;
@@ -659,7 +701,9 @@ mod tests {
                     assert_eq!(found, *touching, "case {case}, robot {}", robot.id.0);
                     touches += found.len();
                 }
-                assert!(touches > 20, "case {case}: the crowd touches ({touches})");
+                if *count == 400 {
+                    assert!(touches > 20, "case {case}: the crowd touches ({touches})");
+                }
             }
         }
     }
