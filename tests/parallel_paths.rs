@@ -1,14 +1,17 @@
 //! Every behaviour, on a scene large enough for the parallel path, gives the
 //! same state hash after every step on one thread and on two.
 //!
-//! `swarmsim_core::parallel::for_each_item` runs its items in parallel only
-//! from 2,048 of them (`MIN_PARALLEL`) and only on a pool of more than one
-//! thread (`SimOptions::with_threads(2)`); smaller scenes never leave the
-//! sequential path, whatever the thread count. Its call sites, and so what
-//! each scene below must have at least 2,048 of:
+//! `swarmsim_core::parallel` runs items (`for_each_item`) and table rows
+//! (`for_each_row` and its kin) in parallel only from 2,048 of them
+//! (`MIN_PARALLEL`) and only on a pool of more than one thread
+//! (`SimOptions::with_threads(2)`); smaller scenes never leave the sequential
+//! path, whatever the thread count. Its call sites, and so what each scene
+//! below must have at least 2,048 of:
 //!
-//! - every scene: `integrate_unicycles` (core/src/kinematics.rs) and
-//!   `detect_contacts` (core/src/collision.rs), over all robots;
+//! - every scene: `integrate_unicycles` (core/src/kinematics.rs),
+//!   `index_robots` (core/src/index.rs), `detect_contacts` and
+//!   `respond_to_collisions` (core/src/collision.rs), `update_measures`
+//!   (core/src/measures.rs) and `hash_state` (core/src/state_hash.rs), over all robots;
 //! - scenes with sonar: `read_sonars` (core/src/sensing/sonar.rs), over the
 //!   robots that carry a ring;
 //! - `steer_to_goal` (go_to_goal), `steer_by_f2` (f2),
@@ -33,10 +36,10 @@
 //! thread_local! {
 //!     static LAST_V: std::cell::Cell<f64> = const { std::cell::Cell::new(0.0) };
 //! }
-//! // in steer_to_goal's closure, instead of `*command = match ... ;`
-//! let mut next = match goal.and_then(|g| goals.get(g.0).ok()) {
-//!     Some(goal) => command_towards(params, limits, pose, goal),
-//!     None => VelocityCommand::default(),
+//! // in steer_to_goal's row closure, instead of `*command = match ... ;`
+//! let mut next = match goals.get(goal.0) {
+//!     Ok(goal) => command_towards(params, limits, pose, goal),
+//!     Err(_) => VelocityCommand::default(),
 //! };
 //! next.v = 0.5 * (next.v + LAST_V.with(|l| l.replace(next.v)));
 //! *command = next;

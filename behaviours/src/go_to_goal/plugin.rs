@@ -1,3 +1,5 @@
+use rayon::prelude::*;
+use swarmsim_core::parallel::{IN_TABLES, for_each_row};
 use swarmsim_core::prelude::*;
 
 use super::GoToGoal;
@@ -41,10 +43,17 @@ pub fn steer_to_goal(
         &mut VelocityCommand,
     )>,
 ) {
-    for_each_item(robots.iter_mut(), |(params, limits, pose, goal, mut command)| {
-        *command = match goal.and_then(|g| goals.get(g.0).ok()) {
-            Some(goal) => command_towards(params, limits, pose, goal),
-            None => VelocityCommand::default(),
+    for (params, limits, poses, goal_refs, mut commands) in robots.contiguous_iter_mut().expect(IN_TABLES) {
+        let Some(goal_refs) = goal_refs else {
+            commands.fill(VelocityCommand::default());
+            continue;
         };
-    });
+        let rows = (params, limits, poses, goal_refs, &mut *commands);
+        for_each_row(rows.into_par_iter(), |(params, limits, pose, goal, command)| {
+            *command = match goals.get(goal.0) {
+                Ok(goal) => command_towards(params, limits, pose, goal),
+                Err(_) => VelocityCommand::default(),
+            };
+        });
+    }
 }

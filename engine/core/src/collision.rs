@@ -3,13 +3,14 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::components::{Body, Halted, Pose, PreviousPose, RobotId, Twist};
+use crate::components::{Body, Footprint, Halted, Pose, PreviousPose, RobotId, Twist};
 use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
 use crate::geometry::{Aabb, PlacedBody};
 use crate::index::{Arena, MovedBack, ObstacleIndex, RobotIndex, RobotsMovedBack};
 use crate::measures::{Proximity, RobotMeasures};
-use crate::parallel::{filter_map_items, for_each_item};
+use crate::parallel::{IN_TABLES, filter_map_rows, for_each_row};
 use crate::schedule::SimClock;
+use rayon::prelude::*;
 
 /// What each robot is touching now, sorted; a collision is a contact that was not there last step.
 #[derive(Component, Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -59,7 +60,6 @@ fn outside_arena(arena: &Arena, body: &PlacedBody) -> bool {
 pub struct ProximityHorizon(pub f64);
 
 /// Finds every robot's contacts and its distances to its surroundings within the horizon.
-#[allow(clippy::too_many_arguments)]
 pub fn detect_contacts(
     arena: Res<Arena>,
     horizon: Res<ProximityHorizon>,
@@ -67,41 +67,65 @@ pub fn detect_contacts(
     robots_index: Res<RobotIndex>,
     mut robots: Query<(&RobotId, &Pose, &Body, &mut Contacts, &mut Proximity)>,
 ) {
-    let horizon = horizon.0;
+    let surroundings = Surroundings {
+        arena: &arena,
+        horizon: horizon.0,
+        obstacles: &obstacles,
+        robots: &robots_index,
+    };
     // Each robot measures its own surroundings, so robots run in parallel.
-    for_each_item(robots.iter_mut(), |(id, pose, body, mut contacts, mut proximity)| {
-        let body = &body.0;
+    for (ids, poses, bodies, mut contacts, mut proximities) in robots.contiguous_iter_mut().expect(IN_TABLES) {
+        let rows = (ids, poses, bodies, &mut *contacts, &mut *proximities);
+        for_each_row(rows.into_par_iter(), |(id, pose, body, contacts, proximity)| {
+            *proximity = surroundings.measure(*id, pose, &body.0, contacts);
+        });
+    }
+}
+
+/// What a robot's contacts and distances are measured against.
+struct Surroundings<'a> {
+    arena: &'a Arena,
+    horizon: f64,
+    obstacles: &'a ObstacleIndex,
+    robots: &'a RobotIndex,
+}
+
+impl Surroundings<'_> {
+    /// Robot `id`'s contacts after this step's move (the last step's kept as
+    /// `previous`) and its distances to its surroundings within the horizon.
+    fn measure(&self, id: RobotId, pose: &Pose, body: &Footprint, contacts: &mut Contacts) -> Proximity {
+        let horizon = self.horizon;
         let radius = body.circumradius();
-        let contacts = &mut *contacts;
         std::mem::swap(&mut contacts.previous, &mut contacts.current);
         contacts.current.clear();
         let mut clearance = f64::INFINITY;
         let placed = PlacedBody::new(*body, pose.position, pose.heading);
-        obstacles.for_each_within(pose.position, radius + horizon, |obstacle, shape| {
-            let d = shape.distance_to_placed(&placed);
-            if d <= 0.0 {
-                contacts.current.push(ContactWith::Obstacle(obstacle));
-            }
-            clearance = clearance.min(d);
-        });
+        self.obstacles
+            .for_each_within(pose.position, radius + horizon, |obstacle, shape| {
+                let d = shape.distance_to_placed(&placed);
+                if d <= 0.0 {
+                    contacts.current.push(ContactWith::Obstacle(obstacle));
+                }
+                clearance = clearance.min(d);
+            });
         // The index describes the poses this system sees, so every robot has a slot.
-        let separation = robots_index.slot_of(*id).map_or(f64::INFINITY, |slot| {
-            robots_index.nearest_and_touching(slot, horizon, |other| {
+        let separation = self.robots.slot_of(id).map_or(f64::INFINITY, |slot| {
+            self.robots.nearest_and_touching(slot, horizon, |other| {
                 contacts.current.push(ContactWith::Robot(other));
             })
         });
-        if arena.walls && outside_arena(&arena, &placed) {
+        if self.arena.walls && outside_arena(self.arena, &placed) {
             contacts.current.push(ContactWith::Arena);
         }
         if contacts.current.len() > 1 {
             contacts.current.sort_unstable();
         }
         let within = |d: f64| if d <= horizon { d } else { f64::INFINITY };
-        *proximity = Proximity {
+        Proximity {
             clearance: within(clearance),
             separation: within(separation),
-        };
-    });
+        }
+    }
 }
 
 /// The contacts in `current` that are not in `previous` (both sorted).
@@ -119,10 +143,11 @@ fn newly_touched<'a>(
 }
 
 /// Counts new contacts as collisions, reports them, and applies the response.
-/// Robots are visited in storage order: in a jam most robots touch something,
-/// and one pass over all of them beats looking each one up. Each robot's
-/// response is its own, so robots respond in parallel; what they report
-/// (events, moves back, halts) is then applied in storage order, as on one thread.
+/// Robots are visited in storage order, a table's rows at a time: in a jam
+/// most robots touch something, and one pass over all of them beats looking
+/// each one up. Each robot's response is its own, so robots respond in
+/// parallel; what they report (events, moves back, halts) is then applied in
+/// storage order, as on one thread.
 pub fn respond_to_collisions(
     mut commands: Commands,
     clock: Res<SimClock>,
@@ -141,35 +166,47 @@ pub fn respond_to_collisions(
 ) {
     moved_back.0.clear();
     let policy = policy.0;
-    // Only robots touching something are handed to the pool.
-    let touching = robots
-        .iter_mut()
-        .filter(|(_, _, contacts, ..)| !contacts.current.is_empty());
-    let responses = filter_map_items(
-        touching,
-        |(entity, id, contacts, previous, mut pose, mut twist, mut measures)| {
-            let new = newly_touched(&contacts.current, &contacts.previous).count();
-            if new > 0 {
-                measures.collisions += new as u32;
-            }
-            let undo = match policy {
-                CollisionResponse::Ignore => false,
-                CollisionResponse::Block => true,
-                CollisionResponse::Stop => new > 0,
-            };
-            let moved = undo.then(|| {
-                *pose = previous.0;
-                *twist = Twist::default();
-                MovedBack {
-                    id: *id,
-                    pose: *pose,
-                    halted: policy == CollisionResponse::Stop,
+    let mut responses = Vec::new();
+    for (entities, ids, contacts, previous, mut poses, mut twists, mut measures) in
+        robots.contiguous_iter_mut().expect(IN_TABLES)
+    {
+        let rows = (
+            entities,
+            ids,
+            contacts,
+            previous,
+            &mut *poses,
+            &mut *twists,
+            &mut *measures,
+        );
+        filter_map_rows(
+            &mut responses,
+            rows.into_par_iter(),
+            |(entity, id, contacts, previous, pose, twist, measures)| {
+                if contacts.current.is_empty() {
+                    return None;
                 }
-            });
-            // The contacts themselves are listed again below, on one thread, without a buffer per robot.
-            (new > 0 || moved.is_some()).then_some((entity, *id, contacts, moved))
-        },
-    );
+                let new = newly_touched(&contacts.current, &contacts.previous).count();
+                measures.collisions += new as u32;
+                let undo = match policy {
+                    CollisionResponse::Ignore => false,
+                    CollisionResponse::Block => true,
+                    CollisionResponse::Stop => new > 0,
+                };
+                let moved = undo.then(|| {
+                    *pose = previous.0;
+                    *twist = Twist::default();
+                    MovedBack {
+                        id: *id,
+                        pose: *pose,
+                        halted: policy == CollisionResponse::Stop,
+                    }
+                });
+                // The contacts themselves are listed again below, on one thread, without a buffer per robot.
+                (new > 0 || moved.is_some()).then_some((*entity, *id, contacts, moved))
+            },
+        );
+    }
     for (entity, id, contacts, moved) in responses {
         for with in newly_touched(&contacts.current, &contacts.previous) {
             events.push(SimEvent {

@@ -7,8 +7,9 @@ use glam::DVec2;
 
 use crate::components::{Body, Footprint, Halted, ObstacleId, ObstacleShape, Pose, RobotId};
 use crate::geometry::{Aabb, PlacedBody};
-use crate::parallel::map_items;
+use crate::parallel::{IN_TABLES, map_items, map_rows};
 use crate::spatial::UniformGrid;
+use rayon::prelude::*;
 
 /// The arena: its bounds, and whether its edges are walls.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
@@ -531,9 +532,16 @@ pub struct RobotsMovedBack(pub Vec<MovedBack>);
 
 /// Rebuilds the robot index from the current poses.
 pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>) {
-    let entries = map_items(robots.iter(), |(entity, id, pose, body, halted)| {
-        RobotEntry::new(entity, *id, *pose, body.0, halted)
-    });
+    // The last step's list is refilled: no allocation after the first step.
+    let mut entries = std::mem::take(&mut index.stored);
+    entries.clear();
+    for (entities, ids, poses, bodies, halted) in robots.contiguous_iter().expect(IN_TABLES) {
+        map_rows(
+            &mut entries,
+            (entities, ids, poses, bodies).into_par_iter(),
+            |(entity, id, pose, body)| RobotEntry::new(*entity, *id, *pose, body.0, halted),
+        );
+    }
     index.rebuild_from(entries);
 }
 

@@ -4,8 +4,9 @@ use bevy_ecs::prelude::*;
 
 use crate::components::{Halted, KinematicLimits, Pose, PreviousPose, Twist, VelocityCommand};
 use crate::geometry::{unit, wrap_angle};
-use crate::parallel::for_each_item;
+use crate::parallel::{IN_TABLES, for_each_row};
 use crate::schedule::SimClock;
+use rayon::prelude::*;
 
 /// Moves `current` towards `target` by at most `max_change`.
 fn approach(current: f64, target: f64, max_change: f64) -> f64 {
@@ -47,30 +48,21 @@ pub fn integrate_unicycles(
     )>,
 ) {
     let dt = clock.dt;
-    // Plain references (every robot's pose changes anyway) make the items
-    // gathered for the pool smaller than change-detecting `Mut`s.
-    let robots = robots
-        .iter_mut()
-        .map(|(limits, command, twist, pose, previous, halted)| {
-            (
-                limits,
-                command,
-                twist.into_inner(),
-                pose.into_inner(),
-                previous.into_inner(),
-                halted,
-            )
+    for (limits, commands, mut twists, mut poses, mut previous, halted) in
+        robots.contiguous_iter_mut().expect(IN_TABLES)
+    {
+        let rows = (limits, commands, &mut *twists, &mut *poses, &mut *previous);
+        for_each_row(rows.into_par_iter(), |(limits, command, twist, pose, previous)| {
+            previous.0 = *pose;
+            if halted {
+                *twist = Twist::default();
+                return;
+            }
+            let next = limited_twist(limits, *twist, *command, dt);
+            *twist = next;
+            *pose = integrate_pose(*pose, next, dt);
         });
-    for_each_item(robots, |(limits, command, twist, pose, previous, halted)| {
-        previous.0 = *pose;
-        if halted {
-            *twist = Twist::default();
-            return;
-        }
-        let next = limited_twist(limits, *twist, *command, dt);
-        *twist = next;
-        *pose = integrate_pose(*pose, next, dt);
-    });
+    }
 }
 
 #[cfg(test)]

@@ -6,9 +6,10 @@ use crate::components::{Goal, GoalRef, Pose, PreviousPose, RobotId};
 use crate::events::{EventKind, SimEvent, StepEvents};
 use crate::goals::GoalRedraw;
 use crate::index::ObstacleIndex;
-use crate::parallel::filter_map_items;
+use crate::parallel::{IN_TABLES, filter_map_rows, for_each_row};
 use crate::rng::SimSeed;
 use crate::schedule::SimClock;
+use rayon::prelude::*;
 
 /// Distances from a robot's body to its surroundings after the last move.
 #[derive(Component, Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -81,6 +82,13 @@ impl RobotMeasures {
     }
 }
 
+/// Adds the step's move to a robot's path and its distances to the least seen.
+fn measure_move(m: &mut RobotMeasures, pose: &Pose, previous: &PreviousPose, proximity: &Proximity) {
+    m.path_length += (pose.position - previous.0.position).length();
+    m.min_clearance = m.min_clearance.min(proximity.clearance);
+    m.min_separation = m.min_separation.min(proximity.separation);
+}
+
 /// Updates path length, goal distance and clearances, reports goals reached,
 /// and moves on the goals of robots that arrived at a [`GoalRedraw`] goal.
 #[allow(clippy::type_complexity)]
@@ -102,25 +110,37 @@ pub fn update_measures(
 ) {
     let step = clock.step;
     // Robots are measured in parallel; the goals reached are reported in storage order.
-    let arrived = filter_map_items(
-        robots.iter_mut(),
-        |(entity, id, pose, previous, proximity, goal_ref, mut m)| {
-            m.path_length += (pose.position - previous.0.position).length();
-            m.min_clearance = m.min_clearance.min(proximity.clearance);
-            m.min_separation = m.min_separation.min(proximity.separation);
-            let goal_ref = goal_ref?;
-            let (goal, redraw) = goals.get(goal_ref.0).ok()?;
-            m.distance_to_goal = (goal.position - pose.position).length();
-            if m.distance_to_goal > goal.tolerance || (m.reached && redraw.is_none()) {
-                return None;
-            }
-            if !m.reached {
-                m.reached = true;
-                m.steps_to_goal = Some(step);
-            }
-            Some((*id, entity, goal_ref.0, redraw.is_some()))
-        },
-    );
+    let mut arrived = Vec::new();
+    let goals_seen = &goals.as_readonly();
+    for (entities, ids, poses, previous, proximities, goal_refs, mut measures) in
+        robots.contiguous_iter_mut().expect(IN_TABLES)
+    {
+        let Some(goal_refs) = goal_refs else {
+            let rows = (poses, previous, proximities, &mut *measures);
+            for_each_row(rows.into_par_iter(), |(pose, previous, proximity, m)| {
+                measure_move(m, pose, previous, proximity);
+            });
+            continue;
+        };
+        let rows = (entities, ids, poses, previous, proximities, goal_refs, &mut *measures);
+        filter_map_rows(
+            &mut arrived,
+            rows.into_par_iter(),
+            |(entity, id, pose, previous, proximity, goal_ref, m)| {
+                measure_move(m, pose, previous, proximity);
+                let (goal, redraw) = goals_seen.get(goal_ref.0).ok()?;
+                m.distance_to_goal = (goal.position - pose.position).length();
+                if m.distance_to_goal > goal.tolerance || (m.reached && redraw.is_none()) {
+                    return None;
+                }
+                if !m.reached {
+                    m.reached = true;
+                    m.steps_to_goal = Some(step);
+                }
+                Some((*id, *entity, goal_ref.0, redraw.is_some()))
+            },
+        );
+    }
     for (robot, entity, goal, redraws) in arrived {
         events.push(SimEvent {
             step,

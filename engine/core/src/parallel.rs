@@ -1,6 +1,12 @@
 //! Data parallelism inside systems. Work items are per entity and write only
 //! their own item, so the result is the same on any number of threads; the
 //! pool is the rayon pool the simulation was started with.
+//!
+//! Two ways in. The `*_items` functions take a query's items, gathered into
+//! a list on one thread for the pool. The `*_rows` functions take the rows of
+//! one table as rayon's zip of its component slices (a query's
+//! `contiguous_iter_mut`), which the pool splits where they lie: nothing is
+//! gathered, so no part of the pass runs on one thread.
 
 use rayon::iter::Either;
 use rayon::prelude::*;
@@ -59,6 +65,53 @@ pub fn for_each_item<T: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) 
         Split::Pool(items) => items.into_par_iter().with_min_len(256).for_each(f),
         Split::Here(items) => items.for_each(f),
     }
+}
+
+/// Why a query's `contiguous_iter_mut` cannot fail: every component the
+/// engine queries this way lives in table storage (bevy's default).
+pub const IN_TABLES: &str = "the engine's components are stored in tables";
+
+/// The least rows a task of the pool takes: every row on the calling thread
+/// (no split) unless the pool has several threads and there are enough rows.
+fn rows_per_task(rows: usize) -> usize {
+    if in_parallel() && rows >= MIN_PARALLEL {
+        256
+    } else {
+        usize::MAX
+    }
+}
+
+/// Runs `f` on every row (one table's component slices, zipped), in parallel
+/// when the pool has several threads and there are enough rows.
+pub fn for_each_row<I: IndexedParallelIterator>(rows: I, f: impl Fn(I::Item) + Sync + Send) {
+    let per_task = rows_per_task(rows.len());
+    rows.with_min_len(per_task).for_each(f);
+}
+
+/// Appends `f` of every row to `out`, in row order, as [`for_each_row`] runs them.
+pub fn map_rows<I: IndexedParallelIterator, R: Send>(
+    out: &mut Vec<R>,
+    rows: I,
+    f: impl Fn(I::Item) -> R + Sync + Send,
+) {
+    let per_task = rows_per_task(rows.len());
+    out.par_extend(rows.with_min_len(per_task).map(f));
+}
+
+/// Appends the `Some`s of `f` of every row to `out`, in row order, as [`for_each_row`] runs them.
+pub fn filter_map_rows<I: IndexedParallelIterator, R: Send>(
+    out: &mut Vec<R>,
+    rows: I,
+    f: impl Fn(I::Item) -> Option<R> + Sync + Send,
+) {
+    let per_task = rows_per_task(rows.len());
+    out.par_extend(rows.with_min_len(per_task).filter_map(f));
+}
+
+/// The wrapping sum of `f` over the rows, as [`for_each_row`] runs them.
+pub fn wrapping_sum_rows<I: IndexedParallelIterator>(rows: I, f: impl Fn(I::Item) -> u64 + Sync + Send) -> u64 {
+    let per_task = rows_per_task(rows.len());
+    rows.with_min_len(per_task).map(f).reduce(|| 0, u64::wrapping_add)
 }
 
 /// Cuts `0..len` into contiguous stripes, one per pool thread when there are

@@ -6,8 +6,9 @@ use bevy_ecs::prelude::*;
 use crate::components::{Pose, RobotId, Twist, VelocityCommand};
 use crate::hashing::StableHasher;
 use crate::measures::RobotMeasures;
-use crate::parallel::wrapping_sum_items;
+use crate::parallel::{IN_TABLES, wrapping_sum_rows};
 use crate::schedule::SimClock;
+use rayon::prelude::*;
 
 /// Hash of the world after the current step.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -37,9 +38,15 @@ pub fn hash_state(
     mut hash: ResMut<StateHash>,
     robots: Query<(&RobotId, &Pose, &Twist, &VelocityCommand, &RobotMeasures)>,
 ) {
-    let sum = wrapping_sum_items(robots.iter(), |(id, pose, twist, command, m)| {
-        robot_state_hash(*id, pose, twist, command, m)
-    });
+    let sum = robots
+        .contiguous_iter()
+        .expect(IN_TABLES)
+        .map(|rows| {
+            wrapping_sum_rows(rows.into_par_iter(), |(id, pose, twist, command, m)| {
+                robot_state_hash(*id, pose, twist, command, m)
+            })
+        })
+        .fold(0, u64::wrapping_add);
     hash.0 = StableHasher::new(clock.step)
         .write_u64(sum)
         .write_u64(robots.iter().len() as u64)
