@@ -1,3 +1,5 @@
+use rayon::prelude::*;
+use swarmsim_core::parallel::{IN_TABLES, for_each_row, map_rows};
 use swarmsim_core::prelude::*;
 
 use super::field::Field;
@@ -36,24 +38,35 @@ pub fn shape_f2_fields(
     fields.by_id.iter_mut().for_each(|f| *f = None);
     fields.max_reach = 0.0;
     fields.count = 0;
-    for (id, f2, pose, twist, body, limits, priority) in &robots {
+    // Fields are shaped in parallel (each needs its heading's sine and cosine), then placed by id.
+    let mut shaped = Vec::with_capacity(fields.count);
+    for rows in robots.contiguous_iter().expect(IN_TABLES) {
+        map_rows(
+            &mut shaped,
+            rows.into_par_iter(),
+            |(id, f2, pose, twist, body, limits, priority)| {
+                let field = Field {
+                    position: pose.position,
+                    direction: unit(pose.heading),
+                    scale: f2.k * priority.0 * body.0.circumradius(),
+                    priority: priority.0,
+                    er: (twist.v.abs() / (f2.c * limits.v_max)).min(0.95),
+                    rho0: f2.rho0,
+                    rest_field: f2.rest_field,
+                    p: f2.p,
+                    fmax: f2.fmax,
+                    reach: 0.0,
+                }
+                .shaped();
+                (*id, field)
+            },
+        );
+    }
+    for (id, field) in shaped {
         let i = id.0 as usize;
         if i >= fields.by_id.len() {
             fields.by_id.resize(i + 1, None);
         }
-        let field = Field {
-            position: pose.position,
-            direction: unit(pose.heading),
-            scale: f2.k * priority.0 * body.0.circumradius(),
-            priority: priority.0,
-            er: (twist.v.abs() / (f2.c * limits.v_max)).min(0.95),
-            rho0: f2.rho0,
-            rest_field: f2.rest_field,
-            p: f2.p,
-            fmax: f2.fmax,
-            reach: 0.0,
-        }
-        .shaped();
         fields.max_reach = fields.max_reach.max(field.reach());
         fields.count += 1;
         fields.by_id[i] = Some(field);
@@ -83,80 +96,117 @@ pub fn steer_by_f2(
 ) {
     let keep_detail = layers.0;
     neighbours.sweep(&others, &fields, keep_detail);
-    let neighbours = &*neighbours;
-    for_each_item(
-        robots.iter_mut(),
-        |(id, f2, pose, twist, body, limits, goal, mut command, mut forces)| {
-            let Some(own) = fields.by_id.get(id.0 as usize).copied().flatten() else {
-                return;
-            };
-            let body = &body.0;
-            let radius = body.circumradius();
-            let placed = PlacedBody::new(*body, pose.position, pose.heading);
-            let forces = &mut *forces;
-            forces.repulsions.clear();
-            let goal = goal.and_then(|g| goals.get(g.0).ok());
-            let to_goal = goal.map_or(DVec2::ZERO, |g| g.position - pose.position);
-            let mut repulsion = DVec2::ZERO;
-            // Obstacles inside the robot's own field.
-            let own_reach = own.reach();
-            obstacles.for_each_near(
-                swarmsim_core::geometry::Aabb::around(pose.position, radius + own_reach),
-                |_, shape| {
-                    let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
-                    let d = placed.distance_to_point(point);
-                    // The unit vector from the obstacle to the robot (zero when they coincide).
-                    let away = (pose.position - point).normalize_or_zero();
-                    let magnitude = own.push_on(d, point);
-                    if magnitude > 0.0 && away != DVec2::ZERO {
-                        // The sideways part turns towards the goal's side of the obstacle.
-                        let side = if away.perp_dot(to_goal) < 0.0 { -1.0 } else { 1.0 };
-                        let force = (away + away.perp() * (side * f2.swirl)) * magnitude;
-                        repulsion += force;
-                        if keep_detail {
-                            forces.repulsions.push((point, force));
-                        }
+    let steering = F2Steering {
+        fields: &fields,
+        obstacles: &obstacles,
+        others: &others,
+        neighbours: &neighbours,
+        keep_detail,
+    };
+    for (ids, f2s, poses, twists, bodies, limits, goal_refs, mut commands, mut forces) in
+        robots.contiguous_iter_mut().expect(IN_TABLES)
+    {
+        let robot = (ids, f2s, poses, twists, bodies, limits);
+        match goal_refs {
+            Some(goal_refs) => {
+                let rows = (robot, goal_refs, &mut *commands, &mut *forces);
+                for_each_row(rows.into_par_iter(), |(robot, goal, command, forces)| {
+                    steering.steer(robot, goals.get(goal.0).ok(), command, forces);
+                });
+            }
+            None => {
+                let rows = (robot, &mut *commands, &mut *forces);
+                for_each_row(rows.into_par_iter(), |(robot, command, forces)| {
+                    steering.steer(robot, None, command, forces);
+                });
+            }
+        }
+    }
+}
+
+/// What an F2 robot steers by: every field, the obstacles, and the robots' pushes from the sweep.
+struct F2Steering<'a> {
+    fields: &'a F2Fields,
+    obstacles: &'a ObstacleIndex,
+    others: &'a RobotIndex,
+    neighbours: &'a NeighbourPushes,
+    keep_detail: bool,
+}
+
+/// One F2 robot's own state, as a table row gives it.
+type F2Robot<'a> = (&'a RobotId, &'a F2, &'a Pose, &'a Twist, &'a Body, &'a KinematicLimits);
+
+impl F2Steering<'_> {
+    /// Sums one robot's attraction and repulsions and turns the resultant into its command.
+    fn steer(&self, robot: F2Robot<'_>, goal: Option<&Goal>, command: &mut VelocityCommand, forces: &mut F2Forces) {
+        let (id, f2, pose, twist, body, limits) = robot;
+        let Some(own) = self.fields.by_id.get(id.0 as usize).copied().flatten() else {
+            return;
+        };
+        let body = &body.0;
+        let radius = body.circumradius();
+        let placed = PlacedBody::new(*body, pose.position, pose.heading);
+        forces.repulsions.clear();
+        let to_goal = goal.map_or(DVec2::ZERO, |g| g.position - pose.position);
+        let mut repulsion = DVec2::ZERO;
+        // Obstacles inside the robot's own field.
+        let own_reach = own.reach();
+        self.obstacles.for_each_near(
+            swarmsim_core::geometry::Aabb::around(pose.position, radius + own_reach),
+            |_, shape| {
+                let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
+                let d = placed.distance_to_point(point);
+                // The unit vector from the obstacle to the robot (zero when they coincide).
+                let away = (pose.position - point).normalize_or_zero();
+                let magnitude = own.push_on(d, point);
+                if magnitude > 0.0 && away != DVec2::ZERO {
+                    // The sideways part turns towards the goal's side of the obstacle.
+                    let side = if away.perp_dot(to_goal) < 0.0 { -1.0 } else { 1.0 };
+                    let force = (away + away.perp() * (side * f2.swirl)) * magnitude;
+                    repulsion += force;
+                    if self.keep_detail {
+                        forces.repulsions.push((point, force));
                     }
-                },
-            );
-            // Other robots, from the sweep (the index describes the poses this system sees).
-            if let Some(slot) = others.slot_of(*id) {
-                repulsion += neighbours.total(slot);
-                if keep_detail {
-                    forces.repulsions.extend_from_slice(neighbours.each(slot));
                 }
+            },
+        );
+        // Other robots, from the sweep (the index describes the poses this system sees).
+        if let Some(slot) = self.others.slot_of(*id) {
+            repulsion += self.neighbours.total(slot);
+            if self.keep_detail {
+                forces.repulsions.extend_from_slice(self.neighbours.each(slot));
             }
-            let Some(goal) = goal else {
-                *command = VelocityCommand::default();
-                return;
-            };
-            let distance = to_goal.length();
-            let attraction = to_goal.normalize_or_zero() * f2.q;
-            let resultant = attraction + repulsion;
-            forces.attraction = attraction;
-            forces.resultant = resultant;
-            if distance <= goal.tolerance {
-                *command = VelocityCommand::default();
-                return;
-            }
-            // The resultant's bearing from the heading, from its coordinates in
-            // the robot's frame: no wrapping, and mostly small (cheap for atan2).
-            let (along, across) = (own.direction.dot(resultant), own.direction.perp_dot(resultant));
-            let mut error = math::atan2(across, along);
-            // With the target almost dead behind, keep turning the way the robot
-            // already turns: otherwise the error flips sign at +-pi every step and
-            // the robot spins in place.
-            if error.abs() > 0.9 * std::f64::consts::PI && twist.omega != 0.0 {
-                error = error.abs().copysign(twist.omega);
-            }
-            let crowding = f2.q / (f2.q + repulsion.length());
-            let approach = (distance / f2.slow_radius).min(1.0);
-            *command = VelocityCommand {
-                v: limits.v_max * math::cos(error).max(0.0) * crowding * approach,
-                omega: f2.k_omega * error,
-            };
-        },
-    );
+        }
+        let Some(goal) = goal else {
+            *command = VelocityCommand::default();
+            return;
+        };
+        let distance = to_goal.length();
+        let attraction = to_goal.normalize_or_zero() * f2.q;
+        let resultant = attraction + repulsion;
+        forces.attraction = attraction;
+        forces.resultant = resultant;
+        if distance <= goal.tolerance {
+            *command = VelocityCommand::default();
+            return;
+        }
+        // The resultant's bearing from the heading, from its coordinates in
+        // the robot's frame: no wrapping, and mostly small (cheap for atan2).
+        let (along, across) = (own.direction.dot(resultant), own.direction.perp_dot(resultant));
+        let mut error = math::atan2(across, along);
+        // With the target almost dead behind, keep turning the way the robot
+        // already turns: otherwise the error flips sign at +-pi every step and
+        // the robot spins in place.
+        if error.abs() > 0.9 * std::f64::consts::PI && twist.omega != 0.0 {
+            error = error.abs().copysign(twist.omega);
+        }
+        let crowding = f2.q / (f2.q + repulsion.length());
+        let approach = (distance / f2.slow_radius).min(1.0);
+        *command = VelocityCommand {
+            v: limits.v_max * math::cos(error).max(0.0) * crowding * approach,
+            omega: f2.k_omega * error,
+        };
+    }
 }
 
 /// Arrows for attraction (green), each repulsion (red) and the resultant (white),
