@@ -7,7 +7,7 @@ use glam::DVec2;
 
 use crate::components::{Body, Footprint, Halted, ObstacleId, ObstacleShape, Pose, RobotId};
 use crate::geometry::{Aabb, PlacedBody};
-use crate::parallel::{IN_TABLES, map_items, map_rows};
+use crate::parallel::{IN_TABLES, map_rows};
 use crate::spatial::UniformGrid;
 use rayon::prelude::*;
 
@@ -330,13 +330,17 @@ impl RobotIndex {
     }
 
     fn regrid(&mut self) {
-        self.positions.clear();
-        self.positions
-            .extend(self.by_rank.iter().map(|&k| self.stored[k as usize].pose.position));
-        self.grid.rebuild_points(&self.positions);
-        // The copy into slot order reads entries all over storage: on the pool when there is one.
+        // The copies read entries all over storage: on the pool when there is one.
         let (stored, by_rank) = (&self.stored, &self.by_rank);
-        self.by_slot = map_items(self.grid.entries(), |&r| stored[by_rank[r as usize] as usize]);
+        self.positions.clear();
+        map_rows(&mut self.positions, by_rank.par_iter(), |&k| {
+            stored[k as usize].pose.position
+        });
+        self.grid.rebuild_points(&self.positions);
+        self.by_slot.clear();
+        map_rows(&mut self.by_slot, self.grid.entries().par_iter(), |&r| {
+            stored[by_rank[r as usize] as usize]
+        });
         self.slot_of_rank.resize(self.by_rank.len(), 0);
         for (slot, &r) in self.grid.entries().iter().enumerate() {
             self.slot_of_rank[r as usize] = slot as u32;

@@ -2,13 +2,13 @@
 //! their own item, so the result is the same on any number of threads; the
 //! pool is the rayon pool the simulation was started with.
 //!
-//! Two ways in. The `*_items` functions take a query's items, gathered into
-//! a list on one thread for the pool. The `*_rows` functions take the rows of
+//! Two ways in. [`for_each_item`] takes a query's items, gathered into a
+//! list on one thread for the pool. The `*_rows` functions take the rows of
 //! one table as rayon's zip of its component slices (a query's
-//! `contiguous_iter_mut`), which the pool splits where they lie: nothing is
-//! gathered, so no part of the pass runs on one thread.
+//! `contiguous_iter_mut`), or any indexed parallel iterator, which the pool
+//! splits where they lie: nothing is gathered, so no part of the pass runs
+//! on one thread.
 
-use rayon::iter::Either;
 use rayon::prelude::*;
 
 /// Below this many items a step runs sequentially: spawning tasks costs more.
@@ -18,7 +18,7 @@ thread_local! {
     static SEQUENTIAL: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
 }
 
-/// Runs `f` with every [`for_each_item`] inside it on the calling thread.
+/// Runs `f` with every parallel pass inside it (items and rows) on the calling thread.
 pub fn sequentially<R>(f: impl FnOnce() -> R) -> R {
     let before = SEQUENTIAL.with(|s| s.replace(true));
     let result = f();
@@ -30,41 +30,23 @@ fn in_parallel() -> bool {
     !SEQUENTIAL.with(|s| s.get()) && rayon::current_num_threads() > 1
 }
 
-/// The items of one parallel call: on the pool, gathered, or here as they
-/// come (one thread, or too few to be worth splitting).
-enum Split<I: Iterator> {
-    Pool(Vec<I::Item>),
-    Here(Either<I, std::vec::IntoIter<I::Item>>),
-}
-
-/// Where `items` run: items are gathered only when the pool will share them.
-fn split<I: IntoIterator>(items: I) -> Split<I::IntoIter> {
-    if !in_parallel() {
-        return Split::Here(Either::Left(items.into_iter()));
-    }
-    // Room for every item up front: a filtered query's lower bound is 0, and
-    // growing the list would copy it several times over. Items are read with
-    // `for_each` here and below: a query's own fold walks its tables densely,
-    // where `next` (what `extend` and `collect` use) steps a cursor row by row.
-    let items = items.into_iter();
-    let mut gathered = Vec::with_capacity(items.size_hint().1.unwrap_or(0));
-    items.for_each(|item| gathered.push(item));
-    let items = gathered;
-    if items.len() < MIN_PARALLEL {
-        Split::Here(Either::Right(items.into_iter()))
-    } else {
-        Split::Pool(items)
-    }
-}
-
 /// Runs `f` on every item (a query's `iter_mut()`, say), in parallel when the
 /// current pool has several threads. On one thread the items are visited as
 /// they come, without being gathered first.
 pub fn for_each_item<T: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) + Sync + Send) {
-    match split(items) {
-        Split::Pool(items) => items.into_par_iter().with_min_len(256).for_each(f),
-        Split::Here(items) => items.for_each(f),
+    let items = items.into_iter();
+    if !in_parallel() {
+        items.for_each(f);
+        return;
     }
+    // Room for every item up front: a filtered query's lower bound is 0, and
+    // growing the list would copy it several times over. Items are read with
+    // `for_each`: a query's own fold walks its tables densely, where `next`
+    // (what `extend` and `collect` use) steps a cursor row by row.
+    let mut gathered = Vec::with_capacity(items.size_hint().1.unwrap_or(0));
+    items.for_each(|item| gathered.push(item));
+    let per_task = rows_per_task(gathered.len());
+    gathered.into_par_iter().with_min_len(per_task).for_each(f);
 }
 
 /// Why a query's `contiguous_iter_mut` cannot fail: every component the
@@ -136,48 +118,5 @@ pub fn stripe_count(len: usize, work: usize) -> usize {
         1
     } else {
         rayon::current_num_threads().min(len)
-    }
-}
-
-/// `f` of every item, in item order, keeping the `Some`s: in parallel when
-/// the current pool has several threads and there are enough items, with the
-/// same result as on one thread.
-pub fn filter_map_items<T: Send, R: Send>(
-    items: impl IntoIterator<Item = T>,
-    f: impl Fn(T) -> Option<R> + Sync + Send,
-) -> Vec<R> {
-    match split(items) {
-        Split::Pool(items) => items.into_par_iter().with_min_len(256).filter_map(f).collect(),
-        Split::Here(items) => {
-            let mut kept = Vec::new();
-            items.for_each(|item| kept.extend(f(item)));
-            kept
-        }
-    }
-}
-
-/// `f` of every item, in item order: in parallel as [`filter_map_items`],
-/// each result written straight to its place.
-pub fn map_items<T: Send, R: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) -> R + Sync + Send) -> Vec<R> {
-    match split(items) {
-        Split::Pool(items) => items.into_par_iter().with_min_len(256).map(f).collect(),
-        Split::Here(items) => {
-            let mut results = Vec::with_capacity(items.size_hint().1.unwrap_or(0));
-            items.for_each(|item| results.push(f(item)));
-            results
-        }
-    }
-}
-
-/// The wrapping sum of `f` over the items, in parallel as [`filter_map_items`]:
-/// a wrapping sum does not depend on the order of its terms.
-pub fn wrapping_sum_items<T: Send>(items: impl IntoIterator<Item = T>, f: impl Fn(T) -> u64 + Sync + Send) -> u64 {
-    match split(items) {
-        Split::Pool(items) => items
-            .into_par_iter()
-            .with_min_len(256)
-            .map(f)
-            .reduce(|| 0, u64::wrapping_add),
-        Split::Here(items) => items.map(f).fold(0, u64::wrapping_add),
     }
 }
