@@ -448,13 +448,15 @@ impl RobotIndex {
         // A margin over the touching distance, so rounding cannot put a touching robot outside.
         let near = self.grid.cell_size().max(2.0 * r * (1.0 + 1e-6)).min(reach);
         let mut nearest2 = f64::INFINITY;
-        self.for_each_other_run(slot, p, near, |from, points| {
-            let (least, touches) = least_distance2(p, points, touch2);
+        self.grid.for_each_run_near(p, near, |from, points| {
+            // The robot itself is at `own` in the one run that holds it (past the end in the others).
+            let own = slot.wrapping_sub(from);
+            let (least, touches) = least_distance2(p, points, own, touch2);
             nearest2 = nearest2.min(least);
             if touches {
                 for (k, q) in points.iter().enumerate() {
                     let d2 = (*q - p).length_squared();
-                    if d2 <= touch2 && d2.sqrt() - r - r <= 0.0 {
+                    if k != own && d2 <= touch2 && d2.sqrt() - r - r <= 0.0 {
                         touching(self.by_slot[from + k].id);
                     }
                 }
@@ -463,8 +465,8 @@ impl RobotIndex {
         // A robot outside the cells read lies more than `near` away; the
         // margin covers rounding, so the minimum is the whole reach's.
         if near < reach && nearest2 > near * near * (1.0 - 1e-9) {
-            self.for_each_other_run(slot, p, reach, |_, points| {
-                nearest2 = nearest2.min(least_distance2(p, points, touch2).0);
+            self.grid.for_each_run_near(p, reach, |from, points| {
+                nearest2 = nearest2.min(least_distance2(p, points, slot.wrapping_sub(from), touch2).0);
             });
         }
         let bound = nearest2.sqrt() - r - r;
@@ -473,20 +475,6 @@ impl RobotIndex {
         } else {
             f64::INFINITY
         }
-    }
-
-    /// Calls `f(first slot, positions)` for each run of robots near `p`, the robot in `slot` left out.
-    fn for_each_other_run(&self, slot: usize, p: DVec2, reach: f64, mut f: impl FnMut(usize, &[DVec2])) {
-        self.grid.for_each_run_near(p, reach, |from, points| {
-            // The robot itself is in one run: read around it.
-            match slot.checked_sub(from).filter(|&k| k < points.len()) {
-                Some(k) => {
-                    f(from, &points[..k]);
-                    f(slot + 1, &points[k + 1..]);
-                }
-                None => f(from, points),
-            }
-        });
     }
 
     /// Puts robots back where the collision response left them, then re-grids.
@@ -504,15 +492,19 @@ impl RobotIndex {
     }
 }
 
-/// The least squared distance from `p` to `points` (infinity for none), and
-/// whether any is within `touch2`: branch-free, a minimum and a flag. Runs
-/// are a few points long, so this is inlined rather than called.
+/// The least squared distance from `p` to `points` but `points[skip]`
+/// (infinity for none), and whether any is within `touch2`: branch-free, a
+/// minimum and a flag. Runs are a few points long, so this is inlined rather than called.
 #[inline(always)]
-fn least_distance2(p: DVec2, points: &[DVec2], touch2: f64) -> (f64, bool) {
+fn least_distance2(p: DVec2, points: &[DVec2], skip: usize, touch2: f64) -> (f64, bool) {
     let mut least = f64::INFINITY;
     let mut touches = false;
-    for q in points {
-        let d2 = (*q - p).length_squared();
+    for (k, q) in points.iter().enumerate() {
+        let d2 = if k == skip {
+            f64::INFINITY
+        } else {
+            (*q - p).length_squared()
+        };
         least = if d2 < least { d2 } else { least };
         touches |= d2 <= touch2;
     }
