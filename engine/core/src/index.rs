@@ -28,7 +28,17 @@ pub struct ObstacleIndex {
     grid: UniformGrid,
     /// Every obstacle listed in each cell within `reach` of its box, so a
     /// query within `reach` reads one cell and needs no de-duplication.
-    reach_grid: Option<(UniformGrid, f64)>,
+    reach_grid: Option<ReachGrid>,
+}
+
+/// The obstacles listed in each cell within `reach` of their boxes.
+#[derive(Clone, Debug)]
+struct ReachGrid {
+    grid: UniformGrid,
+    reach: f64,
+    /// When every obstacle is a disc: each listing's (centre, radius), in the
+    /// grid's slot order, so a disc robot's clearance reads one contiguous run.
+    discs: Option<Vec<(DVec2, f64)>>,
 }
 
 impl ObstacleIndex {
@@ -57,7 +67,12 @@ impl ObstacleIndex {
         let bounds = self.grid.bounds().expanded(reach);
         let mut grid = UniformGrid::new(bounds, (2.0 * reach).max(0.5));
         grid.rebuild(self.shapes.iter().map(|s| s.aabb().expanded(reach)));
-        self.reach_grid = Some((grid, reach));
+        let disc = |i: &u32| match self.shapes[*i as usize] {
+            ObstacleShape::Disc { centre, radius } => Some((centre, radius)),
+            _ => None,
+        };
+        let discs = grid.entries().iter().map(disc).collect();
+        self.reach_grid = Some(ReachGrid { grid, reach, discs });
         self
     }
 
@@ -68,11 +83,50 @@ impl ObstacleIndex {
             return;
         }
         match &self.reach_grid {
-            Some((grid, prepared)) if reach <= *prepared => {
-                grid.for_each_at(p, |i| f(ObstacleId(i), &self.shapes[i as usize]));
+            Some(prepared) if reach <= prepared.reach => {
+                prepared
+                    .grid
+                    .for_each_at(p, |i| f(ObstacleId(i), &self.shapes[i as usize]));
             }
             _ => self.for_each_near(Aabb::around(p, reach), f),
         }
+    }
+
+    /// The distance from a disc robot of `radius` at `p` to the nearest
+    /// obstacle whose box lies within `reach` (infinity for none), calling
+    /// `touching(id)` for each obstacle it touches: the distances of
+    /// [`ObstacleShape::distance_to_placed`], bit for bit. Among disc
+    /// obstacles this is a minimum over one contiguous run of centres.
+    pub fn disc_clearance(&self, p: DVec2, radius: f64, reach: f64, mut touching: impl FnMut(ObstacleId)) -> f64 {
+        let mut clearance = f64::INFINITY;
+        if let Some(ReachGrid {
+            grid,
+            reach: prepared,
+            discs: Some(discs),
+        }) = &self.reach_grid
+            && reach <= *prepared
+        {
+            let slots = grid.slots_at(p);
+            let ids = &grid.entries()[slots.clone()];
+            for (id, (centre, r)) in ids.iter().zip(&discs[slots]) {
+                // The body's distance to the centre, less the obstacle's radius, as `distance_to_placed` has it.
+                let d = (((*centre - p).length() - radius) - r).max(0.0);
+                if d <= 0.0 {
+                    touching(ObstacleId(*id));
+                }
+                clearance = clearance.min(d);
+            }
+            return clearance;
+        }
+        let placed = PlacedBody::new(Footprint::Disc { radius }, p, 0.0);
+        self.for_each_within(p, reach, |obstacle, shape| {
+            let d = shape.distance_to_placed(&placed);
+            if d <= 0.0 {
+                touching(obstacle);
+            }
+            clearance = clearance.min(d);
+        });
+        clearance
     }
 
     /// Calls `f(id, shape)` for each obstacle whose box overlaps `query`.
@@ -737,6 +791,43 @@ mod tests {
             unique.sort();
             unique.dedup();
             assert_eq!(unique.len(), found.len());
+        }
+    }
+
+    #[test]
+    fn a_disc_robots_clearance_is_the_obstacles_own_distances() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(8);
+        let arena = Aabb::around(DVec2::splat(15.0), 15.0); // [0, 30]^2
+        let mut shapes: Vec<ObstacleShape> = (0..300)
+            .map(|_| ObstacleShape::Disc {
+                centre: DVec2::new(rng.random_range(0.0..30.0), rng.random_range(0.0..30.0)),
+                radius: rng.random_range(0.05..1.5),
+            })
+            .collect();
+        let discs_only = ObstacleIndex::new(&arena, shapes.clone()).with_reach(1.4);
+        shapes.push(ObstacleShape::Segment(DVec2::new(3.0, 3.0), DVec2::new(9.0, 4.0)));
+        let mixed = ObstacleIndex::new(&arena, shapes).with_reach(1.4);
+        for index in [&discs_only, &mixed] {
+            for _ in 0..2000 {
+                let p = DVec2::new(rng.random_range(-1.0..31.0), rng.random_range(-1.0..31.0));
+                let radius = rng.random_range(0.1..0.4);
+                let reach = radius + rng.random_range(0.0..1.0);
+                let (mut want_touching, mut got_touching) = (Vec::new(), Vec::new());
+                let placed = PlacedBody::new(Footprint::Disc { radius }, p, rng.random_range(-3.0..3.0));
+                let mut want = f64::INFINITY;
+                index.for_each_within(p, reach, |id, shape| {
+                    let d = shape.distance_to_placed(&placed);
+                    if d <= 0.0 {
+                        want_touching.push(id);
+                    }
+                    want = want.min(d);
+                });
+                let got = index.disc_clearance(p, radius, reach, |id| got_touching.push(id));
+                assert_eq!(got.to_bits(), want.to_bits(), "at {p}, radius {radius}");
+                want_touching.sort();
+                got_touching.sort();
+                assert_eq!(got_touching, want_touching, "at {p}, radius {radius}");
+            }
         }
     }
 }

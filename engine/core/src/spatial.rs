@@ -304,8 +304,14 @@ impl UniformGrid {
 
     /// Calls `f` for every item listed in the cell containing `p`.
     pub fn for_each_at(&self, p: DVec2, f: impl FnMut(u32)) {
+        self.entries[self.slots_at(p)].iter().copied().for_each(f);
+    }
+
+    /// The slots (indexes into [`Self::entries`]) of the items listed in the cell containing `p`.
+    pub fn slots_at(&self, p: DVec2) -> std::ops::Range<usize> {
         let (cx, cy) = self.cell_of(p);
-        self.cell_items(cx, cy).iter().copied().for_each(f);
+        let c = cy as usize * self.nx + cx as usize;
+        self.starts[c] as usize..self.starts[c + 1] as usize
     }
 
     /// Calls `f` once for every item whose box may overlap `query`.
