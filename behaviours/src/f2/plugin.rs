@@ -32,7 +32,16 @@ pub struct F2Fields {
 /// Shapes each robot's field from its speed, size and priority.
 pub fn shape_f2_fields(
     mut fields: ResMut<F2Fields>,
-    robots: Query<(&RobotId, &F2, &Pose, &Twist, &Body, &KinematicLimits, &Priority)>,
+    robots: Query<(
+        &RobotId,
+        &F2,
+        &Pose,
+        &Facing,
+        &Twist,
+        &Body,
+        &KinematicLimits,
+        &Priority,
+    )>,
 ) {
     let fields = &mut *fields;
     fields.by_id.iter_mut().for_each(|f| *f = None);
@@ -44,10 +53,10 @@ pub fn shape_f2_fields(
         map_rows(
             &mut shaped,
             rows.into_par_iter(),
-            |(id, f2, pose, twist, body, limits, priority)| {
+            |(id, f2, pose, facing, twist, body, limits, priority)| {
                 let field = Field {
                     position: pose.position,
-                    direction: unit(pose.heading),
+                    direction: facing.unit(pose.heading),
                     scale: f2.k * priority.0 * body.0.circumradius(),
                     priority: priority.0,
                     er: (twist.v.abs() / (f2.c * limits.v_max)).min(0.95),

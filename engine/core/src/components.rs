@@ -7,6 +7,8 @@
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
+use crate::geometry::unit;
+
 pub use crate::geometry::{Footprint, ObstacleShape};
 
 /// Stable robot id: the robot's index in the scenario (explicit robots first,
@@ -20,11 +22,57 @@ pub struct RobotName(pub String);
 
 /// Planar pose in the world frame.
 #[derive(Component, Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[require(Facing)]
 pub struct Pose {
     /// Position in the world frame, m.
     pub position: DVec2,
     /// Heading in radians, counter-clockwise from +x, kept in (-pi, pi].
     pub heading: f64,
+}
+
+/// The unit vector along a heading, kept with the heading it was worked out
+/// for. The integration keeps it for the heading it leaves, so the next
+/// step's steering and move read it instead of working out the same sine and
+/// cosine again. A pose written anywhere else only leaves it stale, and a
+/// stale one is never used: [`Self::unit`] checks the heading bit for bit.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct Facing {
+    heading: f64,
+    unit: DVec2,
+}
+
+impl Default for Facing {
+    fn default() -> Self {
+        Self::new(0.0)
+    }
+}
+
+impl Facing {
+    /// The unit vector along `heading`, kept.
+    pub fn new(heading: f64) -> Self {
+        Self {
+            heading,
+            unit: unit(heading),
+        }
+    }
+
+    /// The unit vector along `heading`: the kept one when it was worked out for that heading, else worked out now.
+    #[inline]
+    pub fn unit(&self, heading: f64) -> DVec2 {
+        if self.heading.to_bits() == heading.to_bits() {
+            self.unit
+        } else {
+            unit(heading)
+        }
+    }
+
+    /// Keeps the unit vector along `heading` (no work when it is the one kept).
+    #[inline]
+    pub fn follow(&mut self, heading: f64) {
+        if self.heading.to_bits() != heading.to_bits() {
+            *self = Self::new(heading);
+        }
+    }
 }
 
 /// The pose at the start of the current step (for path length and for undoing a blocked move).

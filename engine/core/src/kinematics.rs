@@ -1,8 +1,9 @@
 //! Unicycle integration with velocity and acceleration limits.
 
 use bevy_ecs::prelude::*;
+use glam::DVec2;
 
-use crate::components::{Halted, KinematicLimits, Pose, PreviousPose, Twist, VelocityCommand};
+use crate::components::{Facing, Halted, KinematicLimits, Pose, PreviousPose, Twist, VelocityCommand};
 use crate::geometry::{unit, wrap_angle};
 use crate::parallel::{IN_TABLES, for_each_row};
 use crate::schedule::SimClock;
@@ -29,8 +30,13 @@ pub fn limited_twist(limits: &KinematicLimits, current: Twist, command: Velocity
 /// Applies one Euler step of the unicycle model: x += v cos(th) dt,
 /// y += v sin(th) dt, th += omega dt.
 pub fn integrate_pose(pose: Pose, twist: Twist, dt: f64) -> Pose {
+    step_pose(pose, unit(pose.heading), twist, dt)
+}
+
+/// [`integrate_pose`] for a caller that has the heading's unit vector, `facing`, already.
+fn step_pose(pose: Pose, facing: DVec2, twist: Twist, dt: f64) -> Pose {
     Pose {
-        position: pose.position + unit(pose.heading) * (twist.v * dt),
+        position: pose.position + facing * (twist.v * dt),
         heading: wrap_angle(pose.heading + twist.omega * dt),
     }
 }
@@ -44,24 +50,37 @@ pub fn integrate_unicycles(
         &mut Twist,
         &mut Pose,
         &mut PreviousPose,
+        &mut Facing,
         Has<Halted>,
     )>,
 ) {
     let dt = clock.dt;
-    for (limits, commands, mut twists, mut poses, mut previous, halted) in
+    for (limits, commands, mut twists, mut poses, mut previous, mut facings, halted) in
         robots.contiguous_iter_mut().expect(IN_TABLES)
     {
-        let rows = (limits, commands, &mut *twists, &mut *poses, &mut *previous);
-        for_each_row(rows.into_par_iter(), |(limits, command, twist, pose, previous)| {
-            previous.0 = *pose;
-            if halted {
-                *twist = Twist::default();
-                return;
-            }
-            let next = limited_twist(limits, *twist, *command, dt);
-            *twist = next;
-            *pose = integrate_pose(*pose, next, dt);
-        });
+        let rows = (
+            limits,
+            commands,
+            &mut *twists,
+            &mut *poses,
+            &mut *previous,
+            &mut *facings,
+        );
+        for_each_row(
+            rows.into_par_iter(),
+            |(limits, command, twist, pose, previous, facing)| {
+                previous.0 = *pose;
+                if halted {
+                    *twist = Twist::default();
+                    return;
+                }
+                let next = limited_twist(limits, *twist, *command, dt);
+                *twist = next;
+                *pose = step_pose(*pose, facing.unit(pose.heading), next, dt);
+                // The next step's steering and move face this way.
+                facing.follow(pose.heading);
+            },
+        );
     }
 }
 
@@ -115,5 +134,15 @@ mod tests {
         );
         assert!((p.position - DVec2::new(1.0, 3.0)).length() < 1e-12);
         assert!((p.heading - (std::f64::consts::FRAC_PI_2 + 0.5)).abs() < 1e-12);
+    }
+
+    #[test]
+    fn a_kept_facing_is_used_only_for_its_own_heading() {
+        let kept = Facing::new(0.3);
+        assert_eq!(kept.unit(0.3), unit(0.3));
+        assert_eq!(kept.unit(-1.2), unit(-1.2), "a pose turned elsewhere is faced anew");
+        let mut followed = kept;
+        followed.follow(-1.2);
+        assert_eq!(followed, Facing::new(-1.2));
     }
 }
