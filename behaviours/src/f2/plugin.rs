@@ -48,7 +48,7 @@ pub fn shape_f2_fields(
     fields.max_reach = 0.0;
     fields.count = 0;
     // Fields are shaped in parallel (each needs its heading's sine and cosine), then placed by id.
-    let mut shaped = Vec::with_capacity(fields.count);
+    let mut shaped = Vec::with_capacity(robots.iter().len());
     for rows in robots.contiguous_iter().expect(IN_TABLES) {
         map_rows(
             &mut shaped,

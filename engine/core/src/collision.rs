@@ -100,22 +100,9 @@ impl Surroundings<'_> {
         contacts.current.clear();
         let placed = PlacedBody::new(*body, pose.position, pose.heading);
         let reach = radius + horizon;
-        let clearance = match *body {
-            Footprint::Disc { radius } => self.obstacles.disc_clearance(pose.position, radius, reach, |obstacle| {
-                contacts.current.push(ContactWith::Obstacle(obstacle));
-            }),
-            Footprint::Rect { .. } => {
-                let mut clearance = f64::INFINITY;
-                self.obstacles.for_each_within(pose.position, reach, |obstacle, shape| {
-                    let d = shape.distance_to_placed(&placed);
-                    if d <= 0.0 {
-                        contacts.current.push(ContactWith::Obstacle(obstacle));
-                    }
-                    clearance = clearance.min(d);
-                });
-                clearance
-            }
-        };
+        let clearance = self.obstacles.clearance(&placed, reach, |obstacle| {
+            contacts.current.push(ContactWith::Obstacle(obstacle));
+        });
         // The index describes the poses this system sees, so every robot has a slot.
         let separation = self.robots.slot_of(id).map_or(f64::INFINITY, |slot| {
             self.robots.nearest_and_touching(slot, horizon, |other| {

@@ -92,20 +92,24 @@ impl ObstacleIndex {
         }
     }
 
-    /// The distance from a disc robot of `radius` at `p` to the nearest
-    /// obstacle whose box lies within `reach` (infinity for none), calling
-    /// `touching(id)` for each obstacle it touches: the distances of
-    /// [`ObstacleShape::distance_to_placed`], bit for bit. Among disc
-    /// obstacles this is a minimum over one contiguous run of centres.
-    pub fn disc_clearance(&self, p: DVec2, radius: f64, reach: f64, mut touching: impl FnMut(ObstacleId)) -> f64 {
+    /// The distance from `body` to the nearest obstacle whose box lies within
+    /// `reach` of its origin (infinity for none), calling `touching(id)` for
+    /// each obstacle it touches: the least of [`ObstacleShape::distance_to_placed`].
+    /// A disc body among disc obstacles reads the reach grid's cell as one
+    /// contiguous run of centres, with the same distances bit for bit.
+    pub fn clearance(&self, body: &PlacedBody, reach: f64, mut touching: impl FnMut(ObstacleId)) -> f64 {
         let mut clearance = f64::INFINITY;
-        if let Some(ReachGrid {
-            grid,
-            reach: prepared,
-            discs: Some(discs),
-        }) = &self.reach_grid
+        if let (
+            Footprint::Disc { radius },
+            Some(ReachGrid {
+                grid,
+                reach: prepared,
+                discs: Some(discs),
+            }),
+        ) = (body.body, &self.reach_grid)
             && reach <= *prepared
         {
+            let p = body.position;
             let slots = grid.slots_at(p);
             let ids = &grid.entries()[slots.clone()];
             for (id, (centre, r)) in ids.iter().zip(&discs[slots]) {
@@ -118,9 +122,8 @@ impl ObstacleIndex {
             }
             return clearance;
         }
-        let placed = PlacedBody::new(Footprint::Disc { radius }, p, 0.0);
-        self.for_each_within(p, reach, |obstacle, shape| {
-            let d = shape.distance_to_placed(&placed);
+        self.for_each_within(body.position, reach, |obstacle, shape| {
+            let d = shape.distance_to_placed(body);
             if d <= 0.0 {
                 touching(obstacle);
             }
@@ -822,7 +825,7 @@ mod tests {
                     }
                     want = want.min(d);
                 });
-                let got = index.disc_clearance(p, radius, reach, |id| got_touching.push(id));
+                let got = index.clearance(&placed, reach, |id| got_touching.push(id));
                 assert_eq!(got.to_bits(), want.to_bits(), "at {p}, radius {radius}");
                 want_touching.sort();
                 got_touching.sort();

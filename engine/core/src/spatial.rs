@@ -290,8 +290,13 @@ impl UniformGrid {
     }
 
     fn cell_items(&self, cx: u32, cy: u32) -> &[u32] {
+        &self.entries[self.cell_slots(cx, cy)]
+    }
+
+    /// The slots (indexes into [`Self::entries`]) of cell (`cx`, `cy`)'s items.
+    fn cell_slots(&self, cx: u32, cy: u32) -> std::ops::Range<usize> {
         let c = cy as usize * self.nx + cx as usize;
-        &self.entries[self.starts[c] as usize..self.starts[c + 1] as usize]
+        self.starts[c] as usize..self.starts[c + 1] as usize
     }
 
     /// The area the grid covers (positions outside are clamped into its edge cells).
@@ -310,8 +315,7 @@ impl UniformGrid {
     /// The slots (indexes into [`Self::entries`]) of the items listed in the cell containing `p`.
     pub fn slots_at(&self, p: DVec2) -> std::ops::Range<usize> {
         let (cx, cy) = self.cell_of(p);
-        let c = cy as usize * self.nx + cx as usize;
-        self.starts[c] as usize..self.starts[c + 1] as usize
+        self.cell_slots(cx, cy)
     }
 
     /// Calls `f` once for every item whose box may overlap `query`.
