@@ -8,7 +8,7 @@ use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
 use crate::geometry::{Aabb, PlacedBody};
 use crate::index::{Arena, MovedBack, ObstacleIndex, RobotIndex, RobotsMovedBack};
 use crate::measures::{Proximity, RobotMeasures};
-use crate::parallel::{IN_TABLES, filter_map_rows, for_each_row};
+use crate::parallel::{IN_TABLES, filter_map_rows, flat_map_slice, for_each_row};
 use crate::schedule::SimClock;
 use rayon::prelude::*;
 
@@ -141,7 +141,7 @@ fn newly_touched<'a>(
 /// Robots are visited in storage order, a table's rows at a time: in a jam
 /// most robots touch something, and one pass over all of them beats looking
 /// each one up. Each robot's response is its own, so robots respond in
-/// parallel; what they report (events, moves back, halts) is then applied in
+/// parallel; what they report (events, moves back, halts) is then listed in
 /// storage order, as on one thread.
 pub fn respond_to_collisions(
     mut commands: Commands,
@@ -197,19 +197,20 @@ pub fn respond_to_collisions(
                         halted: policy == CollisionResponse::Stop,
                     }
                 });
-                // The contacts themselves are listed again below, on one thread, without a buffer per robot.
                 (new > 0 || moved.is_some()).then_some((*entity, *id, contacts, moved))
             },
         );
     }
-    for (entity, id, contacts, moved) in responses {
-        for with in newly_touched(&contacts.current, &contacts.previous) {
-            events.push(SimEvent {
-                step: clock.step,
-                robot: id,
-                kind: EventKind::Collision { with },
-            });
-        }
+    // The contacts are listed again here, as events, without a buffer per robot.
+    let step = clock.step;
+    flat_map_slice(&mut events.0, &responses, |(_, id, contacts, _)| {
+        newly_touched(&contacts.current, &contacts.previous).map(move |with| SimEvent {
+            step,
+            robot: *id,
+            kind: EventKind::Collision { with },
+        })
+    });
+    for (entity, _, _, moved) in responses {
         if let Some(moved) = moved {
             if moved.halted {
                 commands.entity(entity).insert(Halted);

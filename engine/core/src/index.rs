@@ -7,7 +7,7 @@ use glam::DVec2;
 
 use crate::components::{Body, Footprint, Halted, ObstacleId, ObstacleShape, Pose, RobotId};
 use crate::geometry::{Aabb, PlacedBody};
-use crate::parallel::{IN_TABLES, map_rows};
+use crate::parallel::{IN_TABLES, map_rows, map_stripes};
 use crate::spatial::UniformGrid;
 use rayon::prelude::*;
 
@@ -209,6 +209,8 @@ pub struct RobotIndex {
     slots: Vec<u32>,
     /// Every robot's entry, in the order the rebuild received them.
     stored: Vec<RobotEntry>,
+    /// The robots' ids in the order `slots` and `by_rank` were made for.
+    ids: Vec<RobotId>,
     /// `by_rank[r]` is the robot of rank `r`'s place in `stored`; grid item `r` is that robot.
     by_rank: Vec<u32>,
     /// The entries again in the grid's slot order (cell by cell), so a
@@ -359,31 +361,50 @@ impl RobotIndex {
     /// [`Self::rebuild`] from entries already gathered, which the index keeps.
     pub fn rebuild_from(&mut self, robots: Vec<RobotEntry>) {
         // Queries come in storage order, which need not be id order (robots
-        // are spawned in spatial order). Ids are unique and dense, so robots
-        // are ranked in id order by one pass over the ids, not a sort, and
-        // the entries stay where they arrived.
+        // are spawned in spatial order), so robots are ranked by id.
         self.stale = false;
         self.stored = robots;
+        let first_body = self.stored.first().map(|e| e.body);
+        let shapes = map_stripes(self.stored.len(), self.stored.len(), |range| {
+            let ids = self.ids.get(range.clone()).unwrap_or(&[]);
+            let (mut same_order, mut max_radius, mut one_body) = (ids.len() == range.len(), 0.0_f64, true);
+            for (k, e) in self.stored[range].iter().enumerate() {
+                same_order &= ids.get(k) == Some(&e.id);
+                max_radius = max_radius.max(e.radius);
+                one_body &= Some(e.body) == first_body;
+            }
+            (same_order, max_radius, one_body)
+        });
+        self.max_radius = shapes.iter().fold(0.0, |m, s| m.max(s.1));
+        let equal_discs = matches!(first_body, Some(Footprint::Disc { .. })) && shapes.iter().all(|s| s.2);
+        self.equal_discs = equal_discs.then_some(self.max_radius);
+        // Robots keep their places in storage from step to step unless one
+        // is spawned, despawned or moves table: the ranks are then as they were.
+        let same_order = self.ids.len() == self.stored.len() && shapes.iter().all(|s| s.0);
+        if !same_order {
+            self.rank_by_id();
+        }
+        self.regrid();
+    }
+
+    /// Ranks the stored robots in ascending id order, by one pass over the
+    /// ids (unique and dense), not a sort; the entries stay where they arrived.
+    fn rank_by_id(&mut self) {
         self.slots.iter_mut().for_each(|s| *s = NO_ROBOT);
-        self.max_radius = 0.0;
-        let first_disc = self.stored.first().map(|e| e.body);
-        let mut equal_discs = matches!(first_disc, Some(Footprint::Disc { .. }));
+        self.ids.clear();
         for (k, entry) in self.stored.iter().enumerate() {
             let i = entry.id.0 as usize;
             if i >= self.slots.len() {
                 self.slots.resize(i + 1, NO_ROBOT);
             }
             self.slots[i] = k as u32;
-            self.max_radius = self.max_radius.max(entry.radius);
-            equal_discs &= Some(entry.body) == first_disc;
+            self.ids.push(entry.id);
         }
-        self.equal_discs = equal_discs.then_some(self.max_radius);
         self.by_rank.clear();
         for slot in self.slots.iter_mut().filter(|s| **s != NO_ROBOT) {
             self.by_rank.push(*slot);
             *slot = self.by_rank.len() as u32 - 1;
         }
-        self.regrid();
     }
 
     fn regrid(&mut self) {
@@ -398,10 +419,7 @@ impl RobotIndex {
         map_rows(&mut self.by_slot, self.grid.entries().par_iter(), |&r| {
             stored[by_rank[r as usize] as usize]
         });
-        self.slot_of_rank.resize(self.by_rank.len(), 0);
-        for (slot, &r) in self.grid.entries().iter().enumerate() {
-            self.slot_of_rank[r as usize] = slot as u32;
-        }
+        self.grid.slots_of_items(&mut self.slot_of_rank);
     }
 
     /// The robots in slot order (grid cell by cell): what [`Self::for_each_pair_within`] indexes.
@@ -651,38 +669,48 @@ mod tests {
         let mut ids: Vec<u32> = (0..60).filter(|i| i % 7 != 3).collect();
         ids.shuffle(&mut rng);
         let mut index = RobotIndex::new(&arena, ids.len(), 0.2);
-        index.rebuild(ids.iter().map(|&i| {
-            let pose = Pose {
-                position: DVec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)),
-                heading: 0.0,
-            };
-            RobotEntry::new(
-                Entity::from_raw_u32(i + 1).unwrap(),
-                RobotId(i),
-                pose,
-                Footprint::Disc { radius: 0.2 },
-                false,
-            )
-        }));
         let sorted = |rows: &[(RobotId, u32)]| {
             let mut rows = rows.to_vec();
             rows.sort_by_key(|r| r.0);
             rows.into_iter().map(|r| r.1).collect::<Vec<_>>()
         };
-        // All robots, a subset, and rows the index cannot place (an unknown id, a repeat).
-        let mut all: Vec<(RobotId, u32)> = ids.iter().map(|&i| (RobotId(i), i * 10)).collect();
-        all.shuffle(&mut rng);
-        let subset: Vec<(RobotId, u32)> = all.iter().copied().filter(|r| r.0.0 % 3 == 0).collect();
-        let mut odd = subset.clone();
-        odd.push((RobotId(3), 1)); // not in the index
-        odd.push((RobotId(500), 2));
-        odd.push(subset[0]); // twice
-        for rows in [all, subset, odd] {
-            assert_eq!(index.order_by_id(rows.clone()), sorted(&rows));
+        // Rebuilt in a second order, then in that order again (the ranks are then kept).
+        for round in 0..3 {
+            if round == 1 {
+                ids.shuffle(&mut rng);
+            }
+            index.rebuild(ids.iter().map(|&i| {
+                let pose = Pose {
+                    position: DVec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)),
+                    heading: 0.0,
+                };
+                RobotEntry::new(
+                    Entity::from_raw_u32(i + 1).unwrap(),
+                    RobotId(i),
+                    pose,
+                    Footprint::Disc { radius: 0.2 },
+                    false,
+                )
+            }));
+            for &i in &ids {
+                assert_eq!(index.get(RobotId(i)).map(|e| e.id), Some(RobotId(i)), "round {round}");
+                let slot = index.slot_of(RobotId(i)).unwrap();
+                assert_eq!(index.by_slot()[slot].id, RobotId(i), "round {round}");
+            }
+            // All robots, a subset, and rows the index cannot place (an unknown id, a repeat).
+            let mut all: Vec<(RobotId, u32)> = ids.iter().map(|&i| (RobotId(i), i * 10)).collect();
+            all.shuffle(&mut rng);
+            let subset: Vec<(RobotId, u32)> = all.iter().copied().filter(|r| r.0.0 % 3 == 0).collect();
+            let mut odd = subset.clone();
+            odd.push((RobotId(3), 1)); // not in the index
+            odd.push((RobotId(500), 2));
+            odd.push(subset[0]); // twice
+            for rows in [all, subset, odd] {
+                assert_eq!(index.order_by_id(rows.clone()), sorted(&rows), "round {round}");
+            }
         }
     }
 
-    /// Every robot's nearest other robot and touching robots, by measuring every pair.
     fn brute_force(robots: &[RobotEntry], horizon: f64) -> Vec<(f64, Vec<u32>)> {
         robots
             .iter()

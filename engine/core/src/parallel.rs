@@ -90,6 +90,22 @@ pub fn filter_map_rows<I: IndexedParallelIterator, R: Send>(
     out.par_extend(rows.with_min_len(per_task).filter_map(f));
 }
 
+/// Appends everything `f` yields for each of `items` to `out`, in order, on the
+/// pool when there are enough items and several threads, else as they come.
+pub fn flat_map_slice<'a, T: Sync, J: IntoIterator<Item: Send>>(
+    out: &mut Vec<J::Item>,
+    items: &'a [T],
+    f: impl Fn(&'a T) -> J + Sync + Send,
+) {
+    let per_task = rows_per_task(items.len());
+    if per_task == usize::MAX {
+        // One task: rayon's unordered-length extend would buffer everything once more first.
+        out.extend(items.iter().flat_map(f));
+    } else {
+        out.par_extend(items.par_iter().with_min_len(per_task).flat_map_iter(f));
+    }
+}
+
 /// The wrapping sum of `f` over the rows, as [`for_each_row`] runs them.
 pub fn wrapping_sum_rows<I: IndexedParallelIterator>(rows: I, f: impl Fn(I::Item) -> u64 + Sync + Send) -> u64 {
     let per_task = rows_per_task(rows.len());

@@ -9,8 +9,10 @@
 //! order depends only on the inputs.
 
 use glam::DVec2;
+use rayon::prelude::*;
 
 use crate::geometry::Aabb;
+use crate::parallel::{map_rows, stripe_count};
 
 /// Most cells a grid will allocate; past that the cells grow instead.
 const MAX_CELLS: usize = 1 << 22;
@@ -145,18 +147,36 @@ impl UniformGrid {
         self.single_cell_items = true;
         let mut cells = std::mem::take(&mut self.scratch);
         cells.clear();
-        cells.extend(points.iter().map(|p| {
+        map_rows(&mut cells, points.par_iter(), |p| {
             let (cx, cy) = self.cell_of(*p);
             cy * self.nx as u32 + cx
-        }));
+        });
         self.entries.resize(n, 0);
         self.entry_points.resize(n, DVec2::ZERO);
-        let (entries, entry_points) = (&mut self.entries, &mut self.entry_points);
-        counting_sort(&cells, self.nx * self.ny, &mut self.starts, |i, slot| {
-            entries[slot] = i as u32;
-            entry_points[slot] = points[i];
-        });
+        let bands = stripe_count(self.nx * self.ny, n);
+        let sorted = SortedPoints {
+            starts: &mut self.starts,
+            entries: &mut self.entries,
+            entry_points: &mut self.entry_points,
+        };
+        sorted.fill(&cells, points, self.nx * self.ny, bands);
         self.scratch = cells;
+    }
+
+    /// The slot of every item (`out[item]`): the inverse of [`Self::entries`].
+    /// On the pool each task fills one range of items, reading every slot.
+    pub fn slots_of_items(&self, out: &mut Vec<u32>) {
+        out.resize(self.entries.len(), 0);
+        let n = out.len();
+        let per_band = n.div_ceil(stripe_count(n, n)).max(1);
+        out.par_chunks_mut(per_band).enumerate().for_each(|(band, own)| {
+            let first = band * per_band;
+            for (slot, &item) in self.entries.iter().enumerate() {
+                if let Some(at) = own.get_mut((item as usize).wrapping_sub(first)) {
+                    *at = slot as u32;
+                }
+            }
+        });
     }
 
     /// Calls `f(slot, squared distance)` for every point item within `reach`
@@ -388,6 +408,77 @@ impl UniformGrid {
     }
 }
 
+/// A point grid's arrays as a counting sort fills them.
+struct SortedPoints<'a> {
+    starts: &'a mut Vec<u32>,
+    entries: &'a mut [u32],
+    entry_points: &'a mut [DVec2],
+}
+
+impl SortedPoints<'_> {
+    /// [`counting_sort`] of point items by their cell `keys` into `entries`
+    /// (item numbers) and `entry_points` (their positions). The cells are cut
+    /// into `bands` ranges that are sorted in parallel: each band reads every
+    /// key and writes only its own cells' slots, so the result is the same
+    /// for any cut. Items fill each cell from its end, walking backwards, which
+    /// leaves the cell's counter at its start and the order ascending.
+    fn fill(self, keys: &[u32], points: &[DVec2], cells: usize, bands: usize) {
+        let starts = self.starts;
+        starts.clear();
+        starts.resize(cells + 1, 0);
+        starts[cells] = keys.len() as u32;
+        let cut = |band: usize| band * cells / bands;
+        let mut counters = Vec::with_capacity(bands);
+        let mut rest = &mut starts[..cells];
+        for band in 0..bands {
+            let (own, tail) = rest.split_at_mut(cut(band + 1) - cut(band));
+            counters.push((cut(band) as u32, own));
+            rest = tail;
+        }
+        // Each band counts its cells' items and sums them up to each cell's end, within the band.
+        let totals: Vec<u32> = counters
+            .par_iter_mut()
+            .map(|(first, own)| {
+                for &k in keys {
+                    if let Some(count) = own.get_mut(k.wrapping_sub(*first) as usize) {
+                        *count += 1;
+                    }
+                }
+                let mut end = 0;
+                for count in own.iter_mut() {
+                    end += *count;
+                    *count = end;
+                }
+                end
+            })
+            .collect();
+        let mut entries = self.entries;
+        let mut entry_points = self.entry_points;
+        let mut bands_out = Vec::with_capacity(bands);
+        let mut before = 0;
+        for ((first, own), total) in counters.into_iter().zip(totals) {
+            let (items, items_rest) = entries.split_at_mut(total as usize);
+            let (places, places_rest) = entry_points.split_at_mut(total as usize);
+            bands_out.push((first, own, before, items, places));
+            (entries, entry_points) = (items_rest, places_rest);
+            before += total;
+        }
+        bands_out
+            .into_par_iter()
+            .for_each(|(first, own, before, items, places)| {
+                for (item, &k) in keys.iter().enumerate().rev() {
+                    if let Some(end) = own.get_mut(k.wrapping_sub(first) as usize) {
+                        *end -= 1;
+                        items[*end as usize] = item as u32;
+                        places[*end as usize] = points[item];
+                    }
+                }
+                // The counters now hold each cell's start within the band.
+                own.iter_mut().for_each(|start| *start += before);
+            });
+    }
+}
+
 /// Groups items by key with a counting sort: `place(item, slot)` is called
 /// once per item, items ascending within a key, and afterwards
 /// `starts[k]..starts[k + 1]` are key `k`'s slots. `starts` is reused.
@@ -457,6 +548,63 @@ mod tests {
                     assert!(found.contains(&(i as u32)), "missed item {i}");
                 }
             }
+        }
+    }
+
+    #[test]
+    fn banded_counting_sort_is_the_one_pass_sort_for_any_cut() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(11);
+        for (cells, n) in [(1, 50), (3, 40), (7, 0), (64, 500), (500, 300)] {
+            let keys: Vec<u32> = (0..n).map(|_| rng.random_range(0..cells as u32)).collect();
+            let points: Vec<DVec2> = (0..n).map(|i| DVec2::new(i as f64, -(i as f64))).collect();
+            let (mut want_starts, mut want_entries) = (Vec::new(), vec![0u32; n]);
+            counting_sort(&keys, cells, &mut want_starts, |item, slot| {
+                want_entries[slot] = item as u32
+            });
+            let want_points: Vec<DVec2> = want_entries.iter().map(|&i| points[i as usize]).collect();
+            for bands in 1..=5 {
+                let (mut starts, mut entries, mut entry_points) = (vec![9; 3], vec![0u32; n], vec![DVec2::NAN; n]);
+                let sorted = SortedPoints {
+                    starts: &mut starts,
+                    entries: &mut entries,
+                    entry_points: &mut entry_points,
+                };
+                sorted.fill(&keys, &points, cells, bands);
+                assert_eq!(starts, want_starts, "{cells} cells, {bands} bands");
+                assert_eq!(entries, want_entries, "{cells} cells, {bands} bands");
+                assert_eq!(entry_points, want_points, "{cells} cells, {bands} bands");
+            }
+        }
+    }
+
+    #[test]
+    fn a_point_grid_is_the_same_built_on_several_threads() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
+        // Enough points for the pool to cut the work; some outside the bounds.
+        let points: Vec<DVec2> = (0..5000)
+            .map(|_| DVec2::new(rng.random_range(-2.0..32.0), rng.random_range(-2.0..32.0)))
+            .collect();
+        let build = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+            pool.install(|| {
+                let mut grid = square_grid(30.0, 0.7);
+                grid.rebuild_points(&points);
+                let mut slots = Vec::new();
+                grid.slots_of_items(&mut slots);
+                (
+                    grid.starts.clone(),
+                    grid.entries.clone(),
+                    grid.entry_points.clone(),
+                    slots,
+                )
+            })
+        };
+        let one = build(1);
+        for (item, &slot) in one.3.iter().enumerate() {
+            assert_eq!(one.1[slot as usize], item as u32, "slot of item {item}");
+        }
+        for threads in [2, 3] {
+            assert!(build(threads) == one, "{threads} threads built another grid");
         }
     }
 
