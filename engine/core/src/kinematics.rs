@@ -15,6 +15,7 @@ fn approach(current: f64, target: f64, max_change: f64) -> f64 {
 }
 
 /// The twist a robot actually gets for `command` this step.
+#[inline]
 pub fn limited_twist(limits: &KinematicLimits, current: Twist, command: VelocityCommand, dt: f64) -> Twist {
     // A behaviour that produced NaN or infinity asks for nothing rather than poisoning the pose.
     let finite = |x: f64| if x.is_finite() { x } else { 0.0 };
