@@ -113,12 +113,15 @@ impl ObstacleIndex {
             let slots = grid.slots_at(p);
             let ids = &grid.entries()[slots.clone()];
             for (id, (centre, r)) in ids.iter().zip(&discs[slots]) {
-                // The body's distance to the centre, less the obstacle's radius, as `distance_to_placed` has it.
-                let d = (((*centre - p).length() - radius) - r).max(0.0);
+                // The body's distance to the centre, less the obstacle's radius, as
+                // `distance_to_placed` has it; the selects are `max(0.0)` and `min`
+                // (d is never -0.0, and NaN reads as 0 as there).
+                let gap = ((*centre - p).length() - radius) - r;
+                let d = if gap > 0.0 { gap } else { 0.0 };
                 if d <= 0.0 {
                     touching(ObstacleId(*id));
                 }
-                clearance = clearance.min(d);
+                clearance = if d < clearance { d } else { clearance };
             }
             return clearance;
         }
@@ -527,7 +530,7 @@ impl RobotIndex {
             // The robot itself is at `own` in the one run that holds it (past the end in the others).
             let own = slot.wrapping_sub(from);
             let (least, touches) = least_distance2(p, points, own, touch2);
-            nearest2 = nearest2.min(least);
+            nearest2 = if least < nearest2 { least } else { nearest2 };
             if touches {
                 for (k, q) in points.iter().enumerate() {
                     let d2 = (*q - p).length_squared();

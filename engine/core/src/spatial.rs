@@ -88,10 +88,10 @@ impl UniformGrid {
     }
 
     fn cell_of(&self, p: DVec2) -> (u32, u32) {
-        // Clamping at 0 first makes truncation act as floor (and maps NaN to 0);
-        // the cast saturates, so no position can index out of range.
-        let fx = ((p.x - self.origin.x) * self.inv_cell).max(0.0) as u32;
-        let fy = ((p.y - self.origin.y) * self.inv_cell).max(0.0) as u32;
+        // The cast truncates and saturates: anything below 1 (negative, or
+        // NaN) is cell 0, so it acts as floor and no position can index out of range.
+        let fx = ((p.x - self.origin.x) * self.inv_cell) as u32;
+        let fy = ((p.y - self.origin.y) * self.inv_cell) as u32;
         (fx.min(self.nx as u32 - 1), fy.min(self.ny as u32 - 1))
     }
 
