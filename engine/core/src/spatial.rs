@@ -516,6 +516,13 @@ mod tests {
             .collect()
     }
 
+    /// `n` points uniform over the square `range`^2.
+    fn random_points(rng: &mut rand_chacha::ChaCha8Rng, n: usize, range: std::ops::Range<f64>) -> Vec<DVec2> {
+        (0..n)
+            .map(|_| DVec2::new(rng.random_range(range.clone()), rng.random_range(range.clone())))
+            .collect()
+    }
+
     /// A grid over [0, side]^2.
     fn square_grid(side: f64, cell: f64) -> UniformGrid {
         UniformGrid::new(
@@ -581,9 +588,7 @@ mod tests {
     fn a_point_grid_is_the_same_built_on_several_threads() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(12);
         // Enough points for the pool to cut the work; some outside the bounds.
-        let points: Vec<DVec2> = (0..5000)
-            .map(|_| DVec2::new(rng.random_range(-2.0..32.0), rng.random_range(-2.0..32.0)))
-            .collect();
+        let points = random_points(&mut rng, 5000, -2.0..32.0);
         let build = |threads: usize| {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
             pool.install(|| {
@@ -612,9 +617,7 @@ mod tests {
     fn point_radius_query_matches_brute_force() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
         // Some points outside the grid's bounds: they live in its edge cells.
-        let points: Vec<DVec2> = (0..400)
-            .map(|_| DVec2::new(rng.random_range(-3.0..23.0), rng.random_range(-3.0..23.0)))
-            .collect();
+        let points = random_points(&mut rng, 400, -3.0..23.0);
         let mut grid = square_grid(20.0, 1.1);
         grid.rebuild(random_boxes(50, 9)); // a box build first: buffers are reused
         grid.rebuild_points(&points);
@@ -638,9 +641,7 @@ mod tests {
     #[test]
     fn pair_sweep_finds_each_close_pair_once() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(6);
-        let points: Vec<DVec2> = (0..300)
-            .map(|_| DVec2::new(rng.random_range(-2.0..12.0), rng.random_range(-2.0..12.0)))
-            .collect();
+        let points = random_points(&mut rng, 300, -2.0..12.0);
         // Cells both smaller and larger than the reach.
         for (cell, reach) in [(1.0, 0.7), (0.4, 1.3), (3.0, 2.0), (1.0, 1.0)] {
             let mut grid = square_grid(10.0, cell);
@@ -670,9 +671,7 @@ mod tests {
     #[test]
     fn nearest_matches_brute_force() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let points: Vec<DVec2> = (0..300)
-            .map(|_| DVec2::new(rng.random_range(0.0..20.0), rng.random_range(0.0..20.0)))
-            .collect();
+        let points = random_points(&mut rng, 300, 0.0..20.0);
         let mut grid = square_grid(20.0, 0.7);
         grid.rebuild(points.iter().map(|p| Aabb::around(*p, 0.0)));
         for _ in 0..200 {
