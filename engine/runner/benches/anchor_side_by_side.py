@@ -75,19 +75,32 @@ def anchor(binary: Path, only: str, size: int, cpu: str) -> float:
     raise RuntimeError(f"no ({only}) row in the anchor's output:\n{out}")
 
 
-def swarmsim(binary: Path, cpu: str, robots: int, behaviour: str, horizon: float | None, sonar: bool) -> float:
-    """swarmsim's fastest robot-steps/s (whole-step rays/s for the sonar) over steps 50..100."""
+def swarmsim_args(
+    binary: Path, cpu: str, robots: int, behaviour: str, horizon: float | None, sonar: bool, threads: int = 1
+) -> list[str]:
+    """The command that times steps 50..100 of the anchor scene, pinned to `cpu` (a taskset list)."""
     args = [
         "taskset", "-c", cpu, str(binary), "bench", "--scene", "anchor", "--robots", str(robots),
         "--behaviour", behaviour, "--collisions", "ignore", "--warmup", "50", "--steps", "50", "--repeat", "5",
+        "--threads", str(threads),
     ]
     if sonar:
         args += ["--preset", "p3dx", "--obstacles", "1000"]
     if horizon is not None:
         args += ["--horizon", str(horizon)]
-    out = subprocess.run(args, capture_output=True, text=True, check=True).stdout
-    row = out.strip().splitlines()[-1].split()
+    return args
+
+
+def bench_figure(stdout: str, sonar: bool) -> float:
+    """The fastest robot-steps/s (whole-step rays/s for the sonar) in `swarmsim bench`'s output."""
+    row = stdout.strip().splitlines()[-1].split()
     return float(row[4]) if sonar else float(row[3])
+
+
+def swarmsim(binary: Path, cpu: str, robots: int, behaviour: str, horizon: float | None, sonar: bool) -> float:
+    """swarmsim's fastest robot-steps/s (whole-step rays/s for the sonar) over steps 50..100."""
+    args = swarmsim_args(binary, cpu, robots, behaviour, horizon, sonar)
+    return bench_figure(subprocess.run(args, capture_output=True, text=True, check=True).stdout, sonar)
 
 
 def main() -> None:
