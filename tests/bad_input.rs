@@ -409,6 +409,14 @@ mod cli {
             );
             assert!(!stderr.contains("panicked"), "{args:?} panicked: {stderr}");
         }
+        // Each problem is printed once, then what the whole check found.
+        let out = swarmsim(&["validate", "broken.toml", "binary.toml"], &dir);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(stderr.matches("broken.toml:1:1: dt:").count(), 1, "{stderr}");
+        assert!(
+            stderr.ends_with("error: 2 of 2 scenarios have problems (listed above)\n"),
+            "{stderr}"
+        );
         assert!(
             !dir.join("out").exists(),
             "a failed run must not create its output folder"

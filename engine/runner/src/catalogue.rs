@@ -2,7 +2,7 @@
 
 use std::path::{Path, PathBuf};
 
-use crate::error::Result;
+use crate::error::{Result, RunError};
 use swarmsim_core::EngineError;
 use swarmsim_core::scenario::Overrides;
 
@@ -67,7 +67,7 @@ pub fn shipped() -> Vec<PathBuf> {
 /// Checks scenario files (or shipped names), printing one line each and every problem found.
 pub fn validate(scenarios: &[String]) -> Result<()> {
     let engine = engine();
-    let mut first_error = None;
+    let (mut failed, mut bad_input) = (0, true);
     for arg in scenarios {
         match resolve(arg).and_then(|path| engine.load(&path, Overrides::default())) {
             Ok(s) => println!(
@@ -79,11 +79,21 @@ pub fn validate(scenarios: &[String]) -> Result<()> {
             ),
             Err(e) => {
                 eprintln!("{e}");
-                first_error.get_or_insert(e);
+                if failed == 0 {
+                    bad_input = e.is_bad_input();
+                }
+                failed += 1;
             }
         }
     }
-    first_error.map_or(Ok(()), |e| Err(e.into()))
+    if failed == 0 {
+        return Ok(());
+    }
+    Err(RunError::Invalid {
+        failed,
+        checked: scenarios.len(),
+        bad_input,
+    })
 }
 
 /// Prints the shipped scenarios and the registered behaviours.

@@ -31,6 +31,16 @@ pub enum RunError {
     /// A replay differs from its recording (the verdict was printed).
     #[error("the replay does not match the recording")]
     ReplayDiffers,
+    /// Scenarios `validate` found problems in, each printed as it was found.
+    #[error("{failed} of {checked} scenarios have problems (listed above)")]
+    Invalid {
+        /// Scenarios with problems.
+        failed: usize,
+        /// Scenarios checked.
+        checked: usize,
+        /// Whether the first problem was the user's input (it sets the exit code).
+        bad_input: bool,
+    },
     /// Bytes given as a snapshot that are not one this engine reads.
     #[error("{0}")]
     BadSnapshot(String),
@@ -49,6 +59,7 @@ impl RunError {
             RunError::Engine(e) => e.is_bad_input(),
             RunError::Record(e) => e.is_bad_input(),
             RunError::BadSnapshot(_) => true,
+            RunError::Invalid { bad_input, .. } => *bad_input,
             _ => false,
         }
     }
