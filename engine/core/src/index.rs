@@ -369,8 +369,9 @@ impl RobotIndex {
         self.stored = robots;
         let first_body = self.stored.first().map(|e| e.body);
         let shapes = map_stripes(self.stored.len(), self.stored.len(), |range| {
+            // A stripe past the end of the last ranking reads no ids, so it is not in the same order.
             let ids = self.ids.get(range.clone()).unwrap_or(&[]);
-            let (mut same_order, mut max_radius, mut one_body) = (ids.len() == range.len(), 0.0_f64, true);
+            let (mut same_order, mut max_radius, mut one_body) = (true, 0.0_f64, true);
             for (k, e) in self.stored[range].iter().enumerate() {
                 same_order &= ids.get(k) == Some(&e.id);
                 max_radius = max_radius.max(e.radius);
