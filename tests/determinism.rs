@@ -95,3 +95,32 @@ fn leaving_the_robot_index_unread_after_collisions_changes_nothing() {
     assert!(moved_back > 1000, "the scene should jam: {moved_back} moves back");
     assert_eq!(first_difference(&skipped, &updated), None);
 }
+
+#[test]
+fn a_change_between_steps_leaves_the_last_steps_hash_alone() {
+    use swarmsim_core::components::Pose;
+    use swarmsim_core::sim::Simulation;
+    // The hash is worked out when first read: an edit made through
+    // `world_mut` before that read must not leak into the step before's hash.
+    let scenario = parse(&crowd(50, 20));
+    let engine = engine();
+    let mut reference = Simulation::new(&engine, &scenario, SimOptions::default()).expect("starts");
+    let mut edited = Simulation::new(&engine, &scenario, SimOptions::default()).expect("starts");
+    for _ in 0..5 {
+        reference.step();
+        edited.step();
+    }
+    let world = edited.world_mut();
+    let mut poses = world.query::<&mut Pose>();
+    for mut pose in poses.iter_mut(world) {
+        pose.position.x += 1.0;
+    }
+    assert_eq!(edited.state_hash(), reference.state_hash());
+    edited.step();
+    reference.step();
+    assert_ne!(
+        edited.state_hash(),
+        reference.state_hash(),
+        "the edit moved every robot"
+    );
+}

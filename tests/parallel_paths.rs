@@ -11,7 +11,7 @@
 //! - every scene: `integrate_unicycles` (core/src/kinematics.rs),
 //!   `index_robots` (core/src/index.rs), `detect_contacts` and
 //!   `respond_to_collisions` (core/src/collision.rs), `update_measures`
-//!   (core/src/measures.rs) and `hash_state` (core/src/state_hash.rs), over all robots;
+//!   (core/src/measures.rs) and the state hash (core/src/state_hash.rs), over all robots;
 //! - scenes with sonar: `read_sonars` (core/src/sensing/sonar.rs), over the
 //!   robots that carry a ring;
 //! - `steer_to_goal` (go_to_goal), `steer_by_f2` (f2),

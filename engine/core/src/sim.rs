@@ -20,9 +20,9 @@ use crate::plugin::{BehaviourRegistry, SimBuilder, SimPlugin};
 use crate::rng::{SimSeed, derive_stream};
 use crate::scenario::{EndCondition, Overrides, RobotSetup, Scenario, parse_scenario};
 use crate::schedule::{Phase, SimClock, new_step_schedule};
-use crate::state_hash::{StateHash, hash_state};
+use crate::state_hash::StateHash;
 
-/// The engine's own systems: integration, collisions, measures, the state hash.
+/// The engine's own systems: integration, collisions, measures, the event order.
 pub struct CorePlugin;
 
 /// Sub-ordering of the engine's systems inside the phases it shares with behaviours.
@@ -30,7 +30,7 @@ pub struct CorePlugin;
 pub enum CoreSystems {
     /// Index, contacts, collision response and measures: before behaviours' measures.
     Measure,
-    /// Event sort and state hash: before recorders.
+    /// Event sort: before recorders.
     Fingerprint,
 }
 
@@ -56,10 +56,7 @@ impl SimPlugin for CorePlugin {
                     .chain()
                     .in_set(CoreSystems::Measure),
             )
-            .add_systems(
-                Phase::Record,
-                (sort_step_events, hash_state).chain().in_set(CoreSystems::Fingerprint),
-            );
+            .add_systems(Phase::Record, sort_step_events.in_set(CoreSystems::Fingerprint));
     }
 }
 
@@ -296,11 +293,10 @@ impl Simulation {
     pub fn step(&mut self) {
         self.world.resource_mut::<StepEvents>().0.clear();
         self.world.resource_mut::<VisualLayers>().clear();
+        self.world.resource_mut::<StateHash>().forget();
         self.world.resource_mut::<SimClock>().step += 1;
-        match &self.pool {
-            Some(pool) => pool.install(|| self.schedule.run(&mut self.world)),
-            None => crate::parallel::sequentially(|| self.schedule.run(&mut self.world)),
-        }
+        let (schedule, world) = (&mut self.schedule, &mut self.world);
+        in_pool(&self.pool, || schedule.run(world));
     }
 
     /// Puts the world into a keyframe's state (same scenario), ready to step on from it.
@@ -320,9 +316,9 @@ impl Simulation {
         self.world.resource::<SimClock>().time()
     }
 
-    /// Hash of the state after the last step.
+    /// Hash of the state after the last step (worked out on the run's pool when first asked).
     pub fn state_hash(&self) -> u64 {
-        self.world.resource::<StateHash>().0
+        in_pool(&self.pool, || crate::state_hash::state_hash(&self.world))
     }
 
     /// The scenario being run.
@@ -337,6 +333,8 @@ impl Simulation {
 
     /// The world, to change its state between steps.
     pub fn world_mut(&mut self) -> &mut World {
+        // The hash is of the state the step left, so it is fixed before that state can change.
+        self.state_hash();
         &mut self.world
     }
 
@@ -396,6 +394,14 @@ pub struct RobotSummary {
     pub time_to_goal: Option<f64>,
     /// Whether a collision has stopped it for good.
     pub halted: bool,
+}
+
+/// Runs `f` on the simulation's pool, or on the calling thread when it has none.
+fn in_pool<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Send) -> R {
+    match pool {
+        Some(pool) => pool.install(f),
+        None => crate::parallel::sequentially(f),
+    }
 }
 
 /// Side of the cells that set the spawn order, m.

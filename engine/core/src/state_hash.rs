@@ -9,10 +9,32 @@ use crate::measures::RobotMeasures;
 use crate::parallel::{IN_TABLES, wrapping_sum_rows};
 use crate::schedule::SimClock;
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
-/// Hash of the world after the current step.
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct StateHash(pub u64);
+/// Hash of the world after the last step, worked out the first time it is
+/// read ([`state_hash`]): a run that records nothing never needs it.
+#[derive(Resource, Clone, Debug, Default, PartialEq, Eq)]
+pub struct StateHash(OnceLock<u64>);
+
+impl StateHash {
+    /// Forgets the hash: a step is about to change the state.
+    pub fn forget(&mut self) {
+        self.0 = OnceLock::new();
+    }
+
+    /// Takes `hash` as the current state's (a restored keyframe's own).
+    pub fn set_known(&mut self, hash: u64) {
+        self.0 = OnceLock::from(hash);
+    }
+}
+
+/// The hash of `world`'s state after its last step: the one already worked
+/// out since that step, else worked out now (on the current rayon pool). It
+/// must be read before anything changes the world between steps, which
+/// [`crate::sim::Simulation::world_mut`] sees to.
+pub fn state_hash(world: &World) -> u64 {
+    *world.resource::<StateHash>().0.get_or_init(|| hash_world(world))
+}
 
 /// One robot's contribution: its id and the exact bits of its state.
 pub fn robot_state_hash(id: RobotId, pose: &Pose, twist: &Twist, command: &VelocityCommand, m: &RobotMeasures) -> u64 {
@@ -33,22 +55,24 @@ pub fn robot_state_hash(id: RobotId, pose: &Pose, twist: &Twist, command: &Veloc
 
 /// Combines the robots' hashes. Each is keyed by its robot id and the sum is
 /// order-free, so the result needs no sort and no thread agreement.
-pub fn hash_state(
-    clock: Res<SimClock>,
-    mut hash: ResMut<StateHash>,
-    robots: Query<(&RobotId, &Pose, &Twist, &VelocityCommand, &RobotMeasures)>,
-) {
-    let sum = robots
-        .contiguous_iter()
-        .expect(IN_TABLES)
-        .map(|rows| {
-            wrapping_sum_rows(rows.into_par_iter(), |(id, pose, twist, command, m)| {
-                robot_state_hash(*id, pose, twist, command, m)
-            })
-        })
-        .fold(0, u64::wrapping_add);
-    hash.0 = StableHasher::new(clock.step)
-        .write_u64(sum)
-        .write_u64(robots.iter().len() as u64)
-        .finish();
+fn hash_world(world: &World) -> u64 {
+    let step = world.resource::<SimClock>().step;
+    // A world that never held a robot has not registered their components.
+    let (sum, robots) = match world.try_query::<(&RobotId, &Pose, &Twist, &VelocityCommand, &RobotMeasures)>() {
+        None => (0, 0),
+        Some(mut state) => {
+            let robots = state.query(world);
+            let sum = robots
+                .contiguous_iter()
+                .expect(IN_TABLES)
+                .map(|rows| {
+                    wrapping_sum_rows(rows.into_par_iter(), |(id, pose, twist, command, m)| {
+                        robot_state_hash(*id, pose, twist, command, m)
+                    })
+                })
+                .fold(0, u64::wrapping_add);
+            (sum, robots.iter().len() as u64)
+        }
+    };
+    StableHasher::new(step).write_u64(sum).write_u64(robots).finish()
 }

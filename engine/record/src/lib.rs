@@ -127,6 +127,8 @@ impl Recorder {
 
     /// Records the step the simulation just completed.
     pub fn record(&mut self, sim: &mut Simulation) -> Result<()> {
+        // Worked out on the run's pool, before the capture reads it.
+        sim.state_hash();
         let frame = Arc::new(self.capture.capture(sim.world()));
         let step = frame.step;
         if let Some(rerun) = &mut self.rerun {

@@ -12,7 +12,6 @@ use crate::layers::VisualLayers;
 use crate::measures::Proximity;
 use crate::measures::RobotMeasures;
 use crate::schedule::SimClock;
-use crate::state_hash::StateHash;
 use glam::DVec2;
 
 /// Per-robot columns, all of one length, in ascending robot id.
@@ -463,7 +462,7 @@ impl FrameCapture {
         StepFrame {
             step: clock.step,
             time: clock.time(),
-            hash: world.resource::<StateHash>().0,
+            hash: crate::state_hash::state_hash(world),
             robots: r,
             events: world.resource::<StepEvents>().0.iter().map(EventRecord::from).collect(),
             layers: world.get_resource::<VisualLayers>().cloned().unwrap_or_default(),

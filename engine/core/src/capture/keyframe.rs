@@ -163,7 +163,7 @@ impl PersistRegistry {
 /// Captures the world's restorable state.
 pub fn capture_keyframe(world: &mut World) -> Keyframe {
     let step = world.resource::<crate::schedule::SimClock>().step;
-    let hash = world.resource::<crate::state_hash::StateHash>().0;
+    let hash = crate::state_hash::state_hash(world);
     let mut query = world.query::<(
         &RobotId,
         &Pose,
@@ -296,6 +296,8 @@ pub fn restore_keyframe(world: &mut World, keyframe: &Keyframe) -> Result<(), Re
         }
     }
     world.resource_mut::<crate::schedule::SimClock>().step = keyframe.step;
-    world.resource_mut::<crate::state_hash::StateHash>().0 = keyframe.hash;
+    world
+        .resource_mut::<crate::state_hash::StateHash>()
+        .set_known(keyframe.hash);
     Ok(())
 }
