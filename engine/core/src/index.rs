@@ -10,6 +10,7 @@ use crate::geometry::{Aabb, PlacedBody};
 use crate::parallel::{IN_TABLES, map_rows, map_stripes};
 use crate::spatial::UniformGrid;
 use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// The arena: its bounds, and whether its edges are walls.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
@@ -218,7 +219,12 @@ pub struct RobotIndex {
     by_rank: Vec<u32>,
     /// The entries again in the grid's slot order (cell by cell), so a
     /// neighbour query reads the robots it finds from a few contiguous runs.
-    by_slot: Vec<RobotEntry>,
+    /// Built with the grid when `eager_slot_entries` or the bodies differ (the
+    /// contact check then reads them), else on first read: equal discs'
+    /// contacts need only the grid's positions.
+    by_slot: OnceLock<Vec<RobotEntry>>,
+    /// Whether something reads [`Self::by_slot`] every step ([`RobotIndexReaders`]).
+    eager_slot_entries: bool,
     /// `slot_of_rank[r]` is the robot of rank `r`'s place in `by_slot`.
     slot_of_rank: Vec<u32>,
     /// Scratch: positions by rank, for the grid rebuild.
@@ -351,9 +357,9 @@ impl RobotIndex {
     /// lies within `reach` of `p`: the test runs on positions stored in cell
     /// order, so robots out of reach cost no visit to their entry.
     pub fn for_each_within(&self, p: DVec2, reach: f64, mut f: impl FnMut(&RobotEntry, f64)) {
-        self.check_fresh();
+        let by_slot = self.by_slot();
         self.grid
-            .for_each_slot_within(p, reach, |slot, d2| f(&self.by_slot[slot], d2));
+            .for_each_slot_within(p, reach, |slot, d2| f(&by_slot[slot], d2));
     }
 
     /// Replaces the contents with `robots` (the engine does this after every move).
@@ -419,17 +425,31 @@ impl RobotIndex {
             stored[k as usize].pose.position
         });
         self.grid.rebuild_points(&self.positions);
-        self.by_slot.clear();
-        map_rows(&mut self.by_slot, self.grid.entries().par_iter(), |&r| {
-            stored[by_rank[r as usize] as usize]
-        });
+        // The last build's list is refilled when it was built.
+        let mut by_slot = self.by_slot.take().unwrap_or_default();
+        if self.eager_slot_entries || self.equal_discs.is_none() {
+            by_slot.clear();
+            map_rows(&mut by_slot, self.grid.entries().par_iter(), |&r| {
+                stored[by_rank[r as usize] as usize]
+            });
+            self.by_slot = OnceLock::from(by_slot);
+        }
         self.grid.slots_of_items(&mut self.slot_of_rank);
+    }
+
+    /// Whether [`Self::by_slot`] is built with every rebuild (on the pool)
+    /// rather than on first read (on the reading thread); results are the same.
+    pub fn set_eager_slot_entries(&mut self, eager: bool) {
+        self.eager_slot_entries = eager;
     }
 
     /// The robots in slot order (grid cell by cell): what [`Self::for_each_pair_within`] indexes.
     pub fn by_slot(&self) -> &[RobotEntry] {
         self.check_fresh();
-        &self.by_slot
+        // Built here on one thread, never on the pool: a pool thread waiting
+        // on its own join could otherwise run a task that reads it again.
+        self.by_slot
+            .get_or_init(|| self.grid.entries().iter().map(|&r| *self.ranked(r)).collect())
     }
 
     /// A robot's place in [`Self::by_slot`].
@@ -480,18 +500,15 @@ impl RobotIndex {
         if let Some(r) = self.equal_discs {
             return self.nearest_and_touching_discs(slot, p, r, horizon, reach, touching);
         }
-        let me = &self.by_slot[slot];
+        let by_slot = self.by_slot();
+        let me = &by_slot[slot];
         let mut nearest = f64::INFINITY;
         self.grid.for_each_slot_within(p, reach, |s, d2| {
             if s == slot {
                 return;
             }
             // The lower slot first, as a sweep over pairs would have it.
-            let (a, b) = if slot < s {
-                (me, &self.by_slot[s])
-            } else {
-                (&self.by_slot[s], me)
-            };
+            let (a, b) = if slot < s { (me, &by_slot[s]) } else { (&by_slot[s], me) };
             // Centre distance less both radii never exceeds the body distance:
             // skip the exact test when it cannot matter.
             let bound = d2.sqrt() - a.radius - b.radius;
@@ -501,7 +518,7 @@ impl RobotIndex {
             let d = b.distance_within_bound(&a.placed(), bound);
             nearest = nearest.min(d);
             if d <= 0.0 {
-                touching(self.by_slot[s].id);
+                touching(by_slot[s].id);
             }
         });
         if nearest <= horizon { nearest } else { f64::INFINITY }
@@ -536,7 +553,7 @@ impl RobotIndex {
                 for (k, q) in points.iter().enumerate() {
                     let d2 = (*q - p).length_squared();
                     if k != own && d2 <= touch2 && d2.sqrt() - r - r <= 0.0 {
-                        touching(self.by_slot[from + k].id);
+                        touching(self.ranked(self.grid.entries()[from + k]).id);
                     }
                 }
             }
@@ -606,7 +623,12 @@ pub struct MovedBack {
 pub struct RobotsMovedBack(pub Vec<MovedBack>);
 
 /// Rebuilds the robot index from the current poses.
-pub fn index_robots(mut index: ResMut<RobotIndex>, robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>) {
+pub fn index_robots(
+    mut index: ResMut<RobotIndex>,
+    readers: Option<Res<RobotIndexReaders>>,
+    robots: Query<(Entity, &RobotId, &Pose, &Body, Has<Halted>)>,
+) {
+    index.set_eager_slot_entries(readers.is_some_and(|r| r.0));
     // The last step's list is refilled: no allocation after the first step.
     let mut entries = std::mem::take(&mut index.stored);
     entries.clear();
@@ -774,7 +796,10 @@ mod tests {
                 .collect();
             // Cells sized for the crowd, as a scenario sizes them for its robots.
             let mut index = RobotIndex::new(&arena, 400, 0.4);
-            index.rebuild(robots.iter().copied());
+            // Stored out of id order, so ranks, slots and ids all differ.
+            let mut arrival = robots.clone();
+            arrival.shuffle(&mut rng);
+            index.rebuild(arrival.into_iter());
             assert_eq!(index.equal_discs.is_some(), case == 0 || case == 3);
             for horizon in [0.05, 0.5, 2.0] {
                 let want = brute_force(&robots, horizon);
