@@ -160,9 +160,21 @@ impl F2Steering<'_> {
         let mut repulsion = DVec2::ZERO;
         // Obstacles inside the robot's own field.
         let own_reach = own.reach();
+        let felt_within = radius + own_reach;
         self.obstacles.for_each_near(
-            swarmsim_core::geometry::Aabb::around(pose.position, radius + own_reach),
+            swarmsim_core::geometry::Aabb::around(pose.position, felt_within),
             |_, shape| {
+                // The grid's cells hand over obstacles well outside the field.
+                // A disc (or point) whose centre lies beyond the reach plus both
+                // radii is beyond the reach by the body distance too: it pushes
+                // nothing, and is skipped before the exact test (the margin
+                // keeps rounding from skipping one the exact test would count).
+                if let Some((centre, r)) = shape.as_disc() {
+                    let far = (felt_within + r) * (1.0 + 1e-9);
+                    if (centre - pose.position).length_squared() > far * far {
+                        return;
+                    }
+                }
                 let point = shape.nearest_point(pose.position).unwrap_or(pose.position);
                 let d = placed.distance_to_point(point);
                 // The unit vector from the obstacle to the robot (zero when they coincide).

@@ -363,6 +363,16 @@ impl ObstacleShape {
         }
     }
 
+    /// The obstacle as a disc (centre, radius) when it is one: a point or a disc.
+    #[inline]
+    pub fn as_disc(&self) -> Option<(DVec2, f64)> {
+        match self {
+            ObstacleShape::Point(p) => Some((*p, 0.0)),
+            ObstacleShape::Disc { centre, radius } => Some((*centre, *radius)),
+            _ => None,
+        }
+    }
+
     /// Distance from a world point to the obstacle (0 inside it).
     pub fn distance_to_point(&self, p: DVec2) -> f64 {
         self.nearest_point(p).map_or(0.0, |q| (p - q).length())
