@@ -217,6 +217,9 @@ pub struct RobotIndex {
     ids: Vec<RobotId>,
     /// `by_rank[r]` is the robot of rank `r`'s place in `stored`; grid item `r` is that robot.
     by_rank: Vec<u32>,
+    /// `ids_by_rank[r]` is the robot of rank `r`'s id: a small table, so
+    /// naming a touched robot reads no entry.
+    ids_by_rank: Vec<RobotId>,
     /// The entries again in the grid's slot order (cell by cell), so a
     /// neighbour query reads the robots it finds from a few contiguous runs.
     /// Built with the grid when `eager_slot_entries` or the bodies differ (the
@@ -411,8 +414,10 @@ impl RobotIndex {
             self.ids.push(entry.id);
         }
         self.by_rank.clear();
-        for slot in self.slots.iter_mut().filter(|s| **s != NO_ROBOT) {
+        self.ids_by_rank.clear();
+        for (id, slot) in self.slots.iter_mut().enumerate().filter(|(_, s)| **s != NO_ROBOT) {
             self.by_rank.push(*slot);
+            self.ids_by_rank.push(RobotId(id as u32));
             *slot = self.by_rank.len() as u32 - 1;
         }
     }
@@ -553,7 +558,7 @@ impl RobotIndex {
                 for (k, q) in points.iter().enumerate() {
                     let d2 = (*q - p).length_squared();
                     if k != own && d2 <= touch2 && d2.sqrt() - r - r <= 0.0 {
-                        touching(self.ranked(self.grid.entries()[from + k]).id);
+                        touching(self.ids_by_rank[self.grid.entries()[from + k] as usize]);
                     }
                 }
             }
