@@ -434,9 +434,7 @@ impl RobotIndex {
         let mut by_slot = self.by_slot.take().unwrap_or_default();
         if self.eager_slot_entries || self.equal_discs.is_none() {
             by_slot.clear();
-            map_rows(&mut by_slot, self.grid.entries().par_iter(), |&r| {
-                stored[by_rank[r as usize] as usize]
-            });
+            map_rows(&mut by_slot, self.grid.entries().par_iter(), |&r| *self.ranked(r));
             self.by_slot = OnceLock::from(by_slot);
         }
         self.grid.slots_of_items(&mut self.slot_of_rank);

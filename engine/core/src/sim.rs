@@ -318,6 +318,10 @@ impl Simulation {
 
     /// Hash of the state after the last step (worked out on the run's pool when first asked).
     pub fn state_hash(&self) -> u64 {
+        // Known already (every read after the first in a step): no trip to the pool.
+        if let Some(hash) = self.world.resource::<StateHash>().known() {
+            return hash;
+        }
         in_pool(&self.pool, || crate::state_hash::state_hash(&self.world))
     }
 

@@ -22,6 +22,11 @@ impl StateHash {
         self.0 = OnceLock::new();
     }
 
+    /// The hash, if it has been worked out since the last step.
+    pub fn known(&self) -> Option<u64> {
+        self.0.get().copied()
+    }
+
     /// Takes `hash` as the current state's (a restored keyframe's own).
     pub fn set_known(&mut self, hash: u64) {
         self.0 = OnceLock::from(hash);
