@@ -112,7 +112,8 @@ fn pair_pushes(
     d2: f64,
     mut push: impl FnMut(usize, DVec2, DVec2),
 ) {
-    let (fa, fb) = (slot_fields[a], slot_fields[b]);
+    // Read in place: a field is a dozen numbers, and most pairs need only its reach.
+    let (fa, fb) = (slot_fields[a].as_ref(), slot_fields[b].as_ref());
     if fa.is_none() && fb.is_none() {
         return;
     }
@@ -134,17 +135,17 @@ fn pair_pushes(
     // their priority, so it keeps its line and they give way; the robot
     // feels the stronger of that and the other's field. Robots move, so
     // they get no swirl: priorities settle who gives way.
-    let felt = |own: &Field, own_sees: f64, other: Option<Field>, other_pushes: f64| {
+    let felt = |own: &Field, own_sees: f64, other: Option<&Field>, other_pushes: f64| {
         let their_priority = other.map_or(own.priority, |f| f.priority);
         (own_sees * (their_priority / own.priority).min(1.0)).max(other_pushes)
     };
-    if let Some(f) = &fa {
+    if let Some(f) = fa {
         let magnitude = felt(f, a_field_at_b, fb, b_field_at_a);
         if magnitude > 0.0 {
             push(a, rb.pose.position, away * magnitude);
         }
     }
-    if let Some(f) = &fb {
+    if let Some(f) = fb {
         let magnitude = felt(f, b_field_at_a, fa, a_field_at_b);
         if magnitude > 0.0 {
             push(b, ra.pose.position, -away * magnitude);

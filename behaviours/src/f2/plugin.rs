@@ -149,7 +149,7 @@ impl F2Steering<'_> {
     /// Sums one robot's attraction and repulsions and turns the resultant into its command.
     fn steer(&self, robot: F2Robot<'_>, goal: Option<&Goal>, command: &mut VelocityCommand, forces: &mut F2Forces) {
         let (id, f2, pose, twist, body, limits) = robot;
-        let Some(own) = self.fields.by_id.get(id.0 as usize).copied().flatten() else {
+        let Some(own) = self.fields.by_id.get(id.0 as usize).and_then(Option::as_ref) else {
             return;
         };
         let body = &body.0;
