@@ -112,6 +112,11 @@ pub fn update_measures(
     // Robots are measured in parallel; the goals reached are reported in storage order.
     let mut arrived = Vec::new();
     let goals_seen = &goals.as_readonly();
+    // Every robot reads its goal's position; only arrivals ask whether it
+    // moves on. A lookup of `&Goal` alone costs about half that of the pair.
+    let mut goals_read = goals.as_readonly();
+    let mut positions = goals_read.transmute_lens::<&Goal>();
+    let goal_positions = &positions.query();
     for (entities, ids, poses, previous, proximities, goal_refs, mut measures) in
         robots.contiguous_iter_mut().expect(IN_TABLES)
     {
@@ -128,9 +133,13 @@ pub fn update_measures(
             rows.into_par_iter(),
             |(entity, id, pose, previous, proximity, goal_ref, m)| {
                 measure_move(m, pose, previous, proximity);
-                let (goal, redraw) = goals_seen.get(goal_ref.0).ok()?;
+                let goal = goal_positions.get(goal_ref.0).ok()?;
                 m.distance_to_goal = (goal.position - pose.position).length();
-                if m.distance_to_goal > goal.tolerance || (m.reached && redraw.is_none()) {
+                if m.distance_to_goal > goal.tolerance {
+                    return None;
+                }
+                let (_, redraw) = goals_seen.get(goal_ref.0).ok()?;
+                if m.reached && redraw.is_none() {
                     return None;
                 }
                 if !m.reached {
