@@ -17,6 +17,11 @@ use crate::parallel::{map_rows, stripe_count};
 /// Most cells a grid will allocate; past that the cells grow instead.
 const MAX_CELLS: usize = 1 << 22;
 
+/// In [`UniformGrid::entry_cells`]: the cell is in its item's first column, or first row (a column fits in the bits below).
+const FIRST_COLUMN: u32 = 1 << 31;
+const FIRST_ROW: u32 = 1 << 30;
+const COLUMN: u32 = FIRST_ROW - 1;
+
 /// Items (boxes or points) bucketed into square cells over a fixed area, in flat arrays.
 #[derive(Clone, Debug, Default)]
 pub struct UniformGrid {
@@ -34,6 +39,11 @@ pub struct UniformGrid {
     ranges: Vec<[u32; 4]>,
     /// Whether every item sits in a single cell (points), so queries need no de-duplication.
     single_cell_items: bool,
+    /// For grids of boxes: `entry_cells[k]` is the column of the cell that
+    /// lists `entries[k]`, with [`FIRST_COLUMN`] and [`FIRST_ROW`] set where
+    /// that cell is in the item's first column or row, so a query finds an
+    /// item's first covered cell from the entry it reads.
+    entry_cells: Vec<u32>,
     /// For grids of points: `entry_points[k]` is the position of item `entries[k]`,
     /// so a radius query reads positions in cell order, contiguously.
     entry_points: Vec<DVec2>,
@@ -67,6 +77,7 @@ impl UniformGrid {
             items: 0,
             ranges: Vec::new(),
             single_cell_items: true,
+            entry_cells: Vec::new(),
             entry_points: Vec::new(),
             scratch: Vec::new(),
         }
@@ -125,13 +136,18 @@ impl UniformGrid {
         self.entry_points.clear();
         self.entries.clear();
         self.entries.resize(total, 0);
+        self.entry_cells.clear();
+        self.entry_cells.resize(total, 0);
         // Fill with a moving cursor per cell; items go in ascending order.
         let mut cursor: Vec<u32> = self.starts[..self.starts.len() - 1].to_vec();
         for (i, r) in self.ranges.iter().enumerate() {
             for cy in r[1]..=r[3] {
                 for cx in r[0]..=r[2] {
                     let c = cy as usize * self.nx + cx as usize;
-                    self.entries[cursor[c] as usize] = i as u32;
+                    let at = cursor[c] as usize;
+                    self.entries[at] = i as u32;
+                    let first = if cx == r[0] { FIRST_COLUMN } else { 0 } | if cy == r[1] { FIRST_ROW } else { 0 };
+                    self.entry_cells[at] = cx | first;
                     cursor[c] += 1;
                 }
             }
@@ -144,6 +160,7 @@ impl UniformGrid {
         let n = points.len();
         self.items = n;
         self.ranges.clear();
+        self.entry_cells.clear();
         self.single_cell_items = true;
         let mut cells = std::mem::take(&mut self.scratch);
         cells.clear();
@@ -351,17 +368,13 @@ impl UniformGrid {
                 self.entries[from..to].iter().for_each(|&item| f(item));
                 continue;
             }
-            let mut cx = q[0];
-            let mut cell_end = self.starts[row + cx as usize + 1] as usize;
-            for (k, &item) in self.entries[from..to].iter().enumerate() {
-                while from + k >= cell_end {
-                    cx += 1;
-                    cell_end = self.starts[row + cx as usize + 1] as usize;
-                }
+            let first_row = cy == q[1];
+            for (&item, &cell) in self.entries[from..to].iter().zip(&self.entry_cells[from..to]) {
                 // An item spanning several cells is reported only from the
-                // first cell that both it and the query cover.
-                let r = self.ranges[item as usize];
-                if cx == r[0].max(q[0]) && cy == r[1].max(q[1]) {
+                // first cell that both it and the query cover: the cell's
+                // column is the item's first or the query's, and so is its row.
+                let column = cell & FIRST_COLUMN != 0 || cell & COLUMN == q[0];
+                if column && (first_row || cell & FIRST_ROW != 0) {
                     f(item);
                 }
             }
