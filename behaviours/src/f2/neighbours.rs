@@ -41,11 +41,7 @@ impl NeighbourPushes {
             return;
         }
         let robots = index.by_slot();
-        self.fields.extend(
-            robots
-                .iter()
-                .map(|r| fields.by_id.get(r.id.0 as usize).copied().flatten()),
-        );
+        self.fields.extend(robots.iter().map(|r| fields.of(r.id).copied()));
         self.totals.resize(robots.len(), DVec2::ZERO);
         let reach = 2.0 * index.max_radius() + fields.max_reach;
         let slot_fields = &self.fields;

@@ -29,6 +29,13 @@ pub struct F2Fields {
     pub count: usize,
 }
 
+impl F2Fields {
+    /// Robot `id`'s field this step, if it has one.
+    pub fn of(&self, id: RobotId) -> Option<&Field> {
+        self.by_id.get(id.0 as usize).and_then(Option::as_ref)
+    }
+}
+
 /// Shapes each robot's field from its speed, size and priority.
 pub fn shape_f2_fields(
     mut fields: ResMut<F2Fields>,
@@ -149,7 +156,7 @@ impl F2Steering<'_> {
     /// Sums one robot's attraction and repulsions and turns the resultant into its command.
     fn steer(&self, robot: F2Robot<'_>, goal: Option<&Goal>, command: &mut VelocityCommand, forces: &mut F2Forces) {
         let (id, f2, pose, twist, body, limits) = robot;
-        let Some(own) = self.fields.by_id.get(id.0 as usize).and_then(Option::as_ref) else {
+        let Some(own) = self.fields.of(*id) else {
             return;
         };
         let body = &body.0;
@@ -252,7 +259,7 @@ pub fn draw_f2_layers(
             layers.arrow("f2/repulsion", p, scale(*force), [230, 70, 60, 255]);
         }
         layers.arrow("f2/resultant", p, scale(forces.resultant), [255, 255, 255, 255]);
-        if let Some(field) = fields.by_id.get(id.0 as usize).copied().flatten() {
+        if let Some(field) = fields.of(*id) {
             let r = body.0.circumradius();
             let outline: Vec<DVec2> = (0..36)
                 .map(|k| {

@@ -35,8 +35,6 @@ pub struct UniformGrid {
     entries: Vec<u32>,
     /// Number of items.
     items: usize,
-    /// Cell range (x0, y0, x1, y1) of each item (boxes only: a point's is its cell).
-    ranges: Vec<[u32; 4]>,
     /// Whether every item sits in a single cell (points), so queries need no de-duplication.
     single_cell_items: bool,
     /// For grids of boxes: `entry_cells[k]` is the column of the cell that
@@ -75,7 +73,6 @@ impl UniformGrid {
             starts: vec![0; nx * ny + 1],
             entries: Vec::new(),
             items: 0,
-            ranges: Vec::new(),
             single_cell_items: true,
             entry_cells: Vec::new(),
             entry_points: Vec::new(),
@@ -114,15 +111,12 @@ impl UniformGrid {
 
     /// Replaces the contents with `items` (item `i` is the i-th box), reusing buffers.
     pub fn rebuild(&mut self, items: impl IntoIterator<Item = Aabb>) {
-        self.ranges.clear();
-        for b in items {
-            let r = self.range_of(&b);
-            self.ranges.push(r);
-        }
-        self.items = self.ranges.len();
-        self.single_cell_items = self.ranges.iter().all(|r| r[0] == r[2] && r[1] == r[3]);
+        // Each item's cell range (x0, y0, x1, y1).
+        let ranges: Vec<[u32; 4]> = items.into_iter().map(|b| self.range_of(&b)).collect();
+        self.items = ranges.len();
+        self.single_cell_items = ranges.iter().all(|r| r[0] == r[2] && r[1] == r[3]);
         self.starts.iter_mut().for_each(|s| *s = 0);
-        for r in &self.ranges {
+        for r in &ranges {
             for cy in r[1]..=r[3] {
                 for cx in r[0]..=r[2] {
                     self.starts[cy as usize * self.nx + cx as usize + 1] += 1;
@@ -140,7 +134,7 @@ impl UniformGrid {
         self.entry_cells.resize(total, 0);
         // Fill with a moving cursor per cell; items go in ascending order.
         let mut cursor: Vec<u32> = self.starts[..self.starts.len() - 1].to_vec();
-        for (i, r) in self.ranges.iter().enumerate() {
+        for (i, r) in ranges.iter().enumerate() {
             for cy in r[1]..=r[3] {
                 for cx in r[0]..=r[2] {
                     let c = cy as usize * self.nx + cx as usize;
@@ -159,7 +153,6 @@ impl UniformGrid {
     pub fn rebuild_points(&mut self, points: &[DVec2]) {
         let n = points.len();
         self.items = n;
-        self.ranges.clear();
         self.entry_cells.clear();
         self.single_cell_items = true;
         let mut cells = std::mem::take(&mut self.scratch);
