@@ -95,12 +95,10 @@ impl Surroundings<'_> {
     /// `previous`) and its distances to its surroundings within the horizon.
     fn measure(&self, id: RobotId, pose: &Pose, body: &Footprint, contacts: &mut Contacts) -> Proximity {
         let horizon = self.horizon;
-        let radius = body.circumradius();
         std::mem::swap(&mut contacts.previous, &mut contacts.current);
         contacts.current.clear();
         let placed = PlacedBody::new(*body, pose.position, pose.heading);
-        let reach = radius + horizon;
-        let clearance = self.obstacles.clearance(&placed, reach, |obstacle| {
+        let clearance = self.obstacles.clearance(&placed, horizon, |obstacle| {
             contacts.current.push(ContactWith::Obstacle(obstacle));
         });
         // The index describes the poses this system sees, so every robot has a slot.
@@ -115,11 +113,8 @@ impl Surroundings<'_> {
         if contacts.current.len() > 1 {
             contacts.current.sort_unstable();
         }
-        let within = |d: f64| if d <= horizon { d } else { f64::INFINITY };
-        Proximity {
-            clearance: within(clearance),
-            separation: within(separation),
-        }
+        // Both distances read infinite beyond the horizon.
+        Proximity { clearance, separation }
     }
 }
 

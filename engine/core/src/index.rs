@@ -5,6 +5,7 @@
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
+use crate::clearance_table::ClearanceTable;
 use crate::components::{Body, Footprint, Halted, ObstacleId, ObstacleShape, Pose, RobotId};
 use crate::geometry::{Aabb, PlacedBody};
 use crate::parallel::{IN_TABLES, map_rows, map_stripes};
@@ -37,8 +38,12 @@ pub struct ObstacleIndex {
 struct ReachGrid {
     grid: UniformGrid,
     reach: f64,
-    /// When every obstacle is a disc: each listing's (centre, radius), in the
-    /// grid's slot order, so a disc robot's clearance reads one contiguous run.
+    /// When every obstacle is a disc: the few a disc robot's clearance can
+    /// depend on, per cell, so a query reads a short contiguous run.
+    clearance: Option<ClearanceTable>,
+    /// When every obstacle is a disc but that table would be too large: each
+    /// listing's (centre, radius), in this grid's slot order, so a disc
+    /// robot's clearance reads this grid's cell as one contiguous run.
     discs: Option<Vec<(DVec2, f64)>>,
 }
 
@@ -63,17 +68,29 @@ impl ObstacleIndex {
         }
     }
 
-    /// Prepares one-cell queries for everything within `reach` of a point.
-    pub fn with_reach(mut self, reach: f64) -> Self {
+    /// Prepares one-cell queries for everything within `reach` of a point,
+    /// and clearance queries of disc bodies up to `max_radius` whose radius
+    /// plus horizon is at most `reach`.
+    pub fn with_reach(mut self, reach: f64, max_radius: f64) -> Self {
         let bounds = self.grid.bounds().expanded(reach);
         let mut grid = UniformGrid::new(bounds, (2.0 * reach).max(0.5));
         grid.rebuild(self.shapes.iter().map(|s| s.aabb().expanded(reach)));
-        let disc = |i: &u32| match self.shapes[*i as usize] {
+        let disc = |s: &ObstacleShape| match *s {
             ObstacleShape::Disc { centre, radius } => Some((centre, radius)),
             _ => None,
         };
-        let discs = grid.entries().iter().map(disc).collect();
-        self.reach_grid = Some(ReachGrid { grid, reach, discs });
+        let all_discs = self.shapes.iter().map(disc).collect::<Option<Vec<_>>>();
+        let clearance = (all_discs.as_ref())
+            .and_then(|discs| ClearanceTable::build(self.grid.bounds(), discs, &self.grid, reach, max_radius));
+        let discs = (all_discs.is_some() && clearance.is_none())
+            .then(|| grid.entries().iter().map(|&i| disc(&self.shapes[i as usize])).collect())
+            .flatten();
+        self.reach_grid = Some(ReachGrid {
+            grid,
+            reach,
+            clearance,
+            discs,
+        });
         self
     }
 
@@ -93,27 +110,37 @@ impl ObstacleIndex {
         }
     }
 
-    /// The distance from `body` to the nearest obstacle whose box lies within
-    /// `reach` of its origin (infinity for none), calling `touching(id)` for
-    /// each obstacle it touches: the least of [`ObstacleShape::distance_to_placed`].
-    /// A disc body among disc obstacles reads the reach grid's cell as one
-    /// contiguous run of centres, with the same distances bit for bit.
-    pub fn clearance(&self, body: &PlacedBody, reach: f64, mut touching: impl FnMut(ObstacleId)) -> f64 {
+    /// The distance from `body` to the nearest obstacle, when that is at most
+    /// `horizon` (else infinity), calling `touching(id)` for each obstacle it
+    /// touches: the least of [`ObstacleShape::distance_to_placed`]. A disc
+    /// body among disc obstacles reads its cell's candidates as one
+    /// contiguous run (the clearance table's few, or the reach grid's), with
+    /// the same answer bit for bit.
+    pub fn clearance(&self, body: &PlacedBody, horizon: f64, mut touching: impl FnMut(ObstacleId)) -> f64 {
+        let radius = body.body.circumradius();
+        let reach = radius + horizon;
         let mut clearance = f64::INFINITY;
-        if let (
-            Footprint::Disc { radius },
-            Some(ReachGrid {
-                grid,
-                reach: prepared,
-                discs: Some(discs),
-            }),
-        ) = (body.body, &self.reach_grid)
-            && reach <= *prepared
-        {
+        let candidates = match (body.body, &self.reach_grid) {
+            (Footprint::Disc { .. }, Some(ReachGrid { clearance: Some(t), .. })) => {
+                t.candidates(body.position, radius, reach)
+            }
+            (
+                Footprint::Disc { .. },
+                Some(ReachGrid {
+                    grid,
+                    reach: prepared,
+                    discs: Some(discs),
+                    ..
+                }),
+            ) if reach <= *prepared => {
+                let slots = grid.slots_at(body.position);
+                Some((&grid.entries()[slots.clone()], &discs[slots]))
+            }
+            _ => None,
+        };
+        if let Some((ids, discs)) = candidates {
             let p = body.position;
-            let slots = grid.slots_at(p);
-            let ids = &grid.entries()[slots.clone()];
-            for (id, (centre, r)) in ids.iter().zip(&discs[slots]) {
+            for (id, (centre, r)) in ids.iter().zip(discs) {
                 // The body's distance to the centre, less the obstacle's radius, as
                 // `distance_to_placed` has it; the selects are `max(0.0)` and `min`
                 // (d is never -0.0, and NaN reads as 0 as there).
@@ -124,16 +151,16 @@ impl ObstacleIndex {
                 }
                 clearance = if d < clearance { d } else { clearance };
             }
-            return clearance;
+        } else {
+            self.for_each_within(body.position, reach, |obstacle, shape| {
+                let d = shape.distance_to_placed(body);
+                if d <= 0.0 {
+                    touching(obstacle);
+                }
+                clearance = clearance.min(d);
+            });
         }
-        self.for_each_within(body.position, reach, |obstacle, shape| {
-            let d = shape.distance_to_placed(body);
-            if d <= 0.0 {
-                touching(obstacle);
-            }
-            clearance = clearance.min(d);
-        });
-        clearance
+        if clearance <= horizon { clearance } else { f64::INFINITY }
     }
 
     /// Calls `f(id, shape)` for each obstacle whose box overlaps `query`.
@@ -839,7 +866,7 @@ mod tests {
                 radius: rng.random_range(0.05..1.5),
             })
             .collect();
-        let index = ObstacleIndex::new(&arena, shapes.clone()).with_reach(1.2);
+        let index = ObstacleIndex::new(&arena, shapes.clone()).with_reach(1.2, 0.2);
         for _ in 0..500 {
             let p = DVec2::new(rng.random_range(-1.0..31.0), rng.random_range(-1.0..31.0));
             let reach = rng.random_range(0.0..1.2);
@@ -867,14 +894,31 @@ mod tests {
                 radius: rng.random_range(0.05..1.5),
             })
             .collect();
-        let discs_only = ObstacleIndex::new(&arena, shapes.clone()).with_reach(1.4);
+        let discs_only = ObstacleIndex::new(&arena, shapes.clone()).with_reach(1.4, 0.4);
+        // So many discs that a clearance table would not stay in cache: the reach grid's runs answer.
+        let many: Vec<ObstacleShape> = (0..3000)
+            .map(|_| ObstacleShape::Disc {
+                centre: DVec2::new(rng.random_range(0.0..30.0), rng.random_range(0.0..30.0)),
+                radius: rng.random_range(0.01..0.2),
+            })
+            .collect();
+        let dense = ObstacleIndex::new(&arena, many).with_reach(1.4, 0.4);
+        let prepared = |index: &ObstacleIndex| {
+            let grid = index.reach_grid.as_ref().unwrap();
+            (grid.clearance.is_some(), grid.discs.is_some())
+        };
+        assert_eq!(prepared(&discs_only), (true, false));
+        assert_eq!(prepared(&dense), (false, true));
         shapes.push(ObstacleShape::Segment(DVec2::new(3.0, 3.0), DVec2::new(9.0, 4.0)));
-        let mixed = ObstacleIndex::new(&arena, shapes).with_reach(1.4);
-        for index in [&discs_only, &mixed] {
+        let mixed = ObstacleIndex::new(&arena, shapes).with_reach(1.4, 0.4);
+        assert_eq!(prepared(&mixed), (false, false));
+        for index in [&discs_only, &dense, &mixed] {
             for _ in 0..2000 {
-                let p = DVec2::new(rng.random_range(-1.0..31.0), rng.random_range(-1.0..31.0));
+                // Some points lie outside the clearance table, which covers [-1, 31]^2.
+                let p = DVec2::new(rng.random_range(-3.0..33.0), rng.random_range(-3.0..33.0));
                 let radius = rng.random_range(0.1..0.4);
-                let reach = radius + rng.random_range(0.0..1.0);
+                let horizon = rng.random_range(0.0..1.0);
+                let reach = radius + horizon;
                 let (mut want_touching, mut got_touching) = (Vec::new(), Vec::new());
                 let placed = PlacedBody::new(Footprint::Disc { radius }, p, rng.random_range(-3.0..3.0));
                 let mut want = f64::INFINITY;
@@ -885,7 +929,8 @@ mod tests {
                     }
                     want = want.min(d);
                 });
-                let got = index.clearance(&placed, reach, |id| got_touching.push(id));
+                let want = if want <= horizon { want } else { f64::INFINITY };
+                let got = index.clearance(&placed, horizon, |id| got_touching.push(id));
                 assert_eq!(got.to_bits(), want.to_bits(), "at {p}, radius {radius}");
                 want_touching.sort();
                 got_touching.sort();

@@ -7,6 +7,7 @@
 //! state hash, so a scenario and seed reproduce a run to the bit.
 
 pub mod capture;
+mod clearance_table;
 pub mod collision;
 pub mod components;
 pub mod error;

@@ -223,8 +223,10 @@ impl Simulation {
             walls: scenario.arena_walls,
         });
         world.insert_resource(
-            ObstacleIndex::new(&scenario.arena, scenario.obstacles.clone())
-                .with_reach(scenario.max_robot_radius() + scenario.proximity_horizon),
+            ObstacleIndex::new(&scenario.arena, scenario.obstacles.clone()).with_reach(
+                scenario.max_robot_radius() + scenario.proximity_horizon,
+                scenario.max_robot_radius(),
+            ),
         );
         world.insert_resource(RobotIndex::new(
             &scenario.arena,
