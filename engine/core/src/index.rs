@@ -38,13 +38,18 @@ pub struct ObstacleIndex {
 struct ReachGrid {
     grid: UniformGrid,
     reach: f64,
-    /// When every obstacle is a disc: the few a disc robot's clearance can
-    /// depend on, per cell, so a query reads a short contiguous run.
-    clearance: Option<ClearanceTable>,
-    /// When every obstacle is a disc but that table would be too large: each
-    /// listing's (centre, radius), in this grid's slot order, so a disc
-    /// robot's clearance reads this grid's cell as one contiguous run.
-    discs: Option<Vec<(DVec2, f64)>>,
+    /// When every obstacle is a disc: where a disc robot's clearance reads its candidates.
+    discs: Option<DiscCandidates>,
+}
+
+/// A disc robot's clearance candidates among disc obstacles, as one contiguous run.
+#[derive(Clone, Debug)]
+enum DiscCandidates {
+    /// The few each cell's clearance can depend on.
+    Table(ClearanceTable),
+    /// When that table would be too large: each reach-grid listing's
+    /// (centre, radius), in the grid's slot order.
+    Runs(Vec<(DVec2, f64)>),
 }
 
 impl ObstacleIndex {
@@ -79,18 +84,13 @@ impl ObstacleIndex {
             ObstacleShape::Disc { centre, radius } => Some((centre, radius)),
             _ => None,
         };
-        let all_discs = self.shapes.iter().map(disc).collect::<Option<Vec<_>>>();
-        let clearance = (all_discs.as_ref())
-            .and_then(|discs| ClearanceTable::build(self.grid.bounds(), discs, &self.grid, reach, max_radius));
-        let discs = (all_discs.is_some() && clearance.is_none())
-            .then(|| grid.entries().iter().map(|&i| disc(&self.shapes[i as usize])).collect())
-            .flatten();
-        self.reach_grid = Some(ReachGrid {
-            grid,
-            reach,
-            clearance,
-            discs,
+        let discs = self.shapes.iter().map(disc).collect::<Option<Vec<_>>>().map(|discs| {
+            match ClearanceTable::build(self.grid.bounds(), &discs, &self.grid, reach, max_radius) {
+                Some(table) => DiscCandidates::Table(table),
+                None => DiscCandidates::Runs(grid.entries().iter().map(|&i| discs[i as usize]).collect()),
+            }
         });
+        self.reach_grid = Some(ReachGrid { grid, reach, discs });
         self
     }
 
@@ -121,21 +121,21 @@ impl ObstacleIndex {
         let reach = radius + horizon;
         let mut clearance = f64::INFINITY;
         let candidates = match (body.body, &self.reach_grid) {
-            (Footprint::Disc { .. }, Some(ReachGrid { clearance: Some(t), .. })) => {
-                t.candidates(body.position, radius, reach)
-            }
             (
                 Footprint::Disc { .. },
                 Some(ReachGrid {
                     grid,
                     reach: prepared,
                     discs: Some(discs),
-                    ..
                 }),
-            ) if reach <= *prepared => {
-                let slots = grid.slots_at(body.position);
-                Some((&grid.entries()[slots.clone()], &discs[slots]))
-            }
+            ) => match discs {
+                DiscCandidates::Table(table) => table.candidates(body.position, radius, reach),
+                DiscCandidates::Runs(runs) if reach <= *prepared => {
+                    let slots = grid.slots_at(body.position);
+                    Some((&grid.entries()[slots.clone()], &runs[slots]))
+                }
+                DiscCandidates::Runs(_) => None,
+            },
             _ => None,
         };
         if let Some((ids, discs)) = candidates {
@@ -903,9 +903,10 @@ mod tests {
             })
             .collect();
         let dense = ObstacleIndex::new(&arena, many).with_reach(1.4, 0.4);
-        let prepared = |index: &ObstacleIndex| {
-            let grid = index.reach_grid.as_ref().unwrap();
-            (grid.clearance.is_some(), grid.discs.is_some())
+        let prepared = |index: &ObstacleIndex| match &index.reach_grid.as_ref().unwrap().discs {
+            Some(DiscCandidates::Table(_)) => (true, false),
+            Some(DiscCandidates::Runs(_)) => (false, true),
+            None => (false, false),
         };
         assert_eq!(prepared(&discs_only), (true, false));
         assert_eq!(prepared(&dense), (false, true));
