@@ -245,6 +245,44 @@ impl Channels {
     }
 }
 
+/// Picture bytes held before they are written out even without a keyframe.
+const HELD_PICTURE_BYTES: usize = 4 << 20;
+
+/// The picture messages (`/scene`, `/tf`) since the last keyframe, held to be
+/// written together in chunks of their own. Interleaved with the state
+/// messages, each scene update sits about a chunk away from the one before
+/// it, out of zstd's reach: at 1,000 robots the two kinds mixed took 1.7
+/// times as long to compress, into twice the bytes, as each kind on its own.
+#[derive(Default)]
+struct HeldPictures {
+    messages: Vec<(u16, u64, Vec<u8>)>,
+    bytes: usize,
+}
+
+impl HeldPictures {
+    fn hold(&mut self, channel: u16, time: u64, data: &[u8]) {
+        self.bytes += data.len();
+        self.messages.push((channel, time, data.to_vec()));
+    }
+
+    /// Closes the chunk in progress and writes the held messages after it.
+    fn write<W: std::io::Write + std::io::Seek>(
+        &mut self,
+        w: &mut Writer<W>,
+        put: &mut impl FnMut(&mut Writer<W>, u16, u64, &[u8]) -> mcap::McapResult<()>,
+    ) -> mcap::McapResult<()> {
+        if self.messages.is_empty() {
+            return Ok(());
+        }
+        w.flush()?;
+        for (channel, time, data) in self.messages.drain(..) {
+            put(w, channel, time, &data)?;
+        }
+        self.bytes = 0;
+        Ok(())
+    }
+}
+
 /// How far the writer got, for the error that stops it.
 #[derive(Default)]
 struct Progress {
@@ -297,6 +335,7 @@ fn write_messages(
         )
     };
     let mut buffer = Vec::with_capacity(1 << 16);
+    let mut pictures = HeldPictures::default();
     let mut wrote_static = false;
     let visual_every = scene.visual_every();
     let mut last_step = 0;
@@ -323,14 +362,17 @@ fn write_messages(
                 let stamp = fg::time_from_nanos(time);
                 if !wrote_static {
                     let update = scene.static_update(stamp);
-                    put(&mut w, ch.scene, time, fg::encode(&update, &mut buffer)).map_err(err)?;
+                    pictures.hold(ch.scene, time, fg::encode(&update, &mut buffer));
                     wrote_static = true;
                 }
                 if frame.step.is_multiple_of(visual_every) {
                     let update = scene.dynamic_update(&frame, stamp);
-                    put(&mut w, ch.scene, time, fg::encode(&update, &mut buffer)).map_err(err)?;
+                    pictures.hold(ch.scene, time, fg::encode(&update, &mut buffer));
                     let tf = scene.transforms(&frame, stamp);
-                    put(&mut w, ch.tf, time, fg::encode(&tf, &mut buffer)).map_err(err)?;
+                    pictures.hold(ch.tf, time, fg::encode(&tf, &mut buffer));
+                }
+                if pictures.bytes >= HELD_PICTURE_BYTES {
+                    pictures.write(&mut w, &mut put).map_err(err)?;
                 }
                 for event in &frame.events {
                     let log = fg::Log {
@@ -350,6 +392,7 @@ fn write_messages(
                 previous = Some(frame);
             }
             Message::Keyframe(keyframe) => {
+                pictures.write(&mut w, &mut put).map_err(err)?;
                 buffer.clear();
                 ciborium::into_writer(&*keyframe, &mut buffer).map_err(|source| RecordError::Encode {
                     what: "keyframe",
@@ -366,6 +409,7 @@ fn write_messages(
                 steps,
                 final_hash,
             } => {
+                pictures.write(&mut w, &mut put).map_err(err)?;
                 let mut m = BTreeMap::new();
                 m.insert("complete".into(), complete.to_string());
                 m.insert("steps".into(), steps.max(last_step).to_string());
@@ -380,6 +424,7 @@ fn write_messages(
         }
     }
     // Reached on Finish, or when the sink was dropped: either way close a valid file.
+    pictures.write(&mut w, &mut put).map_err(err)?;
     w.finish().map_err(err)?;
     let mut inner = w.into_inner();
     std::io::Write::flush(&mut inner).map_err(|e| io_error(path, e))?;

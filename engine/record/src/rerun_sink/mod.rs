@@ -172,8 +172,10 @@ struct Logger {
     trail_points: usize,
     /// Steps of the buffered scalar series.
     series_times: Timeline,
-    /// series[metric][robot] values for the current block.
-    series: Vec<Vec<Vec<f64>>>,
+    /// Robots with their own series (the lowest ids, at most [`MAX_ROBOT_SERIES`]).
+    series_robots: usize,
+    /// series[metric]: the current block's values, step after step, one per series robot.
+    series: Vec<Vec<f64>>,
     aggregates: Vec<(String, Vec<f64>)>,
     bodies: BodyBlock,
     /// Steps per body block.
@@ -203,7 +205,8 @@ impl Logger {
             trail_stride: vec![1; n],
             trail_points: (TRAIL_BUDGET / n.max(1)).clamp(MIN_TRAIL_POINTS, TRAIL_POINTS),
             series_times: Timeline::default(),
-            series: vec![vec![Vec::new(); per_robot]; METRICS.len()],
+            series_robots: per_robot,
+            series: vec![Vec::new(); METRICS.len()],
             aggregates: [
                 "swarm/mean_speed",
                 "swarm/reached",

@@ -1,4 +1,7 @@
 //! The plotted series: per-robot measures and swarm aggregates, sent as columns.
+//! Each per-robot measure is one entity whose rows hold a value per robot
+//! (one line each, named by `SeriesLines`): a block is one chunk per measure,
+//! not one per robot and measure, and Rerun's encoder pays per chunk.
 
 use super::*;
 
@@ -7,7 +10,7 @@ impl Logger {
         let r = &frame.robots;
         self.series_times.push(frame);
         let clamp = |c: f64| if c.is_finite() { c } else { self.horizon };
-        for k in 0..r.len().min(MAX_ROBOT_SERIES) {
+        for k in 0..self.series_robots.min(r.len()) {
             let values = [
                 r.path_length[k],
                 clamp(r.clearance[k]),
@@ -18,8 +21,8 @@ impl Logger {
                 },
                 r.v[k].abs(),
             ];
-            for (m, value) in values.into_iter().enumerate() {
-                self.series[m][k].push(value);
+            for (series, value) in self.series.iter_mut().zip(values) {
+                series.push(value);
             }
         }
         let n = r.len().max(1) as f64;
@@ -39,16 +42,20 @@ impl Logger {
             return Ok(());
         }
         let time_columns = || self.series_times.columns();
-        for (m, metric) in METRICS.iter().enumerate() {
-            for (k, values) in self.series[m].iter_mut().enumerate() {
-                let path = format!("metrics/{metric}/{}", self.scene.robots[k].name);
-                let columns = rerun::Scalars::new(values.drain(..))
-                    .columns_of_unit_batches()
-                    .map_err(rerun_error)?;
-                self.rec
-                    .send_columns(path, time_columns(), columns)
-                    .map_err(rerun_error)?;
+        let rows = self.series_times.len();
+        for (metric, values) in METRICS.iter().zip(&mut self.series) {
+            if values.len() != rows * self.series_robots || values.is_empty() {
+                // A frame with fewer robots than the first (none are removed
+                // today) would misalign the rows: drop the block, never misdraw it.
+                values.clear();
+                continue;
             }
+            let columns = rerun::Scalars::new(values.drain(..))
+                .columns(std::iter::repeat_n(self.series_robots, rows))
+                .map_err(rerun_error)?;
+            self.rec
+                .send_columns(format!("metrics/{metric}"), time_columns(), columns)
+                .map_err(rerun_error)?;
         }
         for (name, values) in &mut self.aggregates {
             let columns = rerun::Scalars::new(values.drain(..))

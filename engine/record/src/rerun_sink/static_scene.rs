@@ -63,8 +63,11 @@ impl Logger {
                 .with_colors([scene::GOAL_COLOR]);
             rec.log_static("world/goals", &g).map_err(rerun_error)?;
         }
+        // One line per series robot in each measure's plot, named after the robot.
+        let names = (self.scene.robots.iter().take(self.series_robots)).map(|r| r.name.clone());
+        let lines = rerun::SeriesLines::new().with_names(names);
         for name in METRICS {
-            rec.log_static(format!("metrics/{name}"), &rerun::SeriesLines::new())
+            rec.log_static(format!("metrics/{name}"), &lines)
                 .map_err(rerun_error)?;
         }
         // Body sizes and line widths never change: static, so no step repeats them.
