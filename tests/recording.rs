@@ -484,3 +484,59 @@ fn every_behaviour_resumes_exactly_from_several_steps() {
         check_resume_from(name, &text, &[37, 50, 119, 600, 601, 1450]);
     }
 }
+
+#[test]
+fn a_frame_lists_every_robot_in_id_order_whichever_table_it_is_stored_in() {
+    // Sonar robots, disc robots and robots halted by a collision sit in
+    // different tables; the index has put storage in spatial order.
+    let text = common::crowd(60, 200)
+        .replace(r#"collision_response = "block""#, r#"collision_response = "stop""#)
+        .replace("radius = 0.25\n", "")
+        + r#"
+[[robot_groups]]
+count = 20
+robot = { preset = "p3dx" }
+layout = { type = "random", min = [1.0, 1.0], max = [119.0, 119.0] }
+goals = { type = "random", min = [5.0, 5.0], max = [115.0, 115.0] }
+"#;
+    let mut sim = Simulation::new(&common::engine(), &common::parse(&text), SimOptions::default()).unwrap();
+    let mut capture = swarmsim_core::capture::FrameCapture::new(sim.world_mut());
+    let mut tables_seen = 0;
+    for _ in 0..120 {
+        sim.step();
+        let frame = capture.capture(sim.world());
+        let r = &frame.robots;
+        assert!(r.id.windows(2).all(|w| w[0] < w[1]), "ids ascending");
+        let world = sim.world_mut();
+        tables_seen = tables_seen.max(world.archetypes().len());
+        let mut robots = world.query::<(
+            &swarmsim_core::components::RobotId,
+            &swarmsim_core::components::Pose,
+            &swarmsim_core::components::Twist,
+            &swarmsim_core::measures::RobotMeasures,
+            swarmsim_core::prelude::Has<swarmsim_core::components::Halted>,
+            Option<&swarmsim_core::sensing::SonarReadings>,
+        )>();
+        let mut ranges = Vec::new();
+        for (id, pose, twist, measures, halted, sonar) in robots.iter(world) {
+            let k = r.id.binary_search(&id.0).expect("every robot is in the frame");
+            assert_eq!(r.x[k].to_bits(), pose.position.x.to_bits());
+            assert_eq!(r.heading[k].to_bits(), pose.heading.to_bits());
+            assert_eq!(r.v[k].to_bits(), twist.v.to_bits());
+            assert_eq!(r.path_length[k].to_bits(), measures.path_length.to_bits());
+            assert_eq!((r.reached[k], r.halted[k]), (measures.reached, halted));
+            let own = sonar.map_or(&[][..], |s| &s.ranges[..]);
+            assert_eq!(r.sonar_counts[k] as usize, own.len());
+            ranges.push((id.0, own.to_vec()));
+        }
+        ranges.sort_by_key(|(id, _)| *id);
+        let concatenated: Vec<f64> = ranges.into_iter().flat_map(|(_, r)| r).collect();
+        assert_eq!(
+            r.sonar_ranges.iter().map(|v| v.to_bits()).collect::<Vec<_>>(),
+            concatenated.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
+        );
+    }
+    let last = capture.capture(sim.world());
+    assert!(last.robots.halted.iter().any(|&h| h), "collisions halted robots");
+    assert!(tables_seen >= 3, "robots spread over several tables");
+}

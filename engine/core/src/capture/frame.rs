@@ -11,6 +11,7 @@ use crate::index::RobotIndex;
 use crate::layers::VisualLayers;
 use crate::measures::Proximity;
 use crate::measures::RobotMeasures;
+use crate::parallel::IN_TABLES;
 use crate::schedule::SimClock;
 use glam::DVec2;
 
@@ -401,6 +402,30 @@ type FrameQuery = (
     Option<&'static GoalRef>,
 );
 
+/// One table's robots, column by column.
+type FrameTable<'w> = <FrameQuery as bevy_ecs::query::ContiguousQueryData>::Contiguous<'w, 'w>;
+
+/// The tables of one capture with the order that puts their rows in id order.
+struct ById<'a, 'w: 'a> {
+    tables: &'a [FrameTable<'w>],
+    /// Indexes into the tables' rows taken one table after another.
+    order: &'a [u32],
+}
+
+impl<'w> ById<'_, 'w> {
+    /// `value(table, row)` of every robot, in id order.
+    fn column<T: Copy>(&self, value: impl Fn(&FrameTable<'w>, usize) -> T) -> Vec<T> {
+        if let [table] = self.tables {
+            return self.order.iter().map(|&i| value(table, i as usize)).collect();
+        }
+        let stored: Vec<T> = (self.tables.iter())
+            .flat_map(|t| (0..t.0.len()).map(move |k| (t, k)))
+            .map(|(t, k)| value(t, k))
+            .collect();
+        self.order.iter().map(|&i| stored[i as usize]).collect()
+    }
+}
+
 /// Reads frames out of a world; keeps its query state between steps.
 pub struct FrameCapture {
     query: QueryState<FrameQuery>,
@@ -421,43 +446,60 @@ impl FrameCapture {
     /// The world's current step as a frame, robots in ascending id.
     pub fn capture(&mut self, world: &World) -> StepFrame {
         let clock = world.resource::<SimClock>();
-        let rows: Vec<_> = self.query.iter(world).collect();
+        // Whole tables at a time (usually one): the row-by-row query costs
+        // about twice the copies themselves.
+        let tables: Vec<FrameTable<'_>> = self
+            .query
+            .query(world)
+            .contiguous_iter_inner()
+            .expect(IN_TABLES)
+            .collect();
+        let ids: Vec<RobotId> = tables.iter().flat_map(|t| t.0.iter().copied()).collect();
         // Storage order follows space, not ids: the index puts rows back in id
         // order (an empty one, in a world without it, sorts them).
         let no_index = RobotIndex::default();
-        let ids: Vec<RobotId> = rows.iter().map(|row| *row.0).collect();
         let order = world.get_resource::<RobotIndex>().unwrap_or(&no_index).id_order(&ids);
-        let mut r = RobotColumns::with_capacity(rows.len());
-        for &i in &order {
-            let (id, pose, twist, command, m, proximity, halted, sonar, goal) = rows[i as usize];
-            r.id.push(id.0);
-            r.x.push(pose.position.x);
-            r.y.push(pose.position.y);
-            r.heading.push(pose.heading);
-            r.v.push(twist.v);
-            r.omega.push(twist.omega);
-            r.command_v.push(command.v);
-            r.command_omega.push(command.omega);
-            r.path_length.push(m.path_length);
-            r.distance_to_goal.push(m.distance_to_goal);
-            r.clearance.push(proximity.clearance);
-            r.min_clearance.push(m.min_clearance);
-            r.collisions.push(m.collisions);
-            r.reached.push(m.reached);
-            r.halted.push(halted);
-            let ranges = sonar.map_or(&[][..], |s| &s.ranges[..]);
-            r.sonar_counts.push(ranges.len() as u32);
-            r.sonar_ranges.extend_from_slice(ranges);
-            if self.moving_goals {
-                let at = goal
-                    .and_then(|g| world.get::<Goal>(g.0))
-                    .map_or(DVec2::NAN, |g| g.position);
-                r.goal_x.push(at.x);
-                r.goal_y.push(at.y);
-            }
+        let by_id = ById {
+            tables: &tables,
+            order: &order,
+        };
+        fn sonar<'w>(t: &FrameTable<'w>, k: usize) -> &'w [f64] {
+            t.7.map_or(&[][..], |s| &s[k].ranges[..])
         }
-        if r.sonar_ranges.is_empty() {
+        let mut r = RobotColumns {
+            id: by_id.column(|t, k| t.0[k].0),
+            x: by_id.column(|t, k| t.1[k].position.x),
+            y: by_id.column(|t, k| t.1[k].position.y),
+            heading: by_id.column(|t, k| t.1[k].heading),
+            v: by_id.column(|t, k| t.2[k].v),
+            omega: by_id.column(|t, k| t.2[k].omega),
+            command_v: by_id.column(|t, k| t.3[k].v),
+            command_omega: by_id.column(|t, k| t.3[k].omega),
+            path_length: by_id.column(|t, k| t.4[k].path_length),
+            distance_to_goal: by_id.column(|t, k| t.4[k].distance_to_goal),
+            clearance: by_id.column(|t, k| t.5[k].clearance),
+            min_clearance: by_id.column(|t, k| t.4[k].min_clearance),
+            collisions: by_id.column(|t, k| t.4[k].collisions),
+            reached: by_id.column(|t, k| t.4[k].reached),
+            halted: by_id.column(|t, _| t.6),
+            sonar_counts: by_id.column(|t, k| sonar(t, k).len() as u32),
+            sonar_ranges: Vec::new(),
+            goal_x: Vec::new(),
+            goal_y: Vec::new(),
+        };
+        if r.sonar_counts.iter().all(|&c| c == 0) {
             r.sonar_counts.clear(); // no ring anywhere: no column
+        } else {
+            let ranges: Vec<&[f64]> = by_id.column(sonar);
+            r.sonar_ranges = ranges.concat();
+        }
+        if self.moving_goals {
+            let goals: Vec<DVec2> = by_id.column(|t, k| {
+                t.8.and_then(|g| world.get::<Goal>(g[k].0))
+                    .map_or(DVec2::NAN, |g| g.position)
+            });
+            r.goal_x = goals.iter().map(|g| g.x).collect();
+            r.goal_y = goals.iter().map(|g| g.y).collect();
         }
         StepFrame {
             step: clock.step,

@@ -67,8 +67,7 @@ impl Logger {
         let names = (self.scene.robots.iter().take(self.series_robots)).map(|r| r.name.clone());
         let lines = rerun::SeriesLines::new().with_names(names);
         for name in METRICS {
-            rec.log_static(format!("metrics/{name}"), &lines)
-                .map_err(rerun_error)?;
+            rec.log_static(format!("metrics/{name}"), &lines).map_err(rerun_error)?;
         }
         // Body sizes and line widths never change: static, so no step repeats them.
         let half_sizes: Vec<Vec2> = (self.scene.robots.iter())
