@@ -18,6 +18,9 @@ use glam::DVec2;
 
 use swarmsim_core::math;
 
+mod wire;
+pub use wire::encode_scene_update;
+
 /// The schema of a Foxglove message type: name, encoding and descriptor set.
 pub fn schema<T: Encode>() -> foxglove::Schema {
     T::get_schema().expect("Foxglove's well-known schemas are known")

@@ -362,12 +362,12 @@ fn write_messages(
                 let stamp = fg::time_from_nanos(time);
                 if !wrote_static {
                     let update = scene.static_update(stamp);
-                    pictures.hold(ch.scene, time, fg::encode(&update, &mut buffer));
+                    pictures.hold(ch.scene, time, fg::encode_scene_update(update, &mut buffer));
                     wrote_static = true;
                 }
                 if frame.step.is_multiple_of(visual_every) {
                     let update = scene.dynamic_update(&frame, stamp);
-                    pictures.hold(ch.scene, time, fg::encode(&update, &mut buffer));
+                    pictures.hold(ch.scene, time, fg::encode_scene_update(update, &mut buffer));
                     let tf = scene.transforms(&frame, stamp);
                     pictures.hold(ch.tf, time, fg::encode(&tf, &mut buffer));
                 }
