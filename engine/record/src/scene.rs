@@ -153,6 +153,8 @@ impl SceneInfo {
         let mut robots = fg::entity("robots", time);
         let mut headings = fg::line(LineType::LineList, &[], 0.0, 0.03, [255, 255, 255, 255]);
         let r = &frame.robots;
+        robots.cylinders.reserve(r.len());
+        headings.points.reserve(2 * r.len());
         for k in 0..r.len() {
             let info = &self.robots[r.id[k] as usize];
             let color = fg::rgba(Self::robot_color(frame, k));

@@ -41,9 +41,13 @@ trait Wire {
 
 /// A `double` field: proto3 leaves zero out, as prost does.
 fn double(buf: &mut Vec<u8>, field: u64, v: f64) {
+    debug_assert!(field < 16, "a one-byte key");
     if v != 0.0 {
-        varint(buf, field << 3 | FIXED64);
-        buf.extend_from_slice(&v.to_le_bytes());
+        // Nine bytes pushed as one array: `extend_from_slice` here is a call to
+        // memcpy per value, which cost more than the rest of the encoding.
+        let mut bytes = [(field << 3 | FIXED64) as u8; 9];
+        bytes[1..].copy_from_slice(&v.to_le_bytes());
+        buf.extend(bytes);
     }
 }
 
