@@ -135,6 +135,42 @@ impl BodyBlock {
     }
 }
 
+/// The events of the last few steps, a row each (rows of one step share its
+/// time), sent as one chunk: a crowded swarm has hundreds of contacts a
+/// step, and a row apiece through Rerun's batcher cost more than the bodies.
+#[derive(Default)]
+pub(super) struct EventBlock {
+    steps: Timeline,
+    texts: Vec<String>,
+    levels: Vec<rerun::components::TextLogLevel>,
+}
+
+impl EventBlock {
+    pub(super) fn push(&mut self, frame: &StepFrame) {
+        for event in &frame.events {
+            self.steps.push(frame);
+            self.texts.push(event.text.clone());
+            self.levels.push(if event.kind == "collision" {
+                rerun::TextLogLevel::WARN.into()
+            } else {
+                rerun::TextLogLevel::INFO.into()
+            });
+        }
+    }
+
+    pub(super) fn send(&mut self, rec: &RecordingStream) -> Result<()> {
+        if self.texts.is_empty() {
+            return Ok(());
+        }
+        let log = rerun::TextLog::update_fields()
+            .with_many_text(self.texts.drain(..))
+            .with_many_level(self.levels.drain(..));
+        send_block(rec, EVENTS, &self.steps.columns(), log.columns_of_unit_batches())?;
+        self.steps.clear();
+        Ok(())
+    }
+}
+
 /// Sends one block of columns for `path`, rows at `times`.
 pub(super) fn send_block(
     rec: &RecordingStream,

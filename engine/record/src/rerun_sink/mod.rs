@@ -29,7 +29,7 @@ mod series;
 mod static_scene;
 
 use blueprint::default_blueprint;
-use columns::{BodyBlock, Timeline};
+use columns::{BodyBlock, EventBlock, Timeline};
 use swarmsim_core::geometry::ObstacleShape;
 use swarmsim_core::hashing::{StableHasher, hash_str};
 
@@ -178,6 +178,8 @@ struct Logger {
     series: Vec<Vec<f64>>,
     aggregates: Vec<(String, Vec<f64>)>,
     bodies: BodyBlock,
+    /// The events since the last block, sent with the bodies.
+    events: EventBlock,
     /// Steps per body block.
     body_steps: usize,
     /// Robot colours as last sent (they change only when a robot arrives or halts).
@@ -190,6 +192,7 @@ struct Logger {
 
 const DISCS: &str = "world/robots/discs";
 const BODIES: &str = "world/robots/bodies";
+const EVENTS: &str = "events";
 const HEADINGS: &str = "world/robots/headings";
 
 impl Logger {
@@ -217,6 +220,7 @@ impl Logger {
             .map(|n| (n.to_string(), Vec::new()))
             .collect(),
             bodies: BodyBlock::default(),
+            events: EventBlock::default(),
             body_steps: (BODY_BLOCK_INSTANCES / n.max(1)).clamp(1, MAX_BODY_STEPS),
             colours_sent: None,
             goals_sent: None,
@@ -262,6 +266,7 @@ impl Logger {
     fn send_columns(&mut self, at_end: bool) -> Result<()> {
         self.rec.flush_blocking().map_err(rerun_error)?;
         self.bodies.send(&self.rec)?;
+        self.events.send(&self.rec)?;
         if at_end || self.series_times.len() >= SERIES_BLOCK {
             self.flush_series()?;
         }

@@ -73,16 +73,7 @@ impl Logger {
                     .map_err(rerun_error)?;
             }
         }
-        for event in &frame.events {
-            let level = if event.kind == "collision" {
-                rerun::TextLogLevel::WARN
-            } else {
-                rerun::TextLogLevel::INFO
-            };
-            self.rec
-                .log("events", &rerun::TextLog::new(event.text.clone()).with_level(level))
-                .map_err(rerun_error)?;
-        }
+        self.events.push(frame);
         self.buffer_series(frame);
         if self.bodies.steps.len() >= self.body_steps {
             self.send_columns(false)?;
