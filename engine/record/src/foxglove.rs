@@ -32,10 +32,7 @@ pub const MESSAGE_ENCODING: &str = "protobuf";
 /// Encodes `message` into `buffer`, replacing what was there, and returns the bytes.
 pub fn encode<'a, T: Encode>(message: &T, buffer: &'a mut Vec<u8>) -> &'a [u8] {
     buffer.clear();
-    // A Vec grows as needed, so encoding into one cannot run out of room.
-    message
-        .encode(buffer)
-        .unwrap_or_else(|e| unreachable!("protobuf into a Vec: {e}"));
+    wire::prost_into(buffer, message);
     buffer
 }
 

@@ -222,7 +222,8 @@ const POINTS: u64 = 5;
 /// `SceneUpdate.entities`.
 const ENTITIES: u64 = 2;
 
-fn prost_into(buf: &mut Vec<u8>, message: &impl Encode) {
+/// Appends `message` as prost encodes it.
+pub(super) fn prost_into(buf: &mut Vec<u8>, message: &impl Encode) {
     // A Vec grows as needed, so encoding into one cannot run out of room.
     message
         .encode(buf)
