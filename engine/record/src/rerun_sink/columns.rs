@@ -195,3 +195,30 @@ pub(super) fn vec2_batch(points: &[Vec2], descriptor: rerun::ComponentDescriptor
     let array = FixedSizeListArray::new(field, 2, Arc::new(values), None);
     rerun::SerializedComponentBatch::new(Arc::new(array), descriptor)
 }
+
+/// Line strips (each a run of points) as a Rerun strips component, built
+/// straight from the floats like [`vec2_batch`]: Rerun's own conversion of a
+/// swarm's trails cost about a fifth of our logger's time.
+pub(super) fn strips_batch(
+    strips: impl IntoIterator<Item = impl IntoIterator<Item = Vec2>>,
+    descriptor: rerun::ComponentDescriptor,
+) -> rerun::SerializedComponentBatch {
+    use rerun::external::arrow::array::{FixedSizeListArray, Float32Array, ListArray};
+    use rerun::external::arrow::buffer::OffsetBuffer;
+    use rerun::external::arrow::datatypes::DataType;
+    let DataType::List(strip) = <rerun::components::LineStrip2D as rerun::Loggable>::arrow_datatype() else {
+        unreachable!("Rerun's line strips are lists of 2D vectors");
+    };
+    let DataType::FixedSizeList(point, 2) = strip.data_type().clone() else {
+        unreachable!("Rerun's 2D vectors are fixed-size lists of two floats");
+    };
+    let mut values = Vec::new();
+    let mut ends = vec![0i32];
+    for points in strips {
+        values.extend(points.into_iter().flat_map(|p| [p.x, p.y]));
+        ends.push((values.len() / 2) as i32);
+    }
+    let points = FixedSizeListArray::new(point, 2, Arc::new(Float32Array::from(values)), None);
+    let array = ListArray::new(strip, OffsetBuffer::new(ends.into()), Arc::new(points), None);
+    rerun::SerializedComponentBatch::new(Arc::new(array), descriptor)
+}

@@ -26,9 +26,8 @@ impl Logger {
                 .map(|k| ring(&scene::outline(&footprint(k), position(k), r.heading[k]))),
         );
         b.heading_origins.push_row(origins.iter().copied());
-        b.heading_vectors.push_row(
-            (0..n).map(|k| v2(swarmsim_core::geometry::unit(r.heading[k]) * footprint(k).circumradius() * 1.3)),
-        );
+        b.heading_vectors
+            .push_row((0..n).map(|k| direction(r.heading[k]) * (footprint(k).circumradius() * 1.3) as f32));
         let colours: Vec<[u8; 4]> = (0..n).map(|k| SceneInfo::robot_color(frame, k)).collect();
         if self.colours_sent.as_ref() != Some(&colours) {
             b.colour_steps.push(frame);
@@ -95,20 +94,60 @@ impl Logger {
             }
         }
         if frame.step.is_multiple_of(TRAIL_EVERY) {
-            let strips = frame.robots.id.iter().enumerate().map(|(k, &id)| {
-                let mut t = self.trails[id as usize].clone();
-                t.push(positions[k]);
-                t
-            });
+            let strips = (frame.robots.id.iter().zip(positions))
+                .map(|(&id, &now)| self.trails[id as usize].iter().copied().chain([now]));
+            let trails = rerun::LineStrips2D {
+                strips: Some(columns::strips_batch(strips, rerun::LineStrips2D::descriptor_strips())),
+                ..rerun::LineStrips2D::update_fields()
+            };
             self.rec
                 .log(
                     "world/trails",
-                    &rerun::LineStrips2D::new(strips)
-                        .with_colors([[60u8, 140, 230, 110]])
-                        .with_radii([0.01]),
+                    &trails.with_colors([[60u8, 140, 230, 110]]).with_radii([0.01]),
                 )
                 .map_err(rerun_error)?;
         }
         Ok(())
+    }
+}
+
+/// A heading's unit vector to a picture's (`f32`) precision: a polynomial on
+/// the heading's nearest quarter turn, a few times cheaper than the `f64`
+/// sine and cosine, and the same bits on every machine.
+pub(super) fn direction(heading: f64) -> Vec2 {
+    use std::f64::consts::FRAC_PI_2;
+    if !heading.is_finite() {
+        return Vec2::NAN;
+    }
+    let quarter = (heading / FRAC_PI_2).round();
+    // Within an eighth of a turn of zero, where the series below are good to 3e-8.
+    let r = (heading - quarter * FRAC_PI_2) as f32;
+    let r2 = r * r;
+    let s = r * (1.0 + r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 / 362_880.0))));
+    let c = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 / 40320.0)));
+    match (quarter as i64).rem_euclid(4) {
+        0 => Vec2::new(c, s),
+        1 => Vec2::new(-s, c),
+        2 => Vec2::new(-c, -s),
+        _ => Vec2::new(s, -c),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_pictures_direction_is_the_headings_unit_vector_to_f32_precision() {
+        for k in -20_000..=20_000 {
+            let heading = f64::from(k) * 0.000_314_159 * 7.3;
+            let exact = swarmsim_core::geometry::unit(heading);
+            let d = direction(heading);
+            assert!(
+                (f64::from(d.x) - exact.x).abs() < 3e-7 && (f64::from(d.y) - exact.y).abs() < 3e-7,
+                "{heading}: {d} against {exact}"
+            );
+        }
+        assert!(direction(f64::NAN).is_nan());
     }
 }
