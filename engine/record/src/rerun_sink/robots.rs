@@ -114,7 +114,7 @@ impl Logger {
 /// A heading's unit vector to a picture's (`f32`) precision: a polynomial on
 /// the heading's nearest quarter turn, a few times cheaper than the `f64`
 /// sine and cosine, and the same bits on every machine.
-pub(super) fn direction(heading: f64) -> Vec2 {
+fn direction(heading: f64) -> Vec2 {
     use std::f64::consts::FRAC_PI_2;
     if !heading.is_finite() {
         return Vec2::NAN;

@@ -45,8 +45,8 @@ impl Logger {
         let rows = self.series_times.len();
         for (metric, values) in METRICS.iter().zip(&mut self.series) {
             if values.len() != rows * self.series_robots || values.is_empty() {
-                // A frame with fewer robots than the first (none are removed
-                // today) would misalign the rows: drop the block, never misdraw it.
+                // Robots are never removed, so every row holds a value per
+                // series robot; a block that does not is dropped, not misdrawn.
                 values.clear();
                 continue;
             }
