@@ -12,7 +12,7 @@
 use glam::DVec2;
 
 use crate::geometry::Aabb;
-use crate::spatial::UniformGrid;
+use crate::spatial::{UniformGrid, cell_layout};
 
 /// Kept above every bound, so rounding (in the bounds, or in placing a
 /// point in its cell) cannot leave an obstacle out that the answer needs.
@@ -66,12 +66,7 @@ impl ClearanceTable {
         let size = bounds.size().max(DVec2::splat(1e-9));
         let spacing = (size.x * size.y / discs.len().max(1) as f64).sqrt();
         let most = (CELLS_PER_DISC * discs.len()).max(4096);
-        let mut cell = (CELL_SHARE * spacing).max(1e-3);
-        while ((size.x / cell).ceil() * (size.y / cell).ceil()) > most as f64 {
-            cell *= 1.25;
-        }
-        let nx = ((size.x / cell).ceil() as usize).max(1);
-        let ny = ((size.y / cell).ceil() as usize).max(1);
+        let (cell, nx, ny) = cell_layout(bounds, (CELL_SHARE * spacing).max(1e-3), most, 1.25);
         if nx * ny > MAX_CELLS {
             return None;
         }

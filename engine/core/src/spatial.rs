@@ -22,6 +22,19 @@ const FIRST_COLUMN: u32 = 1 << 31;
 const FIRST_ROW: u32 = 1 << 30;
 const COLUMN: u32 = FIRST_ROW - 1;
 
+/// Square cells of `cell` metres (finite and positive) over `bounds`, made
+/// `growth` times larger until there are at most `max_cells`: the cell side
+/// and the columns and rows.
+pub(crate) fn cell_layout(bounds: Aabb, mut cell: f64, max_cells: usize, growth: f64) -> (f64, usize, usize) {
+    let size = bounds.size().max(DVec2::splat(1e-9));
+    while (size.x / cell).ceil() * (size.y / cell).ceil() > max_cells as f64 {
+        cell *= growth;
+    }
+    let nx = ((size.x / cell).ceil() as usize).max(1);
+    let ny = ((size.y / cell).ceil() as usize).max(1);
+    (cell, nx, ny)
+}
+
 /// Items (boxes or points) bucketed into square cells over a fixed area, in flat arrays.
 #[derive(Clone, Debug, Default)]
 pub struct UniformGrid {
@@ -54,16 +67,12 @@ impl UniformGrid {
     /// count would exceed [`MAX_CELLS`]).
     pub fn new(bounds: Aabb, cell: f64) -> Self {
         let size = bounds.size().max(DVec2::splat(1e-9));
-        let mut cell = if cell.is_finite() && cell > 0.0 {
+        let cell = if cell.is_finite() && cell > 0.0 {
             cell
         } else {
             size.x.max(size.y)
         };
-        while ((size.x / cell).ceil() * (size.y / cell).ceil()) as usize > MAX_CELLS {
-            cell *= 2.0;
-        }
-        let nx = ((size.x / cell).ceil() as usize).max(1);
-        let ny = ((size.y / cell).ceil() as usize).max(1);
+        let (cell, nx, ny) = cell_layout(bounds, cell, MAX_CELLS, 2.0);
         Self {
             origin: bounds.min,
             cell,

@@ -377,7 +377,7 @@ fn write_messages(
                 for event in &frame.events {
                     let log = fg::Log {
                         timestamp: Some(stamp),
-                        level: if event.kind == "collision" {
+                        level: if super::scene::is_warning(event) {
                             fg::LogLevel::Warning
                         } else {
                             fg::LogLevel::Info

@@ -253,6 +253,11 @@ impl SceneInfo {
     }
 }
 
+/// Whether an event is shown as a warning (collisions) rather than as information.
+pub fn is_warning(event: &swarmsim_core::capture::frame::EventRecord) -> bool {
+    event.kind == "collision"
+}
+
 /// A robot's outline in the world (a ring of points), for viewers without oriented shapes.
 pub fn outline(footprint: &Footprint, position: DVec2, heading: f64) -> Vec<DVec2> {
     match footprint.corners(position, heading) {

@@ -150,7 +150,7 @@ impl EventBlock {
         for event in &frame.events {
             self.steps.push(frame);
             self.texts.push(event.text.clone());
-            self.levels.push(if event.kind == "collision" {
+            self.levels.push(if scene::is_warning(event) {
                 rerun::TextLogLevel::WARN.into()
             } else {
                 rerun::TextLogLevel::INFO.into()
@@ -186,14 +186,18 @@ pub(super) fn send_block(
 /// (Rerun's own conversion goes point by point through options, which is most
 /// of the cost of logging a big swarm's bodies).
 pub(super) fn vec2_batch(points: &[Vec2], descriptor: rerun::ComponentDescriptor) -> rerun::SerializedComponentBatch {
+    let array = vec2_array(points.iter().flat_map(|p| [p.x, p.y]).collect());
+    rerun::SerializedComponentBatch::new(Arc::new(array), descriptor)
+}
+
+/// Interleaved x, y floats as Rerun's 2D-vector arrow array.
+fn vec2_array(xy: Vec<f32>) -> rerun::external::arrow::array::FixedSizeListArray {
     use rerun::external::arrow::array::{FixedSizeListArray, Float32Array};
     use rerun::external::arrow::datatypes::DataType;
     let DataType::FixedSizeList(field, 2) = <rerun::components::Position2D as rerun::Loggable>::arrow_datatype() else {
         unreachable!("Rerun's 2D vectors are fixed-size lists of two floats");
     };
-    let values = Float32Array::from_iter_values(points.iter().flat_map(|p| [p.x, p.y]));
-    let array = FixedSizeListArray::new(field, 2, Arc::new(values), None);
-    rerun::SerializedComponentBatch::new(Arc::new(array), descriptor)
+    FixedSizeListArray::new(field, 2, Arc::new(Float32Array::from(xy)), None)
 }
 
 /// Line strips (each a run of points) as a Rerun strips component, built
@@ -203,14 +207,11 @@ pub(super) fn strips_batch(
     strips: impl IntoIterator<Item = impl IntoIterator<Item = Vec2>>,
     descriptor: rerun::ComponentDescriptor,
 ) -> rerun::SerializedComponentBatch {
-    use rerun::external::arrow::array::{FixedSizeListArray, Float32Array, ListArray};
+    use rerun::external::arrow::array::ListArray;
     use rerun::external::arrow::buffer::OffsetBuffer;
     use rerun::external::arrow::datatypes::DataType;
     let DataType::List(strip) = <rerun::components::LineStrip2D as rerun::Loggable>::arrow_datatype() else {
         unreachable!("Rerun's line strips are lists of 2D vectors");
-    };
-    let DataType::FixedSizeList(point, 2) = strip.data_type().clone() else {
-        unreachable!("Rerun's 2D vectors are fixed-size lists of two floats");
     };
     let mut values = Vec::new();
     let mut ends = vec![0i32];
@@ -218,7 +219,11 @@ pub(super) fn strips_batch(
         values.extend(points.into_iter().flat_map(|p| [p.x, p.y]));
         ends.push((values.len() / 2) as i32);
     }
-    let points = FixedSizeListArray::new(point, 2, Arc::new(Float32Array::from(values)), None);
-    let array = ListArray::new(strip, OffsetBuffer::new(ends.into()), Arc::new(points), None);
+    let array = ListArray::new(
+        strip,
+        OffsetBuffer::new(ends.into()),
+        Arc::new(vec2_array(values)),
+        None,
+    );
     rerun::SerializedComponentBatch::new(Arc::new(array), descriptor)
 }
