@@ -9,9 +9,10 @@ use crate::clearance_table::ClearanceTable;
 use crate::components::{Body, Footprint, Halted, ObstacleId, ObstacleShape, Pose, RobotId};
 use crate::geometry::{Aabb, PlacedBody};
 use crate::parallel::{IN_TABLES, map_rows, map_stripes};
-use crate::spatial::UniformGrid;
+use crate::spatial::{RUN_LANES, UniformGrid};
 use rayon::prelude::*;
 use std::sync::OnceLock;
+use wide::f64x4;
 
 /// The arena: its bounds, and whether its edges are walls.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
@@ -573,27 +574,25 @@ impl RobotIndex {
         let touch2 = 4.0 * r * r * (1.0 + 1e-9);
         // A margin over the touching distance, so rounding cannot put a touching robot outside.
         let near = self.grid.cell_size().max(2.0 * r * (1.0 + 1e-6)).min(reach);
-        let mut nearest2 = f64::INFINITY;
-        self.grid.for_each_run_near(p, near, |from, points| {
+        let mut nearest2 = f64x4::splat(f64::INFINITY);
+        self.grid.for_each_lane_run_near(p, near, |from, len, points| {
             // The robot itself is at `own` in the one run that holds it (past the end in the others).
             let own = slot.wrapping_sub(from);
-            let (least, touches) = least_distance2(p, points, own, touch2);
-            nearest2 = if least < nearest2 { least } else { nearest2 };
-            if touches {
-                for (k, q) in points.iter().enumerate() {
-                    let d2 = (*q - p).length_squared();
-                    if k != own && d2 <= touch2 && d2.sqrt() - r - r <= 0.0 {
-                        touching(self.ids_by_rank[self.grid.entries()[from + k] as usize]);
-                    }
+            least_distance2(p, points, len, own, &mut nearest2, touch2, |k, d2| {
+                if d2.sqrt() - r - r <= 0.0 {
+                    touching(self.ids_by_rank[self.grid.entries()[from + k] as usize]);
                 }
-            }
+            });
         });
+        let mut nearest2 = nearest2.reduce_min();
         // A robot outside the cells read lies more than `near` away; the
         // margin covers rounding, so the minimum is the whole reach's.
         if near < reach && nearest2 > near * near * (1.0 - 1e-9) {
-            self.grid.for_each_run_near(p, reach, |from, points| {
-                nearest2 = nearest2.min(least_distance2(p, points, slot.wrapping_sub(from), touch2).0);
+            let mut farther = f64x4::splat(nearest2);
+            self.grid.for_each_lane_run_near(p, reach, |from, len, points| {
+                least_distance2(p, points, len, slot.wrapping_sub(from), &mut farther, -1.0, |_, _| {});
             });
+            nearest2 = farther.reduce_min();
         }
         let bound = nearest2.sqrt() - r - r;
         if bound <= horizon {
@@ -618,23 +617,82 @@ impl RobotIndex {
     }
 }
 
-/// The least squared distance from `p` to `points` but `points[skip]`
-/// (infinity for none), and whether any is within `touch2`: branch-free, a
-/// minimum and a flag. Runs are a few points long, so this is inlined rather than called.
+/// Lowers `least`, lane by lane, to the squared distances from `p` to
+/// `points[..len]` but `points[skip]`, and calls `near(k, d2)` for each of
+/// those within `near2`. `points` goes on to whole lanes of [`RUN_LANES`]
+/// past `len`. Four points are measured at once, and a point is left out by
+/// a lane mask, not a branch: how many robots a run holds and which of them
+/// is the asking one are unpredictable, and a mispredicted branch costs more
+/// than the lanes past a run's end. The distances are those of
+/// `(q - p).length_squared()`, and a minimum does not depend on the lanes'
+/// order, so the answer is the same bit for bit.
 #[inline(always)]
-fn least_distance2(p: DVec2, points: &[DVec2], skip: usize, touch2: f64) -> (f64, bool) {
-    let mut least = f64::INFINITY;
-    let mut touches = false;
-    for (k, q) in points.iter().enumerate() {
-        let d2 = if k == skip {
-            f64::INFINITY
-        } else {
-            (*q - p).length_squared()
-        };
-        least = if d2 < least { d2 } else { least };
-        touches |= d2 <= touch2;
+fn least_distance2(
+    p: DVec2,
+    points: &[DVec2],
+    len: usize,
+    skip: usize,
+    least: &mut f64x4,
+    near2: f64,
+    mut near: impl FnMut(usize, f64),
+) {
+    let (px, py) = (f64x4::splat(p.x), f64x4::splat(p.y));
+    let mut first = 0;
+    while first < len {
+        let q = &points[first..first + RUN_LANES];
+        let dx = f64x4::from_array([q[0].x, q[1].x, q[2].x, q[3].x]) - px;
+        let dy = f64x4::from_array([q[0].y, q[1].y, q[2].y, q[3].y]) - py;
+        // Infinity added leaves a lane out: those past the run, and the skipped one.
+        let past = PAST_RUN[(len - first).min(RUN_LANES)];
+        let skipped = SKIPPED[skip.wrapping_sub(first).min(RUN_LANES)];
+        let d2 = (dx * dx + dy * dy) + past + skipped;
+        *least = d2.fast_min(*least);
+        let mut close = d2.simd_le(f64x4::splat(near2)).to_bitmask();
+        if close != 0 {
+            let d2 = d2.to_array();
+            while close != 0 {
+                let j = close.trailing_zeros() as usize;
+                near(first + j, d2[j]);
+                close &= close - 1;
+            }
+        }
+        first += RUN_LANES;
     }
-    (least, touches)
+}
+
+/// `PAST_RUN[n]`: nothing added to the first `n` lanes, infinity to the rest.
+const PAST_RUN: [f64x4; RUN_LANES + 1] = {
+    let mut table = [f64x4::ZERO; RUN_LANES + 1];
+    let mut n = 0;
+    while n <= RUN_LANES {
+        table[n] = f64x4::from_array(lanes_from(n, f64::INFINITY));
+        n += 1;
+    }
+    table
+};
+
+/// `SKIPPED[j]`: infinity added to lane `j` alone (none for `j` = [`RUN_LANES`]).
+const SKIPPED: [f64x4; RUN_LANES + 1] = {
+    let mut table = [f64x4::ZERO; RUN_LANES + 1];
+    let mut j = 0;
+    while j < RUN_LANES {
+        let mut lanes = [0.0; RUN_LANES];
+        lanes[j] = f64::INFINITY;
+        table[j] = f64x4::from_array(lanes);
+        j += 1;
+    }
+    table
+};
+
+/// Lanes of 0 up to `n`, then `value`.
+const fn lanes_from(n: usize, value: f64) -> [f64; RUN_LANES] {
+    let mut lanes = [0.0; RUN_LANES];
+    let mut j = n;
+    while j < RUN_LANES {
+        lanes[j] = value;
+        j += 1;
+    }
+    lanes
 }
 
 /// A robot the collision response put back this step: where it now is, and whether it was halted.

@@ -22,6 +22,11 @@ const FIRST_COLUMN: u32 = 1 << 31;
 const FIRST_ROW: u32 = 1 << 30;
 const COLUMN: u32 = FIRST_ROW - 1;
 
+/// Points a lane-wise reader takes at a time ([`UniformGrid::for_each_lane_run_near`]).
+/// A point grid keeps this many less one points of padding after its last,
+/// so whole lanes can be read past the end of any run.
+pub const RUN_LANES: usize = 4;
+
 /// Square cells of `cell` metres (finite and positive) over `bounds`, made
 /// `growth` times larger until there are at most `max_cells`: the cell side
 /// and the columns and rows.
@@ -56,7 +61,8 @@ pub struct UniformGrid {
     /// item's first covered cell from the entry it reads.
     entry_cells: Vec<u32>,
     /// For grids of points: `entry_points[k]` is the position of item `entries[k]`,
-    /// so a radius query reads positions in cell order, contiguously.
+    /// so a radius query reads positions in cell order, contiguously; then
+    /// [`RUN_LANES`] - 1 points of padding.
     entry_points: Vec<DVec2>,
     /// Scratch for point rebuilds: each point's cell.
     scratch: Vec<u32>,
@@ -171,12 +177,12 @@ impl UniformGrid {
             cy * self.nx as u32 + cx
         });
         self.entries.resize(n, 0);
-        self.entry_points.resize(n, DVec2::ZERO);
+        self.entry_points.resize(n + RUN_LANES - 1, DVec2::ZERO);
         let bands = stripe_count(self.nx * self.ny, n);
         let sorted = SortedPoints {
             starts: &mut self.starts,
             entries: &mut self.entries,
-            entry_points: &mut self.entry_points,
+            entry_points: &mut self.entry_points[..n],
         };
         sorted.fill(&cells, points, self.nx * self.ny, bands);
         self.scratch = cells;
@@ -227,14 +233,28 @@ impl UniformGrid {
     /// Only for grids built by [`Self::rebuild_points`].
     #[inline]
     pub fn for_each_run_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(usize, &[DVec2])) {
-        debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
+        self.for_each_lane_run_near(p, reach, |from, len, points| f(from, &points[..len]));
+    }
+
+    /// [`Self::for_each_run_near`] for a reader that takes whole lanes of
+    /// [`RUN_LANES`] points: `f(first_slot, len, points)`, where the run is
+    /// `points[..len]` and `points` goes on past it to at least `len`
+    /// rounded up to whole lanes (the next cells' points, or padding).
+    #[inline]
+    pub fn for_each_lane_run_near(&self, p: DVec2, reach: f64, mut f: impl FnMut(usize, usize, &[DVec2])) {
+        debug_assert!(self.is_point_grid(), "not a point grid");
         let q = self.range_of(&Aabb::around(p, reach));
         for cy in q[1]..=q[3] {
             let row = cy as usize * self.nx;
             let from = self.starts[row + q[0] as usize] as usize;
             let to = self.starts[row + q[2] as usize + 1] as usize;
-            f(from, &self.entry_points[from..to]);
+            f(from, to - from, &self.entry_points[from..]);
         }
+    }
+
+    /// Whether the grid was last built from points (or holds no items).
+    fn is_point_grid(&self) -> bool {
+        self.items == 0 || self.entry_points.len() == self.entries.len() + RUN_LANES - 1
     }
 
     /// Calls `f(slot_a, slot_b, squared distance)` once for every pair of
@@ -259,7 +279,7 @@ impl UniformGrid {
         rows_of_cells: std::ops::Range<usize>,
         mut f: impl FnMut(usize, usize, f64),
     ) {
-        debug_assert_eq!(self.entry_points.len(), self.entries.len(), "not a point grid");
+        debug_assert!(self.is_point_grid(), "not a point grid");
         if reach.is_nan() || reach < 0.0 {
             return;
         }
