@@ -16,6 +16,7 @@ pub mod geometry;
 pub mod goals;
 pub mod index;
 pub mod kinematics;
+mod lanes;
 pub mod layers;
 pub mod measures;
 pub mod parallel;

@@ -12,6 +12,7 @@ use glam::DVec2;
 use rayon::prelude::*;
 
 use crate::geometry::Aabb;
+use crate::lanes::RUN_LANES;
 use crate::parallel::{map_rows, stripe_count};
 
 /// Most cells a grid will allocate; past that the cells grow instead.
@@ -21,11 +22,6 @@ const MAX_CELLS: usize = 1 << 22;
 const FIRST_COLUMN: u32 = 1 << 31;
 const FIRST_ROW: u32 = 1 << 30;
 const COLUMN: u32 = FIRST_ROW - 1;
-
-/// Points a lane-wise reader takes at a time ([`UniformGrid::for_each_lane_run_near`]).
-/// A point grid keeps this many less one points of padding after its last,
-/// so whole lanes can be read past the end of any run.
-pub const RUN_LANES: usize = 4;
 
 /// Square cells of `cell` metres (finite and positive) over `bounds`, made
 /// `growth` times larger until there are at most `max_cells`: the cell side

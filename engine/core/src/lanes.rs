@@ -1,0 +1,89 @@
+//! Four-lane kernels for the indexes' queries. A run of candidates is read
+//! four at a time, and a candidate is left out by a lane mask, not a
+//! branch: how many a run holds, and which of them is the asking robot,
+//! are unpredictable, and a mispredicted branch costs more than the lanes
+//! read past a run's end. Runs therefore come from arrays padded to whole
+//! lanes past their last entry. Each lane computes what the scalar
+//! expression does, with the same operations in the same order, and a
+//! minimum does not depend on the lanes' order, so answers are the same
+//! bit for bit.
+
+use glam::DVec2;
+use wide::f64x4;
+
+/// Entries a kernel reads at a time: arrays they read keep this many less
+/// one entries of padding after their last.
+pub const RUN_LANES: usize = 4;
+
+/// Lowers `least`, lane by lane, to the squared distances from `p` to
+/// `points[..len]` but `points[skip]` (those of `(q - p).length_squared()`),
+/// and calls `near(k, d2)` for each of those within `near2`. `points` goes
+/// on to whole lanes past `len`.
+#[inline(always)]
+pub(crate) fn least_distance2(
+    p: DVec2,
+    points: &[DVec2],
+    len: usize,
+    skip: usize,
+    least: &mut f64x4,
+    near2: f64,
+    mut near: impl FnMut(usize, f64),
+) {
+    let (px, py) = (f64x4::splat(p.x), f64x4::splat(p.y));
+    let mut first = 0;
+    while first < len {
+        let q = &points[first..first + RUN_LANES];
+        let dx = f64x4::from_array([q[0].x, q[1].x, q[2].x, q[3].x]) - px;
+        let dy = f64x4::from_array([q[0].y, q[1].y, q[2].y, q[3].y]) - py;
+        // Infinity added leaves a lane out: those past the run, and the skipped one.
+        let past = PAST_RUN[(len - first).min(RUN_LANES)];
+        let skipped = SKIPPED[skip.wrapping_sub(first).min(RUN_LANES)];
+        let d2 = (dx * dx + dy * dy) + past + skipped;
+        *least = d2.fast_min(*least);
+        let mut close = d2.simd_le(f64x4::splat(near2)).to_bitmask();
+        if close != 0 {
+            let d2 = d2.to_array();
+            while close != 0 {
+                let j = close.trailing_zeros() as usize;
+                near(first + j, d2[j]);
+                close &= close - 1;
+            }
+        }
+        first += RUN_LANES;
+    }
+}
+
+/// `PAST_RUN[n]`: nothing added to the first `n` lanes, infinity to the rest.
+const PAST_RUN: [f64x4; RUN_LANES + 1] = {
+    let mut table = [f64x4::ZERO; RUN_LANES + 1];
+    let mut n = 0;
+    while n <= RUN_LANES {
+        table[n] = f64x4::from_array(lanes_from(n, f64::INFINITY));
+        n += 1;
+    }
+    table
+};
+
+/// `SKIPPED[j]`: infinity added to lane `j` alone (none for `j` = [`RUN_LANES`]).
+const SKIPPED: [f64x4; RUN_LANES + 1] = {
+    let mut table = [f64x4::ZERO; RUN_LANES + 1];
+    let mut j = 0;
+    while j < RUN_LANES {
+        let mut lanes = [0.0; RUN_LANES];
+        lanes[j] = f64::INFINITY;
+        table[j] = f64x4::from_array(lanes);
+        j += 1;
+    }
+    table
+};
+
+/// Lanes of 0 up to `n`, then `value`.
+const fn lanes_from(n: usize, value: f64) -> [f64; RUN_LANES] {
+    let mut lanes = [0.0; RUN_LANES];
+    let mut j = n;
+    while j < RUN_LANES {
+        lanes[j] = value;
+        j += 1;
+    }
+    lanes
+}
