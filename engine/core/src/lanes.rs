@@ -87,3 +87,47 @@ const fn lanes_from(n: usize, value: f64) -> [f64; RUN_LANES] {
     }
     lanes
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+
+    #[test]
+    fn least_distance2_is_the_scalar_minimum_bit_for_bit() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(21);
+        for case in 0..5_000 {
+            let len = rng.random_range(0..13);
+            // Points past the run are other cells' points: anything finite, some nearer than all.
+            let points: Vec<DVec2> = (0..len + RUN_LANES - 1)
+                .map(|_| DVec2::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0)))
+                .collect();
+            let p = DVec2::new(rng.random_range(-2.0..2.0), rng.random_range(-2.0..2.0));
+            let skip = match rng.random_range(0..3) {
+                0 => usize::MAX - rng.random_range(0..5),
+                _ => rng.random_range(0..len + 2),
+            };
+            let near2 = rng.random_range(0.0..1.0);
+            let kept = (0..len)
+                .filter(|&k| k != skip)
+                .map(|k| (k, (points[k] - p).length_squared()));
+            let want_least = kept.clone().map(|(_, d2)| d2).fold(f64::INFINITY, f64::min);
+            let want_near: Vec<(usize, u64)> = kept
+                .filter(|(_, d2)| *d2 <= near2)
+                .map(|(k, d2)| (k, d2.to_bits()))
+                .collect();
+            let start = rng.random_range(0.0..4.0);
+            let mut least = f64x4::splat(start);
+            let mut near = Vec::new();
+            least_distance2(p, &points, len, skip, &mut least, near2, |k, d2| {
+                near.push((k, d2.to_bits()))
+            });
+            assert_eq!(
+                least.reduce_min().to_bits(),
+                want_least.min(start).to_bits(),
+                "case {case}"
+            );
+            assert_eq!(near, want_near, "case {case}: len {len}, skip {skip}");
+        }
+    }
+}
