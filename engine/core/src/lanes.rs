@@ -54,38 +54,26 @@ pub(crate) fn least_distance2(
 }
 
 /// `PAST_RUN[n]`: nothing added to the first `n` lanes, infinity to the rest.
-const PAST_RUN: [f64x4; RUN_LANES + 1] = {
-    let mut table = [f64x4::ZERO; RUN_LANES + 1];
-    let mut n = 0;
-    while n <= RUN_LANES {
-        table[n] = f64x4::from_array(lanes_from(n, f64::INFINITY));
-        n += 1;
-    }
-    table
-};
+const PAST_RUN: [f64x4; RUN_LANES + 1] = infinity_tables(RUN_LANES);
 
 /// `SKIPPED[j]`: infinity added to lane `j` alone (none for `j` = [`RUN_LANES`]).
-const SKIPPED: [f64x4; RUN_LANES + 1] = {
+const SKIPPED: [f64x4; RUN_LANES + 1] = infinity_tables(1);
+
+/// Entry `k` has infinity in lanes `k..k + width` (those in range) and 0 elsewhere.
+const fn infinity_tables(width: usize) -> [f64x4; RUN_LANES + 1] {
     let mut table = [f64x4::ZERO; RUN_LANES + 1];
-    let mut j = 0;
-    while j < RUN_LANES {
+    let mut k = 0;
+    while k <= RUN_LANES {
         let mut lanes = [0.0; RUN_LANES];
-        lanes[j] = f64::INFINITY;
-        table[j] = f64x4::from_array(lanes);
-        j += 1;
+        let mut j = k;
+        while j < RUN_LANES && j < k + width {
+            lanes[j] = f64::INFINITY;
+            j += 1;
+        }
+        table[k] = f64x4::from_array(lanes);
+        k += 1;
     }
     table
-};
-
-/// Lanes of 0 up to `n`, then `value`.
-const fn lanes_from(n: usize, value: f64) -> [f64; RUN_LANES] {
-    let mut lanes = [0.0; RUN_LANES];
-    let mut j = n;
-    while j < RUN_LANES {
-        lanes[j] = value;
-        j += 1;
-    }
-    lanes
 }
 
 #[cfg(test)]
