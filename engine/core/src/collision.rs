@@ -160,6 +160,8 @@ pub fn respond_to_collisions(
     for (entities, ids, contacts, previous, mut poses, mut twists, mut measures) in
         robots.contiguous_iter_mut().expect(IN_TABLES)
     {
+        // In a jam nearly every robot responds: room for all, so the list never grows.
+        responses.reserve(ids.len());
         let rows = (
             entities,
             ids,

@@ -9,6 +9,7 @@
 //! splits where they lie: nothing is gathered, so no part of the pass runs
 //! on one thread.
 
+use rayon::iter::plumbing::{Producer, ProducerCallback};
 use rayon::prelude::*;
 
 /// Below this many items a step runs sequentially: spawning tasks costs more.
@@ -87,7 +88,26 @@ pub fn filter_map_rows<I: IndexedParallelIterator, R: Send>(
     f: impl Fn(I::Item) -> Option<R> + Sync + Send,
 ) {
     let per_task = rows_per_task(rows.len());
-    out.par_extend(rows.with_min_len(per_task).filter_map(f));
+    if per_task == usize::MAX {
+        // One task: rayon would gather into a list of its own, growing, then copy it over.
+        rows.with_producer(ExtendFiltered { out, f });
+    } else {
+        out.par_extend(rows.with_min_len(per_task).filter_map(f));
+    }
+}
+
+/// Extends `out` with the `Some`s of `f`, walking rayon's producer as a plain iterator on this thread.
+struct ExtendFiltered<'a, R, F> {
+    out: &'a mut Vec<R>,
+    f: F,
+}
+
+impl<T, R, F: Fn(T) -> Option<R>> ProducerCallback<T> for ExtendFiltered<'_, R, F> {
+    type Output = ();
+
+    fn callback<P: Producer<Item = T>>(self, producer: P) {
+        self.out.extend(producer.into_iter().filter_map(self.f));
+    }
 }
 
 /// Appends everything `f` yields for each of `items` to `out`, in order, on the
