@@ -505,6 +505,8 @@ goals = { type = "random", min = [5.0, 5.0], max = [115.0, 115.0] }
     for _ in 0..120 {
         sim.step();
         let frame = capture.capture(sim.world());
+        // Worked out from the frame's copies, and again here from the world.
+        assert_eq!(frame.hash, sim.state_hash(), "the frame's hash is the world's");
         let r = &frame.robots;
         assert!(r.id.windows(2).all(|w| w[0] < w[1]), "ids ascending");
         let world = sim.world_mut();

@@ -79,5 +79,12 @@ fn hash_world(world: &World) -> u64 {
             (sum, robots.iter().len() as u64)
         }
     };
+    state_hash_of(step, sum, robots)
+}
+
+/// The state hash after step `step` of `robots` robots whose
+/// [`robot_state_hash`]es wrap-add to `sum` (what [`state_hash`] works out
+/// from the world, for a caller holding copies of the robots).
+pub fn state_hash_of(step: u64, sum: u64, robots: u64) -> u64 {
     StableHasher::new(step).write_u64(sum).write_u64(robots).finish()
 }

@@ -11,6 +11,7 @@ mod records;
 pub mod rerun_sink;
 pub mod salvage;
 pub mod scene;
+mod shared_frame;
 mod worker;
 
 use std::path::PathBuf;
@@ -19,6 +20,7 @@ use std::sync::Arc;
 pub use mcap_sink::{McapSink, RunInfo};
 pub use rerun_sink::{RerunSink, RerunTarget, recording_id};
 pub use scene::SceneInfo;
+pub use shared_frame::SharedFrame;
 
 pub use error::{RecordError, Result};
 use swarmsim_core::capture::{FrameCapture, capture_keyframe};
@@ -127,10 +129,11 @@ impl Recorder {
 
     /// Records the step the simulation just completed.
     pub fn record(&mut self, sim: &mut Simulation) -> Result<()> {
-        // Worked out on the run's pool, before the capture reads it.
-        sim.state_hash();
-        let frame = Arc::new(self.capture.capture(sim.world()));
-        let step = frame.step;
+        // The simulation's thread only copies the step out; the sinks'
+        // threads put it in id order and hash it.
+        let frame = Arc::new(SharedFrame::from_snapshot(self.capture.snapshot(sim.world())));
+        // Not the frame's own step: reading the frame here would assemble it here.
+        let step = sim.step_count();
         if let Some(rerun) = &mut self.rerun {
             rerun.write_frame(frame.clone())?;
         }

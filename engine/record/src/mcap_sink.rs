@@ -31,9 +31,10 @@ use mcap::{Attachment, Compression, WriteOptions, Writer};
 
 use super::foxglove::{self as fg, MESSAGE_ENCODING};
 use super::scene::SceneInfo;
+use crate::SharedFrame;
 use crate::error::{RecordError, Result};
 use crate::worker::Worker;
-use swarmsim_core::capture::frame::{StepFrame, StoredFrame};
+use swarmsim_core::capture::frame::StoredFrame;
 use swarmsim_core::capture::keyframe::Keyframe;
 
 /// Channel of every step's [`StepFrame`] (CBOR).
@@ -100,7 +101,7 @@ pub fn sim_nanos(step: u64, dt: f64) -> u64 {
 }
 
 enum Message {
-    Frame(Arc<StepFrame>),
+    Frame(Arc<SharedFrame>),
     Keyframe(Box<Keyframe>),
     Finish {
         complete: bool,
@@ -172,7 +173,7 @@ impl McapSink {
     }
 
     /// Queues one step's frame for writing.
-    pub fn write_frame(&mut self, frame: Arc<StepFrame>) -> Result<()> {
+    pub fn write_frame(&mut self, frame: Arc<SharedFrame>) -> Result<()> {
         self.worker.send(Message::Frame(frame))
     }
 
@@ -339,7 +340,7 @@ fn write_messages(
     let mut wrote_static = false;
     let visual_every = scene.visual_every();
     let mut last_step = 0;
-    let mut previous: Option<Arc<StepFrame>> = None;
+    let mut previous: Option<Arc<SharedFrame>> = None;
     for message in receiver {
         match message {
             Message::Frame(frame) => {

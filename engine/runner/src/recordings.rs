@@ -8,7 +8,7 @@ use swarmsim_core::scenario::{Overrides, Scenario};
 use swarmsim_core::sim::{SimOptions, Simulation};
 use swarmsim_record::RecordError;
 use swarmsim_record::reader::{RecordingFile, Unfinished};
-use swarmsim_record::{RerunSink, RerunTarget, SceneInfo, recording_id};
+use swarmsim_record::{RerunSink, RerunTarget, SceneInfo, SharedFrame, recording_id};
 
 use crate::config::ResumeConfig;
 use crate::{engine, run};
@@ -307,7 +307,7 @@ pub fn export_rerun(path: &Path, out: Option<&Path>) -> Result<std::path::PathBu
                 reason: format!("step {} names robots the recorded scenario does not have", frame.step),
             }));
         }
-        sink.write_frame(Arc::new(frame))?;
+        sink.write_frame(Arc::new(SharedFrame::ready(frame)))?;
         frames += 1;
     }
     sink.finish()?;

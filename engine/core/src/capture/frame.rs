@@ -7,12 +7,12 @@ use serde::{Deserialize, Serialize};
 use crate::components::{Goal, GoalRef, Halted, Pose, RobotId, Twist, VelocityCommand};
 use crate::events::{EventKind, SimEvent, StepEvents};
 use crate::goals::GoalRedraw;
-use crate::index::RobotIndex;
 use crate::layers::VisualLayers;
 use crate::measures::Proximity;
 use crate::measures::RobotMeasures;
 use crate::parallel::IN_TABLES;
 use crate::schedule::SimClock;
+use crate::state_hash::{StateHash, robot_state_hash, state_hash_of};
 use glam::DVec2;
 
 /// Per-robot columns, all of one length, in ascending robot id.
@@ -402,30 +402,6 @@ type FrameQuery = (
     Option<&'static GoalRef>,
 );
 
-/// One table's robots, column by column.
-type FrameTable<'w> = <FrameQuery as bevy_ecs::query::ContiguousQueryData>::Contiguous<'w, 'w>;
-
-/// The tables of one capture with the order that puts their rows in id order.
-struct ById<'a, 'w: 'a> {
-    tables: &'a [FrameTable<'w>],
-    /// Indexes into the tables' rows taken one table after another.
-    order: &'a [u32],
-}
-
-impl<'w> ById<'_, 'w> {
-    /// `value(table, row)` of every robot, in id order.
-    fn column<T: Copy>(&self, value: impl Fn(&FrameTable<'w>, usize) -> T) -> Vec<T> {
-        if let [table] = self.tables {
-            return self.order.iter().map(|&i| value(table, i as usize)).collect();
-        }
-        let stored: Vec<T> = (self.tables.iter())
-            .flat_map(|t| (0..t.0.len()).map(move |k| (t, k)))
-            .map(|(t, k)| value(t, k))
-            .collect();
-        self.order.iter().map(|&i| stored[i as usize]).collect()
-    }
-}
-
 /// Reads frames out of a world; keeps its query state between steps.
 pub struct FrameCapture {
     query: QueryState<FrameQuery>,
@@ -445,76 +421,174 @@ impl FrameCapture {
 
     /// The world's current step as a frame, robots in ascending id.
     pub fn capture(&mut self, world: &World) -> StepFrame {
+        self.snapshot(world).assemble()
+    }
+
+    /// The world's current step as it lies in storage, for
+    /// [`FrameSnapshot::assemble`] to make the frame of, on any thread.
+    pub fn snapshot(&mut self, world: &World) -> FrameSnapshot {
         let clock = world.resource::<SimClock>();
-        // Whole tables at a time (usually one): the row-by-row query costs
-        // about twice the copies themselves.
-        let tables: Vec<FrameTable<'_>> = self
-            .query
-            .query(world)
-            .contiguous_iter_inner()
-            .expect(IN_TABLES)
-            .collect();
-        let ids: Vec<RobotId> = tables.iter().flat_map(|t| t.0.iter().copied()).collect();
-        // Storage order follows space, not ids: the index puts rows back in id
-        // order (an empty one, in a world without it, sorts them).
-        let no_index = RobotIndex::default();
-        let order = world.get_resource::<RobotIndex>().unwrap_or(&no_index).id_order(&ids);
-        let by_id = ById {
-            tables: &tables,
-            order: &order,
+        let mut s = FrameSnapshot {
+            step: clock.step,
+            time: clock.time(),
+            known_hash: world.get_resource::<StateHash>().and_then(StateHash::known),
+            ..FrameSnapshot::default()
         };
-        fn sonar<'w>(t: &FrameTable<'w>, k: usize) -> &'w [f64] {
-            t.7.map_or(&[][..], |s| &s[k].ranges[..])
+        // Whole tables at a time (usually one), each component one copy: the
+        // row-by-row query costs about twice the copies themselves.
+        for t in self.query.query(world).contiguous_iter_inner().expect(IN_TABLES) {
+            let rows = t.0.len();
+            s.ids.extend_from_slice(t.0);
+            s.poses.extend_from_slice(t.1);
+            s.twists.extend_from_slice(t.2);
+            s.commands.extend_from_slice(t.3);
+            s.measures.extend_from_slice(t.4);
+            s.proximity.extend_from_slice(t.5);
+            s.halted.resize(s.halted.len() + rows, t.6);
+            match t.7 {
+                Some(readings) => {
+                    s.sonar_counts.extend(readings.iter().map(|r| r.ranges.len() as u32));
+                    readings
+                        .iter()
+                        .for_each(|r| s.sonar_ranges.extend_from_slice(&r.ranges));
+                }
+                None => s.sonar_counts.resize(s.sonar_counts.len() + rows, 0),
+            }
+            if self.moving_goals {
+                s.goals.extend((0..rows).map(|k| {
+                    t.8.and_then(|g| world.get::<Goal>(g[k].0))
+                        .map_or(DVec2::NAN, |g| g.position)
+                }));
+            }
         }
+        if s.sonar_counts.iter().all(|&c| c == 0) {
+            s.sonar_counts.clear(); // no ring anywhere: no column
+        }
+        s.events = world.resource::<StepEvents>().0.clone();
+        s.layers = world.get_resource::<VisualLayers>().cloned().unwrap_or_default();
+        s.metrics = world
+            .get_resource::<crate::swarm_metrics::SwarmMetrics>()
+            .map(|m| m.0.clone())
+            .unwrap_or_default();
+        s
+    }
+}
+
+/// A step's robots copied out of the world in storage order, component by
+/// component, with the rest of its record: what a recording takes on the
+/// simulation's thread. [`Self::assemble`] puts the robots in id order,
+/// hashes them and words the events, wherever it runs.
+#[derive(Clone, Debug, Default)]
+pub struct FrameSnapshot {
+    step: u64,
+    time: f64,
+    /// The state hash, when the world had already worked it out.
+    known_hash: Option<u64>,
+    ids: Vec<RobotId>,
+    poses: Vec<Pose>,
+    twists: Vec<Twist>,
+    commands: Vec<VelocityCommand>,
+    measures: Vec<RobotMeasures>,
+    proximity: Vec<Proximity>,
+    halted: Vec<bool>,
+    /// Sonars per robot (empty when no robot has a ring); readings follow in `sonar_ranges`.
+    sonar_counts: Vec<u32>,
+    sonar_ranges: Vec<f64>,
+    /// Goal positions (NaN without a goal), only when goals move on arrival.
+    goals: Vec<DVec2>,
+    events: Vec<SimEvent>,
+    layers: VisualLayers,
+    metrics: std::collections::BTreeMap<String, f64>,
+}
+
+impl FrameSnapshot {
+    /// The step's frame: the robots in ascending id, with the state hash
+    /// [`crate::state_hash::state_hash`] gives for the world it was taken from.
+    pub fn assemble(self) -> StepFrame {
+        let order = ascending_order(&self.ids);
+        let (poses, twists, commands, m) = (&self.poses, &self.twists, &self.commands, &self.measures);
+        let column = |value: fn(&Self, usize) -> f64| gather(&order, |i| value(&self, i));
         let mut r = RobotColumns {
-            id: by_id.column(|t, k| t.0[k].0),
-            x: by_id.column(|t, k| t.1[k].position.x),
-            y: by_id.column(|t, k| t.1[k].position.y),
-            heading: by_id.column(|t, k| t.1[k].heading),
-            v: by_id.column(|t, k| t.2[k].v),
-            omega: by_id.column(|t, k| t.2[k].omega),
-            command_v: by_id.column(|t, k| t.3[k].v),
-            command_omega: by_id.column(|t, k| t.3[k].omega),
-            path_length: by_id.column(|t, k| t.4[k].path_length),
-            distance_to_goal: by_id.column(|t, k| t.4[k].distance_to_goal),
-            clearance: by_id.column(|t, k| t.5[k].clearance),
-            min_clearance: by_id.column(|t, k| t.4[k].min_clearance),
-            collisions: by_id.column(|t, k| t.4[k].collisions),
-            reached: by_id.column(|t, k| t.4[k].reached),
-            halted: by_id.column(|t, _| t.6),
-            sonar_counts: by_id.column(|t, k| sonar(t, k).len() as u32),
-            sonar_ranges: Vec::new(),
+            id: gather(&order, |i| self.ids[i].0),
+            x: column(|s, i| s.poses[i].position.x),
+            y: column(|s, i| s.poses[i].position.y),
+            heading: column(|s, i| s.poses[i].heading),
+            v: column(|s, i| s.twists[i].v),
+            omega: column(|s, i| s.twists[i].omega),
+            command_v: column(|s, i| s.commands[i].v),
+            command_omega: column(|s, i| s.commands[i].omega),
+            path_length: column(|s, i| s.measures[i].path_length),
+            distance_to_goal: column(|s, i| s.measures[i].distance_to_goal),
+            clearance: column(|s, i| s.proximity[i].clearance),
+            min_clearance: column(|s, i| s.measures[i].min_clearance),
+            collisions: gather(&order, |i| m[i].collisions),
+            reached: gather(&order, |i| m[i].reached),
+            halted: gather(&order, |i| self.halted[i]),
+            sonar_counts: Vec::new(),
+            sonar_ranges: Vec::with_capacity(self.sonar_ranges.len()),
             goal_x: Vec::new(),
             goal_y: Vec::new(),
         };
-        if r.sonar_counts.iter().all(|&c| c == 0) {
-            r.sonar_counts.clear(); // no ring anywhere: no column
-        } else {
-            let ranges: Vec<&[f64]> = by_id.column(sonar);
-            r.sonar_ranges = ranges.concat();
-        }
-        if self.moving_goals {
-            let goals: Vec<DVec2> = by_id.column(|t, k| {
-                t.8.and_then(|g| world.get::<Goal>(g[k].0))
-                    .map_or(DVec2::NAN, |g| g.position)
+        if !self.sonar_counts.is_empty() {
+            r.sonar_counts = gather(&order, |i| self.sonar_counts[i]);
+            let mut starts = Vec::with_capacity(self.sonar_counts.len());
+            self.sonar_counts.iter().fold(0, |at, &c| {
+                starts.push(at);
+                at + c as usize
             });
-            r.goal_x = goals.iter().map(|g| g.x).collect();
-            r.goal_y = goals.iter().map(|g| g.y).collect();
+            for &i in &order {
+                let (at, count) = (starts[i as usize], self.sonar_counts[i as usize] as usize);
+                r.sonar_ranges.extend_from_slice(&self.sonar_ranges[at..at + count]);
+            }
         }
+        if !self.goals.is_empty() {
+            r.goal_x = column(|s, i| s.goals[i].x);
+            r.goal_y = column(|s, i| s.goals[i].y);
+        }
+        let hash = self.known_hash.unwrap_or_else(|| {
+            // The sum is order-free, so storage order serves.
+            let sum = (0..self.ids.len())
+                .map(|i| robot_state_hash(self.ids[i], &poses[i], &twists[i], &commands[i], &m[i]))
+                .fold(0, u64::wrapping_add);
+            state_hash_of(self.step, sum, self.ids.len() as u64)
+        });
         StepFrame {
-            step: clock.step,
-            time: clock.time(),
-            hash: crate::state_hash::state_hash(world),
+            step: self.step,
+            time: self.time,
+            hash,
             robots: r,
-            events: world.resource::<StepEvents>().0.iter().map(EventRecord::from).collect(),
-            layers: world.get_resource::<VisualLayers>().cloned().unwrap_or_default(),
-            metrics: world
-                .get_resource::<crate::swarm_metrics::SwarmMetrics>()
-                .map(|m| m.0.clone())
-                .unwrap_or_default(),
+            events: self.events.iter().map(EventRecord::from).collect(),
+            layers: self.layers,
+            metrics: self.metrics,
             xor_base: None,
         }
     }
+}
+
+/// `value(i)` for each of `order`'s indexes, in that order.
+fn gather<T>(order: &[u32], value: impl Fn(usize) -> T) -> Vec<T> {
+    order.iter().map(|&i| value(i as usize)).collect()
+}
+
+/// The permutation that lists `ids` (unique) in ascending order: none when
+/// they already are (storage keeps spawn order, which is id order, until a
+/// robot moves table), else by placing each at its id in a table as long as
+/// the largest id, which ids dense from 0 keep short; a sort otherwise.
+fn ascending_order(ids: &[RobotId]) -> Vec<u32> {
+    if ids.is_sorted() {
+        return (0..ids.len() as u32).collect();
+    }
+    let largest = ids.iter().map(|id| id.0 as usize).max().unwrap_or(0);
+    if largest <= 4 * ids.len() {
+        let mut at = vec![u32::MAX; largest + 1];
+        if (ids.iter().zip(0..)).all(|(id, k)| std::mem::replace(&mut at[id.0 as usize], k) == u32::MAX) {
+            at.retain(|&k| k != u32::MAX);
+            return at;
+        }
+    }
+    let mut order: Vec<u32> = (0..ids.len() as u32).collect();
+    order.sort_by_key(|&k| ids[k as usize]);
+    order
 }
 
 #[cfg(test)]
@@ -549,6 +623,23 @@ mod tests {
             r.sonar_ranges.extend([f(k, 0.9), f(k, 1.1)]);
         }
         r
+    }
+
+    #[test]
+    fn ascending_order_lists_any_ids_in_order() {
+        let listed = |ids: &[u32]| {
+            let ids: Vec<RobotId> = ids.iter().map(|&i| RobotId(i)).collect();
+            let order = ascending_order(&ids);
+            assert_eq!(order.len(), ids.len());
+            order.iter().map(|&k| ids[k as usize].0).collect::<Vec<_>>()
+        };
+        assert_eq!(listed(&[]), Vec::<u32>::new());
+        assert_eq!(listed(&[0, 1, 5, 9]), vec![0, 1, 5, 9]);
+        // Two tables, each in order (a robot that halted moved table).
+        assert_eq!(listed(&[0, 2, 3, 6, 1, 4, 5]), vec![0, 1, 2, 3, 4, 5, 6]);
+        // Ids too sparse for a table, and a repeat: sorted instead.
+        assert_eq!(listed(&[900, 3, 70_000, 12]), vec![3, 12, 900, 70_000]);
+        assert_eq!(listed(&[3, 1, 3, 0]), vec![0, 1, 3, 3]);
     }
 
     #[test]

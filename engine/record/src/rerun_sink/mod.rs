@@ -15,6 +15,7 @@ use glam::{DVec2, Vec2};
 use rerun::{RecordingStream, RecordingStreamBuilder};
 use rrd_file::{RrdFile, RrdFileSink};
 
+use crate::SharedFrame;
 use crate::error::{RecordError, Result};
 use crate::scene::{self, SceneInfo};
 use crate::worker::Worker;
@@ -71,7 +72,7 @@ pub const FOOTER_MAX_STEPS: u64 = 20_000;
 const METRICS: [&str; 4] = ["distance_travelled", "clearance", "danger_index", "speed"];
 
 enum Message {
-    Frame(Arc<StepFrame>),
+    Frame(Arc<SharedFrame>),
 }
 
 /// Logs one run to Rerun on a background thread.
@@ -130,7 +131,7 @@ impl RerunSink {
     }
 
     /// Queues a step for logging.
-    pub fn write_frame(&mut self, frame: Arc<StepFrame>) -> Result<()> {
+    pub fn write_frame(&mut self, frame: Arc<SharedFrame>) -> Result<()> {
         self.worker.send(Message::Frame(frame))
     }
 
