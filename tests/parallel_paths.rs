@@ -296,6 +296,51 @@ behaviour = { type = "go_to_goal" }"#;
 }
 
 #[test]
+fn goals_that_move_on_arrival_are_the_same_on_one_two_and_three_threads() {
+    // 2,400 discs on a 40 m arena pass through each other (collisions are
+    // only counted) to goals that move on when reached: update_measures
+    // draws the next goals in its parallel pass, and respond_to_collisions
+    // lists a crowd's collisions chunk by chunk.
+    let steps = 200;
+    let defaults = r#"preset = "disc"
+radius = 0.2
+behaviour = { type = "go_to_goal" }"#;
+    let text = scattered("pp_moving_goals", 2400, steps, 40.0, 40, defaults)
+        .replace(r#"collision_response = "block""#, r#"collision_response = "ignore""#)
+        .replace("max = [38.0, 38.0] }", r#"max = [38.0, 38.0], on_arrival = "redraw" }"#);
+    assert!(text.contains("redraw") && text.contains(r#""ignore""#));
+    let scene = Scene {
+        name: "moving_goals",
+        text,
+        steps,
+        min_moved: 0.9,
+        items: |sim| vec![("go_to_goal robots", count::<GoToGoal>(sim))],
+        setup: no_setup,
+    };
+    let mut one = check(&scene);
+    let mut q = one.sim.world_mut().query::<&swarmsim_core::goals::GoalRedraw>();
+    let draws: u32 = q.iter(one.sim.world()).map(|r| r.draws).sum();
+    println!("moving goals: {draws} goals drawn");
+    assert!(
+        draws > 200,
+        "only {draws} goals moved on: too few arrivals to test the draws"
+    );
+    let robots = one.end.len() as u32;
+    let mut m = one.sim.world_mut().query::<&swarmsim_core::measures::RobotMeasures>();
+    let collisions: u32 = m.iter(one.sim.world()).map(|m| m.collisions).sum();
+    assert!(
+        collisions > robots,
+        "only {collisions} collisions among {robots} robots"
+    );
+    let three = hashes(&scene.text, 3, steps);
+    assert_eq!(
+        common::first_difference(&one.hashes, &three),
+        None,
+        "moving goals: 1 and 3 threads differ"
+    );
+}
+
+#[test]
 fn f2_is_the_same_on_one_and_two_threads() {
     // 2,300 F2 discs among 400 pillars: steer_by_f2 over 2,300 robots. About 1 s.
     let steps = 50;

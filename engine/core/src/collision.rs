@@ -8,7 +8,7 @@ use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
 use crate::geometry::{Aabb, PlacedBody};
 use crate::index::{Arena, MovedBack, ObstacleIndex, RobotIndex, RobotsMovedBack};
 use crate::measures::{Proximity, RobotMeasures};
-use crate::parallel::{IN_TABLES, filter_map_rows, flat_map_slice, for_each_row};
+use crate::parallel::{IN_TABLES, fold_row_chunks, for_each_row};
 use crate::schedule::SimClock;
 use rayon::prelude::*;
 
@@ -136,8 +136,8 @@ fn newly_touched<'a>(
 /// Robots are visited in storage order, a table's rows at a time: in a jam
 /// most robots touch something, and one pass over all of them beats looking
 /// each one up. Each robot's response is its own, so robots respond in
-/// parallel; what they report (events, moves back, halts) is then listed in
-/// storage order, as on one thread.
+/// parallel, in chunks of rows; what each chunk reports (events, moves back
+/// and halts) is then listed chunk after chunk, in storage order, as on one thread.
 pub fn respond_to_collisions(
     mut commands: Commands,
     clock: Res<SimClock>,
@@ -155,13 +155,10 @@ pub fn respond_to_collisions(
     )>,
 ) {
     moved_back.0.clear();
-    let policy = policy.0;
-    let mut responses = Vec::new();
+    let (policy, step) = (policy.0, clock.step);
     for (entities, ids, contacts, previous, mut poses, mut twists, mut measures) in
         robots.contiguous_iter_mut().expect(IN_TABLES)
     {
-        // In a jam nearly every robot responds: room for all, so the list never grows.
-        responses.reserve(ids.len());
         let rows = (
             entities,
             ids,
@@ -171,50 +168,64 @@ pub fn respond_to_collisions(
             &mut *twists,
             &mut *measures,
         );
-        filter_map_rows(
-            &mut responses,
+        let chunks = fold_row_chunks(
             rows.into_par_iter(),
-            |(entity, id, contacts, previous, pose, twist, measures)| {
+            // Boxed: the fold passes its accumulator by value at every row.
+            Box::<Responses>::default,
+            |mut out, (entity, id, contacts, previous, pose, twist, measures)| {
                 if contacts.current.is_empty() {
-                    return None;
+                    return out;
                 }
-                let new = newly_touched(&contacts.current, &contacts.previous).count();
+                let before = out.events.len();
+                out.events.extend(
+                    newly_touched(&contacts.current, &contacts.previous).map(|with| SimEvent {
+                        step,
+                        robot: *id,
+                        kind: EventKind::Collision { with },
+                    }),
+                );
+                let new = out.events.len() - before;
                 measures.collisions += new as u32;
                 let undo = match policy {
                     CollisionResponse::Ignore => false,
                     CollisionResponse::Block => true,
                     CollisionResponse::Stop => new > 0,
                 };
-                let moved = undo.then(|| {
+                if undo {
                     *pose = previous.0;
                     *twist = Twist::default();
-                    MovedBack {
-                        id: *id,
-                        pose: *pose,
-                        halted: policy == CollisionResponse::Stop,
-                    }
-                });
-                (new > 0 || moved.is_some()).then_some((*entity, *id, contacts, moved))
+                    let halted = policy == CollisionResponse::Stop;
+                    out.moved.push((
+                        *entity,
+                        MovedBack {
+                            id: *id,
+                            pose: *pose,
+                            halted,
+                        },
+                    ));
+                }
+                out
             },
         );
-    }
-    // The contacts are listed again here, as events, without a buffer per robot.
-    let step = clock.step;
-    flat_map_slice(&mut events.0, &responses, |(_, id, contacts, _)| {
-        newly_touched(&contacts.current, &contacts.previous).map(move |with| SimEvent {
-            step,
-            robot: *id,
-            kind: EventKind::Collision { with },
-        })
-    });
-    for (entity, _, _, moved) in responses {
-        if let Some(moved) = moved {
-            if moved.halted {
-                commands.entity(entity).insert(Halted);
+        for chunk in chunks {
+            events.0.extend(chunk.events);
+            for (entity, moved) in chunk.moved {
+                if moved.halted {
+                    commands.entity(entity).insert(Halted);
+                }
+                moved_back.0.push(moved);
             }
-            moved_back.0.push(moved);
         }
     }
+}
+
+/// What one chunk of robots' collision response reports, in storage order.
+#[derive(Default)]
+struct Responses {
+    /// The chunk's collisions, robot after robot.
+    events: Vec<SimEvent>,
+    /// The robots moved back, with their entities.
+    moved: Vec<(Entity, MovedBack)>,
 }
 
 #[cfg(test)]

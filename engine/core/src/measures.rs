@@ -6,9 +6,10 @@ use crate::components::{Goal, GoalRef, Pose, PreviousPose, RobotId};
 use crate::events::{EventKind, SimEvent, StepEvents};
 use crate::goals::GoalRedraw;
 use crate::index::ObstacleIndex;
-use crate::parallel::{IN_TABLES, filter_map_rows, for_each_row};
+use crate::parallel::{IN_TABLES, fold_row_chunks, for_each_row};
 use crate::rng::SimSeed;
 use crate::schedule::SimClock;
+use glam::DVec2;
 use rayon::prelude::*;
 
 /// Distances from a robot's body to its surroundings after the last move.
@@ -109,7 +110,8 @@ pub fn update_measures(
     )>,
 ) {
     let step = clock.step;
-    // Robots are measured in parallel; the goals reached are reported in storage order.
+    // Robots are measured in parallel, in chunks of rows, and each chunk lists
+    // its goals reached in storage order, with the next goal already drawn.
     let mut arrived = Vec::new();
     let goals_seen = &goals.as_readonly();
     // Every robot reads its goal's position; only arrivals ask whether it
@@ -128,46 +130,80 @@ pub fn update_measures(
             continue;
         };
         let rows = (entities, ids, poses, previous, proximities, goal_refs, &mut *measures);
-        filter_map_rows(
-            &mut arrived,
+        arrived.extend(fold_row_chunks(
             rows.into_par_iter(),
-            |(entity, id, pose, previous, proximity, goal_ref, m)| {
+            // Boxed: the fold passes its accumulator by value at every row.
+            Box::<Vec<Arrival>>::default,
+            |mut out, (entity, id, pose, previous, proximity, goal_ref, m)| {
                 measure_move(m, pose, previous, proximity);
-                let goal = goal_positions.get(goal_ref.0).ok()?;
+                let Ok(goal) = goal_positions.get(goal_ref.0) else {
+                    return out;
+                };
                 m.distance_to_goal = (goal.position - pose.position).length();
                 if m.distance_to_goal > goal.tolerance {
-                    return None;
+                    return out;
                 }
-                let (_, redraw) = goals_seen.get(goal_ref.0).ok()?;
+                let Ok((_, redraw)) = goals_seen.get(goal_ref.0) else {
+                    return out;
+                };
                 if m.reached && redraw.is_none() {
-                    return None;
+                    return out;
                 }
                 if !m.reached {
                     m.reached = true;
                     m.steps_to_goal = Some(step);
                 }
-                Some((*id, *entity, goal_ref.0, redraw.is_some()))
+                // The draw depends only on the seed, the robot and the draws so far.
+                let redraw = redraw.map(|&before| {
+                    let mut after = before;
+                    let next = after.next(seed.0, id.0, &obstacles);
+                    (before.draws, after, next)
+                });
+                out.push(Arrival {
+                    robot: *id,
+                    entity: *entity,
+                    goal: goal_ref.0,
+                    redraw,
+                });
+                out
             },
-        );
+        ));
     }
-    for (robot, entity, goal, redraws) in arrived {
+    for arrival in arrived.into_iter().flat_map(|chunk| *chunk) {
         events.push(SimEvent {
             step,
-            robot,
+            robot: arrival.robot,
             kind: EventKind::GoalReached,
         });
-        if redraws {
-            // Arrivals are few in a step: goals move on here, one by one.
-            let (Ok((mut goal, Some(mut redraw))), Ok((.., pose, _, _, _, mut m))) =
-                (goals.get_mut(goal), robots.get_mut(entity))
-            else {
-                continue;
-            };
-            if let Some(next) = redraw.next(seed.0, robot.0, &obstacles) {
-                goal.position = next;
-                m.distance_to_goal = (next - pose.position).length();
-                m.straight_line += m.distance_to_goal;
-            }
+        let Some((draws, drawn, drawn_next)) = arrival.redraw else {
+            continue;
+        };
+        let (Ok((mut goal, Some(mut redraw))), Ok((.., pose, _, _, _, mut m))) =
+            (goals.get_mut(arrival.goal), robots.get_mut(arrival.entity))
+        else {
+            continue;
+        };
+        // A goal two robots share, both arriving this step, draws again for the second.
+        let next = if redraw.draws == draws {
+            *redraw = drawn;
+            drawn_next
+        } else {
+            redraw.next(seed.0, arrival.robot.0, &obstacles)
+        };
+        if let Some(next) = next {
+            goal.position = next;
+            m.distance_to_goal = (next - pose.position).length();
+            m.straight_line += m.distance_to_goal;
         }
     }
+}
+
+/// A robot that reached its goal this step, and its goal's next position
+/// when the goal moves on (drawn in the parallel pass).
+struct Arrival {
+    robot: RobotId,
+    entity: Entity,
+    goal: Entity,
+    /// The goal's draws before, its redraw state after the draw, and the drawn position.
+    redraw: Option<(u32, GoalRedraw, Option<DVec2>)>,
 }

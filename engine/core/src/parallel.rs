@@ -9,7 +9,6 @@
 //! splits where they lie: nothing is gathered, so no part of the pass runs
 //! on one thread.
 
-use rayon::iter::plumbing::{Producer, ProducerCallback};
 use rayon::prelude::*;
 
 /// Below this many items a step runs sequentially: spawning tasks costs more.
@@ -81,49 +80,23 @@ pub fn map_rows<I: IndexedParallelIterator, R: Send>(
     out.par_extend(rows.with_min_len(per_task).map(f));
 }
 
-/// Appends the `Some`s of `f` of every row to `out`, in row order, as [`for_each_row`] runs them.
-pub fn filter_map_rows<I: IndexedParallelIterator, R: Send>(
-    out: &mut Vec<R>,
+/// Folds the rows (one table's component slices, zipped) in consecutive
+/// chunks, each from `init()`, in parallel when the pool has several threads
+/// and there are enough rows, and returns the chunks' results in row order:
+/// a caller that concatenates them gets what one fold over every row gives,
+/// on any number of threads, in one pass.
+pub fn fold_row_chunks<I: IndexedParallelIterator, A: Send>(
     rows: I,
-    f: impl Fn(I::Item) -> Option<R> + Sync + Send,
-) {
-    let per_task = rows_per_task(rows.len());
-    if per_task == usize::MAX {
-        // One task: rayon would gather into a list of its own, growing, then copy it over.
-        rows.with_producer(ExtendFiltered { out, f });
-    } else {
-        out.par_extend(rows.with_min_len(per_task).filter_map(f));
-    }
-}
-
-/// Extends `out` with the `Some`s of `f`, walking rayon's producer as a plain iterator on this thread.
-struct ExtendFiltered<'a, R, F> {
-    out: &'a mut Vec<R>,
-    f: F,
-}
-
-impl<T, R, F: Fn(T) -> Option<R>> ProducerCallback<T> for ExtendFiltered<'_, R, F> {
-    type Output = ();
-
-    fn callback<P: Producer<Item = T>>(self, producer: P) {
-        self.out.extend(producer.into_iter().filter_map(self.f));
-    }
-}
-
-/// Appends everything `f` yields for each of `items` to `out`, in order, on the
-/// pool when there are enough items and several threads, else as they come.
-pub fn flat_map_slice<'a, T: Sync, J: IntoIterator<Item: Send>>(
-    out: &mut Vec<J::Item>,
-    items: &'a [T],
-    f: impl Fn(&'a T) -> J + Sync + Send,
-) {
-    let per_task = rows_per_task(items.len());
-    if per_task == usize::MAX {
-        // One task: rayon's unordered-length extend would buffer everything once more first.
-        out.extend(items.iter().flat_map(f));
-    } else {
-        out.par_extend(items.par_iter().with_min_len(per_task).flat_map_iter(f));
-    }
+    init: impl Fn() -> A + Sync + Send,
+    fold: impl Fn(A, I::Item) -> A + Sync + Send,
+) -> Vec<A> {
+    let len = rows.len();
+    // A few chunks a thread, so a thread done early takes another.
+    let chunk = match rows_per_task(len) {
+        usize::MAX => len.max(1),
+        least => least.max(len.div_ceil(4 * rayon::current_num_threads())),
+    };
+    rows.fold_chunks(chunk, init, fold).collect()
 }
 
 /// The wrapping sum of `f` over the rows, as [`for_each_row`] runs them.
