@@ -505,50 +505,49 @@ impl FrameSnapshot {
     /// The step's frame: the robots in ascending id, with the state hash
     /// [`crate::state_hash::state_hash`] gives for the world it was taken from.
     pub fn assemble(self) -> StepFrame {
-        let order = ascending_order(&self.ids);
-        let (poses, twists, commands, m) = (&self.poses, &self.twists, &self.commands, &self.measures);
-        let column = |value: fn(&Self, usize) -> f64| gather(&order, |i| value(&self, i));
+        let order = IdOrder::of(&self.ids);
+        let m = &self.measures;
         let mut r = RobotColumns {
-            id: gather(&order, |i| self.ids[i].0),
-            x: column(|s, i| s.poses[i].position.x),
-            y: column(|s, i| s.poses[i].position.y),
-            heading: column(|s, i| s.poses[i].heading),
-            v: column(|s, i| s.twists[i].v),
-            omega: column(|s, i| s.twists[i].omega),
-            command_v: column(|s, i| s.commands[i].v),
-            command_omega: column(|s, i| s.commands[i].omega),
-            path_length: column(|s, i| s.measures[i].path_length),
-            distance_to_goal: column(|s, i| s.measures[i].distance_to_goal),
-            clearance: column(|s, i| s.proximity[i].clearance),
-            min_clearance: column(|s, i| s.measures[i].min_clearance),
-            collisions: gather(&order, |i| m[i].collisions),
-            reached: gather(&order, |i| m[i].reached),
-            halted: gather(&order, |i| self.halted[i]),
+            id: order.gather(&self.ids, |id| id.0),
+            x: order.gather(&self.poses, |p| p.position.x),
+            y: order.gather(&self.poses, |p| p.position.y),
+            heading: order.gather(&self.poses, |p| p.heading),
+            v: order.gather(&self.twists, |t| t.v),
+            omega: order.gather(&self.twists, |t| t.omega),
+            command_v: order.gather(&self.commands, |c| c.v),
+            command_omega: order.gather(&self.commands, |c| c.omega),
+            path_length: order.gather(m, |m| m.path_length),
+            distance_to_goal: order.gather(m, |m| m.distance_to_goal),
+            clearance: order.gather(&self.proximity, |p| p.clearance),
+            min_clearance: order.gather(m, |m| m.min_clearance),
+            collisions: order.gather(m, |m| m.collisions),
+            reached: order.gather(m, |m| m.reached),
+            halted: order.gather(&self.halted, |&h| h),
             sonar_counts: Vec::new(),
             sonar_ranges: Vec::with_capacity(self.sonar_ranges.len()),
             goal_x: Vec::new(),
             goal_y: Vec::new(),
         };
         if !self.sonar_counts.is_empty() {
-            r.sonar_counts = gather(&order, |i| self.sonar_counts[i]);
+            r.sonar_counts = order.gather(&self.sonar_counts, |&c| c);
             let mut starts = Vec::with_capacity(self.sonar_counts.len());
             self.sonar_counts.iter().fold(0, |at, &c| {
                 starts.push(at);
                 at + c as usize
             });
-            for &i in &order {
-                let (at, count) = (starts[i as usize], self.sonar_counts[i as usize] as usize);
+            for i in order.indexes() {
+                let (at, count) = (starts[i], self.sonar_counts[i] as usize);
                 r.sonar_ranges.extend_from_slice(&self.sonar_ranges[at..at + count]);
             }
         }
         if !self.goals.is_empty() {
-            r.goal_x = column(|s, i| s.goals[i].x);
-            r.goal_y = column(|s, i| s.goals[i].y);
+            r.goal_x = order.gather(&self.goals, |g| g.x);
+            r.goal_y = order.gather(&self.goals, |g| g.y);
         }
         let hash = self.known_hash.unwrap_or_else(|| {
             // The sum is order-free, so storage order serves.
             let sum = (0..self.ids.len())
-                .map(|i| robot_state_hash(self.ids[i], &poses[i], &twists[i], &commands[i], &m[i]))
+                .map(|i| robot_state_hash(self.ids[i], &self.poses[i], &self.twists[i], &self.commands[i], &m[i]))
                 .fold(0, u64::wrapping_add);
             state_hash_of(self.step, sum, self.ids.len() as u64)
         });
@@ -565,30 +564,51 @@ impl FrameSnapshot {
     }
 }
 
-/// `value(i)` for each of `order`'s indexes, in that order.
-fn gather<T>(order: &[u32], value: impl Fn(usize) -> T) -> Vec<T> {
-    order.iter().map(|&i| value(i as usize)).collect()
+/// Where each robot of a snapshot goes in id order.
+enum IdOrder {
+    /// Storage order is id order already.
+    Stored(usize),
+    /// `ids[k]`'s are listed `k` by `k` of this permutation.
+    Permuted(Vec<u32>),
 }
 
-/// The permutation that lists `ids` (unique) in ascending order: none when
-/// they already are (storage keeps spawn order, which is id order, until a
-/// robot moves table), else by placing each at its id in a table as long as
-/// the largest id, which ids dense from 0 keep short; a sort otherwise.
-fn ascending_order(ids: &[RobotId]) -> Vec<u32> {
-    if ids.is_sorted() {
-        return (0..ids.len() as u32).collect();
+impl IdOrder {
+    /// The order that lists `ids` (unique) ascending: storage order when
+    /// they already are (storage keeps spawn order, which is id order, until
+    /// a robot moves table), else each placed at its id in a table as long
+    /// as the largest id, which ids dense from 0 keep short; a sort otherwise.
+    fn of(ids: &[RobotId]) -> Self {
+        if ids.is_sorted() {
+            return Self::Stored(ids.len());
+        }
+        let largest = ids.iter().map(|id| id.0 as usize).max().unwrap_or(0);
+        if largest <= 4 * ids.len() {
+            let mut at = vec![u32::MAX; largest + 1];
+            if (ids.iter().zip(0..)).all(|(id, k)| std::mem::replace(&mut at[id.0 as usize], k) == u32::MAX) {
+                at.retain(|&k| k != u32::MAX);
+                return Self::Permuted(at);
+            }
+        }
+        let mut order: Vec<u32> = (0..ids.len() as u32).collect();
+        order.sort_by_key(|&k| ids[k as usize]);
+        Self::Permuted(order)
     }
-    let largest = ids.iter().map(|id| id.0 as usize).max().unwrap_or(0);
-    if largest <= 4 * ids.len() {
-        let mut at = vec![u32::MAX; largest + 1];
-        if (ids.iter().zip(0..)).all(|(id, k)| std::mem::replace(&mut at[id.0 as usize], k) == u32::MAX) {
-            at.retain(|&k| k != u32::MAX);
-            return at;
+
+    /// The storage indexes in id order.
+    fn indexes(&self) -> Box<dyn Iterator<Item = usize> + '_> {
+        match self {
+            Self::Stored(n) => Box::new(0..*n),
+            Self::Permuted(order) => Box::new(order.iter().map(|&k| k as usize)),
         }
     }
-    let mut order: Vec<u32> = (0..ids.len() as u32).collect();
-    order.sort_by_key(|&k| ids[k as usize]);
-    order
+
+    /// `value` of each of `stored` (one per robot, in storage order), in id order.
+    fn gather<S, T>(&self, stored: &[S], value: impl Fn(&S) -> T) -> Vec<T> {
+        match self {
+            Self::Stored(_) => stored.iter().map(value).collect(),
+            Self::Permuted(order) => order.iter().map(|&k| value(&stored[k as usize])).collect(),
+        }
+    }
 }
 
 #[cfg(test)]
@@ -626,12 +646,13 @@ mod tests {
     }
 
     #[test]
-    fn ascending_order_lists_any_ids_in_order() {
+    fn the_id_order_lists_any_ids_ascending() {
         let listed = |ids: &[u32]| {
             let ids: Vec<RobotId> = ids.iter().map(|&i| RobotId(i)).collect();
-            let order = ascending_order(&ids);
-            assert_eq!(order.len(), ids.len());
-            order.iter().map(|&k| ids[k as usize].0).collect::<Vec<_>>()
+            let listed: Vec<u32> = IdOrder::of(&ids).gather(&ids, |id| id.0);
+            let indexed: Vec<u32> = IdOrder::of(&ids).indexes().map(|k| ids[k].0).collect();
+            assert_eq!(listed, indexed);
+            listed
         };
         assert_eq!(listed(&[]), Vec::<u32>::new());
         assert_eq!(listed(&[0, 1, 5, 9]), vec![0, 1, 5, 9]);
