@@ -269,30 +269,44 @@ max = [{width:.3}, {height:.3}]
     )
 }
 
+/// Disc robots running go-to-goal, as the go-to-goal scenes' defaults.
+const GO_TO_GOAL_DISCS: &str = r#"preset = "disc"
+radius = 0.2
+behaviour = { type = "go_to_goal" }"#;
+
+/// A go-to-goal scene of `text`, whose steering runs over every robot.
+fn go_to_goal_scene(name: &'static str, text: String, steps: u64, min_moved: f64) -> Scene {
+    Scene {
+        name,
+        text,
+        steps,
+        min_moved,
+        items: |sim| vec![("go_to_goal robots", count::<GoToGoal>(sim))],
+        setup: no_setup,
+    }
+}
+
+/// Checks `scene` on three threads against its one-thread run `one`:
+/// three workers cut the items into other chunks than two do.
+fn check_on_three_threads(scene: &Scene, one: &Trace) {
+    let three = hashes(&scene.text, 3, scene.steps);
+    assert_eq!(
+        common::first_difference(&one.hashes, &three),
+        None,
+        "{}: 1 and 3 threads differ",
+        scene.name
+    );
+}
+
 #[test]
 fn go_to_goal_is_the_same_on_one_two_and_three_threads() {
     // 2,400 discs cross a 100 m arena with 400 pillars to random goals
     // (collisions block): steer_to_goal runs over 2,400 robots. About 1 s in release.
     let steps = 60;
-    let defaults = r#"preset = "disc"
-radius = 0.2
-behaviour = { type = "go_to_goal" }"#;
-    let scene = Scene {
-        name: "go_to_goal",
-        text: scattered("pp_go_to_goal", 2400, steps, 100.0, 400, defaults),
-        steps,
-        min_moved: 0.5,
-        items: |sim| vec![("go_to_goal robots", count::<GoToGoal>(sim))],
-        setup: no_setup,
-    };
+    let text = scattered("pp_go_to_goal", 2400, steps, 100.0, 400, GO_TO_GOAL_DISCS);
+    let scene = go_to_goal_scene("go_to_goal", text, steps, 0.5);
     let one = check(&scene);
-    // Three workers cut the items into other chunks than two do.
-    let three = hashes(&scene.text, 3, steps);
-    assert_eq!(
-        common::first_difference(&one.hashes, &three),
-        None,
-        "go_to_goal: 1 and 3 threads differ"
-    );
+    check_on_three_threads(&scene, &one);
 }
 
 #[test]
@@ -302,21 +316,11 @@ fn goals_that_move_on_arrival_are_the_same_on_one_two_and_three_threads() {
     // draws the next goals in its parallel pass, and respond_to_collisions
     // lists a crowd's collisions chunk by chunk.
     let steps = 200;
-    let defaults = r#"preset = "disc"
-radius = 0.2
-behaviour = { type = "go_to_goal" }"#;
-    let text = scattered("pp_moving_goals", 2400, steps, 40.0, 40, defaults)
+    let text = scattered("pp_moving_goals", 2400, steps, 40.0, 40, GO_TO_GOAL_DISCS)
         .replace(r#"collision_response = "block""#, r#"collision_response = "ignore""#)
         .replace("max = [38.0, 38.0] }", r#"max = [38.0, 38.0], on_arrival = "redraw" }"#);
     assert!(text.contains("redraw") && text.contains(r#""ignore""#));
-    let scene = Scene {
-        name: "moving_goals",
-        text,
-        steps,
-        min_moved: 0.9,
-        items: |sim| vec![("go_to_goal robots", count::<GoToGoal>(sim))],
-        setup: no_setup,
-    };
+    let scene = go_to_goal_scene("moving_goals", text, steps, 0.9);
     let mut one = check(&scene);
     let mut q = one.sim.world_mut().query::<&swarmsim_core::goals::GoalRedraw>();
     let draws: u32 = q.iter(one.sim.world()).map(|r| r.draws).sum();
@@ -332,12 +336,7 @@ behaviour = { type = "go_to_goal" }"#;
         collisions > robots,
         "only {collisions} collisions among {robots} robots"
     );
-    let three = hashes(&scene.text, 3, steps);
-    assert_eq!(
-        common::first_difference(&one.hashes, &three),
-        None,
-        "moving goals: 1 and 3 threads differ"
-    );
+    check_on_three_threads(&scene, &one);
 }
 
 #[test]
