@@ -170,11 +170,10 @@ pub fn respond_to_collisions(
         );
         let chunks = fold_row_chunks(
             rows.into_par_iter(),
-            // Boxed: the fold passes its accumulator by value at every row.
-            Box::<Responses>::default,
-            |mut out, (entity, id, contacts, previous, pose, twist, measures)| {
+            Responses::default,
+            |out, (entity, id, contacts, previous, pose, twist, measures)| {
                 if contacts.current.is_empty() {
-                    return out;
+                    return;
                 }
                 let before = out.events.len();
                 out.events.extend(
@@ -204,7 +203,6 @@ pub fn respond_to_collisions(
                         },
                     ));
                 }
-                out
             },
         );
         for chunk in chunks {

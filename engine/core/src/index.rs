@@ -337,24 +337,10 @@ impl RobotIndex {
         if ids.is_empty() {
             return Vec::new();
         }
-        let mut by_rank = vec![NO_ROBOT; self.len()];
-        let placed = ids
-            .iter()
-            .enumerate()
-            .all(|(i, id)| match self.slots.get(id.0 as usize) {
-                Some(&r) if r != NO_ROBOT && by_rank[r as usize] == NO_ROBOT => {
-                    by_rank[r as usize] = i as u32;
-                    true
-                }
-                _ => false,
-            });
-        if placed {
-            by_rank.retain(|&i| i != NO_ROBOT);
-            return by_rank;
-        }
-        let mut order: Vec<u32> = (0..ids.len() as u32).collect();
-        order.sort_by_key(|&i| ids[i as usize]);
-        order
+        ascending_order(ids, self.len(), |id| match self.slots.get(id.0 as usize) {
+            Some(&r) if r != NO_ROBOT => Some(r as usize),
+            _ => None,
+        })
     }
 
     /// Robots in ascending id order.
@@ -616,6 +602,28 @@ impl RobotIndex {
         }
         self.regrid();
     }
+}
+
+/// The permutation that puts `ids` in ascending order (`ids[order[0]]` is
+/// the smallest), in O(robots + places) when `place(id)` gives each id its
+/// rank among `places` places (ranks ascend with ids); ids it cannot place
+/// (`None`, or two in one place) fall back to a stable sort.
+pub(crate) fn ascending_order(ids: &[RobotId], places: usize, place: impl Fn(RobotId) -> Option<usize>) -> Vec<u32> {
+    let mut at = vec![NO_ROBOT; places];
+    let placed = ids.iter().zip(0..).all(|(&id, k)| match place(id) {
+        Some(r) if at[r] == NO_ROBOT => {
+            at[r] = k;
+            true
+        }
+        _ => false,
+    });
+    if placed {
+        at.retain(|&k| k != NO_ROBOT);
+        return at;
+    }
+    let mut order: Vec<u32> = (0..ids.len() as u32).collect();
+    order.sort_by_key(|&k| ids[k as usize]);
+    order
 }
 
 /// A robot the collision response put back this step: where it now is, and whether it was halted.

@@ -132,22 +132,21 @@ pub fn update_measures(
         let rows = (entities, ids, poses, previous, proximities, goal_refs, &mut *measures);
         arrived.extend(fold_row_chunks(
             rows.into_par_iter(),
-            // Boxed: the fold passes its accumulator by value at every row.
-            Box::<Vec<Arrival>>::default,
-            |mut out, (entity, id, pose, previous, proximity, goal_ref, m)| {
+            Vec::new,
+            |out: &mut Vec<Arrival>, (entity, id, pose, previous, proximity, goal_ref, m)| {
                 measure_move(m, pose, previous, proximity);
                 let Ok(goal) = goal_positions.get(goal_ref.0) else {
-                    return out;
+                    return;
                 };
                 m.distance_to_goal = (goal.position - pose.position).length();
                 if m.distance_to_goal > goal.tolerance {
-                    return out;
+                    return;
                 }
                 let Ok((_, redraw)) = goals_seen.get(goal_ref.0) else {
-                    return out;
+                    return;
                 };
                 if m.reached && redraw.is_none() {
-                    return out;
+                    return;
                 }
                 if !m.reached {
                     m.reached = true;
@@ -165,11 +164,10 @@ pub fn update_measures(
                     goal: goal_ref.0,
                     redraw,
                 });
-                out
             },
         ));
     }
-    for arrival in arrived.into_iter().flat_map(|chunk| *chunk) {
+    for arrival in arrived.into_iter().flatten() {
         events.push(SimEvent {
             step,
             robot: arrival.robot,

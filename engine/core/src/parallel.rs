@@ -81,14 +81,14 @@ pub fn map_rows<I: IndexedParallelIterator, R: Send>(
 }
 
 /// Folds the rows (one table's component slices, zipped) in consecutive
-/// chunks, each from `init()`, in parallel when the pool has several threads
-/// and there are enough rows, and returns the chunks' results in row order:
-/// a caller that concatenates them gets what one fold over every row gives,
-/// on any number of threads, in one pass.
+/// chunks, each into its own `init()` through `fold(&mut acc, row)`, in
+/// parallel when the pool has several threads and there are enough rows,
+/// and returns the chunks' results in row order: a caller that concatenates
+/// them gets what one fold over every row gives, on any number of threads.
 pub fn fold_row_chunks<I: IndexedParallelIterator, A: Send>(
     rows: I,
     init: impl Fn() -> A + Sync + Send,
-    fold: impl Fn(A, I::Item) -> A + Sync + Send,
+    fold: impl Fn(&mut A, I::Item) + Sync + Send,
 ) -> Vec<A> {
     let len = rows.len();
     // A few chunks a thread, so a thread done early takes another.
@@ -96,7 +96,19 @@ pub fn fold_row_chunks<I: IndexedParallelIterator, A: Send>(
         usize::MAX => len.max(1),
         least => least.max(len.div_ceil(4 * rayon::current_num_threads())),
     };
-    rows.fold_chunks(chunk, init, fold).collect()
+    // Boxed: rayon passes a fold's accumulator by value at every row, and a
+    // box moves in a register where a list or two would be copied.
+    let chunks: Vec<Box<A>> = rows
+        .fold_chunks(
+            chunk,
+            || Box::new(init()),
+            |mut acc, row| {
+                fold(&mut acc, row);
+                acc
+            },
+        )
+        .collect();
+    chunks.into_iter().map(|acc| *acc).collect()
 }
 
 /// The wrapping sum of `f` over the rows, as [`for_each_row`] runs them.

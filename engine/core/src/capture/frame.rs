@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 use crate::components::{Goal, GoalRef, Halted, Pose, RobotId, Twist, VelocityCommand};
 use crate::events::{EventKind, SimEvent, StepEvents};
 use crate::goals::GoalRedraw;
+use crate::index::ascending_order;
 use crate::layers::VisualLayers;
 use crate::measures::Proximity;
 use crate::measures::RobotMeasures;
@@ -530,14 +531,16 @@ impl FrameSnapshot {
         };
         if !self.sonar_counts.is_empty() {
             r.sonar_counts = order.gather(&self.sonar_counts, |&c| c);
-            let mut starts = Vec::with_capacity(self.sonar_counts.len());
-            self.sonar_counts.iter().fold(0, |at, &c| {
-                starts.push(at);
-                at + c as usize
-            });
-            for i in order.indexes() {
-                let (at, count) = (starts[i], self.sonar_counts[i] as usize);
-                r.sonar_ranges.extend_from_slice(&self.sonar_ranges[at..at + count]);
+            // Each robot's readings in storage order, then read out in id order.
+            let mut at = 0;
+            let spans: Vec<std::ops::Range<usize>> = (self.sonar_counts.iter())
+                .map(|&c| {
+                    at += c as usize;
+                    at - c as usize..at
+                })
+                .collect();
+            for span in order.gather(&spans, |s| s.clone()) {
+                r.sonar_ranges.extend_from_slice(&self.sonar_ranges[span]);
             }
         }
         if !self.goals.is_empty() {
@@ -567,7 +570,7 @@ impl FrameSnapshot {
 /// Where each robot of a snapshot goes in id order.
 enum IdOrder {
     /// Storage order is id order already.
-    Stored(usize),
+    Stored,
     /// `ids[k]`'s are listed `k` by `k` of this permutation.
     Permuted(Vec<u32>),
 }
@@ -579,33 +582,19 @@ impl IdOrder {
     /// as the largest id, which ids dense from 0 keep short; a sort otherwise.
     fn of(ids: &[RobotId]) -> Self {
         if ids.is_sorted() {
-            return Self::Stored(ids.len());
+            return Self::Stored;
         }
         let largest = ids.iter().map(|id| id.0 as usize).max().unwrap_or(0);
-        if largest <= 4 * ids.len() {
-            let mut at = vec![u32::MAX; largest + 1];
-            if (ids.iter().zip(0..)).all(|(id, k)| std::mem::replace(&mut at[id.0 as usize], k) == u32::MAX) {
-                at.retain(|&k| k != u32::MAX);
-                return Self::Permuted(at);
-            }
-        }
-        let mut order: Vec<u32> = (0..ids.len() as u32).collect();
-        order.sort_by_key(|&k| ids[k as usize]);
-        Self::Permuted(order)
-    }
-
-    /// The storage indexes in id order.
-    fn indexes(&self) -> Box<dyn Iterator<Item = usize> + '_> {
-        match self {
-            Self::Stored(n) => Box::new(0..*n),
-            Self::Permuted(order) => Box::new(order.iter().map(|&k| k as usize)),
-        }
+        let places = if largest <= 4 * ids.len() { largest + 1 } else { 0 };
+        Self::Permuted(ascending_order(ids, places, |id| {
+            Some(id.0 as usize).filter(|&i| i < places)
+        }))
     }
 
     /// `value` of each of `stored` (one per robot, in storage order), in id order.
     fn gather<S, T>(&self, stored: &[S], value: impl Fn(&S) -> T) -> Vec<T> {
         match self {
-            Self::Stored(_) => stored.iter().map(value).collect(),
+            Self::Stored => stored.iter().map(value).collect(),
             Self::Permuted(order) => order.iter().map(|&k| value(&stored[k as usize])).collect(),
         }
     }
@@ -649,10 +638,7 @@ mod tests {
     fn the_id_order_lists_any_ids_ascending() {
         let listed = |ids: &[u32]| {
             let ids: Vec<RobotId> = ids.iter().map(|&i| RobotId(i)).collect();
-            let listed: Vec<u32> = IdOrder::of(&ids).gather(&ids, |id| id.0);
-            let indexed: Vec<u32> = IdOrder::of(&ids).indexes().map(|k| ids[k].0).collect();
-            assert_eq!(listed, indexed);
-            listed
+            IdOrder::of(&ids).gather(&ids, |id| id.0)
         };
         assert_eq!(listed(&[]), Vec::<u32>::new());
         assert_eq!(listed(&[0, 1, 5, 9]), vec![0, 1, 5, 9]);
