@@ -6,7 +6,7 @@ use bevy_ecs::prelude::*;
 use crate::components::{Body, Footprint, Halted, Pose, PreviousPose, RobotId, Twist};
 use crate::events::{ContactWith, EventKind, SimEvent, StepEvents};
 use crate::geometry::{Aabb, PlacedBody};
-use crate::index::{Arena, MovedBack, ObstacleIndex, RobotIndex, RobotsMovedBack};
+use crate::index::{Arena, MovedBack, ObstacleIndex, RobotIndex, RobotsMovedBack, Separations};
 use crate::measures::{Proximity, RobotMeasures};
 use crate::parallel::{IN_TABLES, fold_row_chunks, for_each_row};
 use crate::schedule::SimClock;
@@ -65,13 +65,16 @@ pub fn detect_contacts(
     horizon: Res<ProximityHorizon>,
     obstacles: Res<ObstacleIndex>,
     robots_index: Res<RobotIndex>,
+    mut separations: Local<Separations>,
     mut robots: Query<(&RobotId, &Pose, &Body, &mut Contacts, &mut Proximity)>,
 ) {
+    robots_index.separations(horizon.0, &mut separations);
     let surroundings = Surroundings {
         arena: &arena,
         horizon: horizon.0,
         obstacles: &obstacles,
         robots: &robots_index,
+        separations: &separations,
     };
     // Each robot measures its own surroundings, so robots run in parallel.
     for (ids, poses, bodies, mut contacts, mut proximities) in robots.contiguous_iter_mut().expect(IN_TABLES) {
@@ -88,6 +91,7 @@ struct Surroundings<'a> {
     horizon: f64,
     obstacles: &'a ObstacleIndex,
     robots: &'a RobotIndex,
+    separations: &'a Separations,
 }
 
 impl Surroundings<'_> {
@@ -103,7 +107,7 @@ impl Surroundings<'_> {
         });
         // The index describes the poses this system sees, so every robot has a slot.
         let separation = self.robots.slot_of(id).map_or(f64::INFINITY, |slot| {
-            self.robots.nearest_and_touching(slot, horizon, |other| {
+            self.separations.of(self.robots, slot, |other| {
                 contacts.current.push(ContactWith::Robot(other));
             })
         });

@@ -280,8 +280,7 @@ impl UniformGrid {
             return;
         }
         let reach2 = reach * reach;
-        // Two points within reach are at most this many cells apart on each axis.
-        let m = ((reach * self.inv_cell).ceil() as usize).min(self.nx.max(self.ny));
+        let m = self.cells_within(reach);
         let points = &self.entry_points;
         // Each cell's close pairs are gathered first and handed to `f` after:
         // whether a candidate is close is unpredictable, and recording it
@@ -337,6 +336,86 @@ impl UniformGrid {
                 }
             }
         }
+    }
+
+    /// Lowers `least[k - first]`, for each point `k` of a pair, to the pair's
+    /// squared distance, for every pair whose first point lies in a cell of
+    /// `rows_of_cells` and whose second lies at most as many cells away as
+    /// two points within `reach` can (so every pair within `reach`, and some
+    /// farther), each pair once; and appends to `close` those within `close2`
+    /// as `(a, b, squared distance)`. Point by point, a point's partners are
+    /// one run of slots (the rest of its cell and the cells to its right)
+    /// and one run for each row above. Only for grids built by
+    /// [`Self::rebuild_points`]; `least` covers [`Self::slots_paired_with_rows`] from `first`.
+    pub fn least_pair_distances2(
+        &self,
+        reach: f64,
+        rows_of_cells: std::ops::Range<usize>,
+        least: &mut [f64],
+        first: usize,
+        close2: f64,
+        close: &mut Vec<(u32, u32, f64)>,
+    ) {
+        debug_assert!(self.is_point_grid(), "not a point grid");
+        if reach.is_nan() || reach < 0.0 {
+            return;
+        }
+        let m = self.cells_within(reach);
+        let (nx, starts, points) = (self.nx, &self.starts[..], &self.entry_points[..self.entries.len()]);
+        let mut kept = close.len();
+        for cy in rows_of_cells.start..rows_of_cells.end.min(self.ny) {
+            let row = cy * nx;
+            let rows_above = cy + 1..(cy + m + 1).min(self.ny);
+            for cx in 0..nx {
+                let (a0, a1) = (starts[row + cx] as usize, starts[row + cx + 1] as usize);
+                if a0 == a1 {
+                    continue;
+                }
+                let (x0, x1) = (cx.saturating_sub(m), (cx + m).min(nx - 1));
+                let right_end = starts[row + x1 + 1] as usize;
+                for i in a0..a1 {
+                    let p = points[i];
+                    let mut own = least[i - first];
+                    // The rest of this cell and the cells to its right, then the rows above.
+                    let mut run = i + 1..right_end;
+                    let mut above = rows_above.clone();
+                    loop {
+                        if close.len() < kept + run.len() {
+                            close.resize(kept + run.len() + 64, (0, 0, 0.0));
+                        }
+                        let theirs = &mut least[run.start - first..run.end - first];
+                        for ((j, q), theirs) in run.clone().zip(&points[run.clone()]).zip(theirs) {
+                            let d2 = (*q - p).length_squared();
+                            // Selects, not f64::min: no NaN handling, and no branch.
+                            own = if d2 < own { d2 } else { own };
+                            *theirs = if d2 < *theirs { d2 } else { *theirs };
+                            // Written always and kept by advancing the count: whether a
+                            // pair is close is unpredictable.
+                            close[kept] = (i as u32, j as u32, d2);
+                            kept += usize::from(d2 <= close2);
+                        }
+                        let Some(r) = above.next() else { break };
+                        run = starts[r * nx + x0] as usize..starts[r * nx + x1 + 1] as usize;
+                    }
+                    least[i - first] = own;
+                }
+            }
+        }
+        close.truncate(kept);
+    }
+
+    /// How many cells apart, on each axis, two points within `reach` can be.
+    fn cells_within(&self, reach: f64) -> usize {
+        ((reach * self.inv_cell).ceil() as usize).min(self.nx.max(self.ny))
+    }
+
+    /// The slots that pairs found by [`Self::for_each_pair_within_rows`]
+    /// for `reach` and `rows_of_cells` can name: those rows' points and
+    /// those of the rows the pairs reach above them.
+    pub fn slots_paired_with_rows(&self, reach: f64, rows_of_cells: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        let first = rows_of_cells.start.min(self.ny);
+        let last = (rows_of_cells.end + self.cells_within(reach)).min(self.ny);
+        self.starts[first * self.nx] as usize..self.starts[last.max(first) * self.nx] as usize
     }
 
     /// Items in slot order: cell by cell, ascending within a cell.

@@ -15,6 +15,9 @@ use rayon::prelude::*;
 use std::sync::OnceLock;
 use wide::f64x4;
 
+mod separations;
+pub use separations::Separations;
+
 /// The arena: its bounds, and whether its edges are walls.
 #[derive(Resource, Clone, Copy, Debug, PartialEq)]
 pub struct Arena {
@@ -558,7 +561,7 @@ impl RobotIndex {
         reach: f64,
         mut touching: impl FnMut(RobotId),
     ) -> f64 {
-        let touch2 = 4.0 * r * r * (1.0 + 1e-9);
+        let touch2 = separations::touch_distance2(r);
         // A margin over the touching distance, so rounding cannot put a touching robot outside.
         let near = self.grid.cell_size().max(2.0 * r * (1.0 + 1e-6)).min(reach);
         let mut nearest2 = f64x4::splat(f64::INFINITY);
@@ -566,15 +569,34 @@ impl RobotIndex {
             // The robot itself is at `own` in the one run that holds it (past the end in the others).
             let own = slot.wrapping_sub(from);
             least_distance2(p, points, len, own, &mut nearest2, touch2, |k, d2| {
-                if d2.sqrt() - r - r <= 0.0 {
+                if separations::touches(d2, r) {
                     touching(self.ids_by_rank[self.grid.entries()[from + k] as usize]);
                 }
             });
         });
-        let mut nearest2 = nearest2.reduce_min();
-        // A robot outside the cells read lies more than `near` away; the
-        // margin covers rounding, so the minimum is the whole reach's.
-        if near < reach && nearest2 > near * near * (1.0 - 1e-9) {
+        let found = NearestFound {
+            nearest2: nearest2.reduce_min(),
+            near,
+            whole_box: true,
+        };
+        self.disc_separation(slot, p, r, horizon, found)
+    }
+
+    /// The separation of the disc robot (radius `r`) in `slot` at `p`, from
+    /// what was found near it: the whole reach is read only when no robot
+    /// lies within `found.near`.
+    fn disc_separation(&self, slot: usize, p: DVec2, r: f64, horizon: f64, found: NearestFound) -> f64 {
+        let reach = horizon + 2.0 * r;
+        let NearestFound {
+            mut nearest2,
+            near,
+            whole_box,
+        } = found;
+        // A robot outside what was read lies more than `near` away; the
+        // margin covers rounding, so the minimum is the whole reach's. The
+        // box of the reach is read when the box of `near` was not it.
+        let read_all = !whole_box || near < reach;
+        if read_all && nearest2 > near * near * (1.0 - 1e-9) {
             let mut farther = f64x4::splat(nearest2);
             self.grid.for_each_lane_run_near(p, reach, |from, len, points| {
                 least_distance2(p, points, len, slot.wrapping_sub(from), &mut farther, -1.0, |_, _| {});
@@ -602,6 +624,17 @@ impl RobotIndex {
         }
         self.regrid();
     }
+}
+
+/// The least squared centre distance from a disc robot to another that a
+/// first look found, and what that look covered.
+#[derive(Clone, Copy, Debug)]
+struct NearestFound {
+    nearest2: f64,
+    /// Every robot within `near` was measured.
+    near: f64,
+    /// The whole box of half-side `near` was read, not only the robots within `near`.
+    whole_box: bool,
 }
 
 /// The permutation that puts `ids` in ascending order (`ids[order[0]]` is

@@ -1,0 +1,229 @@
+//! Every robot's separation from its nearest neighbour, and the robots it
+//! touches, for all robots at once. When every robot is a disc of one
+//! radius, one sweep over close pairs measures each pair once and gives
+//! the answer to both robots, where asking robot by robot measured it
+//! twice (and read lanes past the ends of short runs). The answers are the
+//! same bit for bit: a squared centre distance is the same either way
+//! round, and a minimum does not depend on the order it is taken in.
+
+use super::{NearestFound, RobotIndex};
+use crate::components::RobotId;
+use crate::parallel::map_stripes;
+use crate::spatial::counting_sort;
+
+/// Each robot's separation and touching robots, from [`RobotIndex::separations`].
+#[derive(Default, Debug)]
+pub struct Separations {
+    /// The horizon the separations were measured to, m.
+    horizon: f64,
+    /// What the sweep found, when every robot is a disc of one radius;
+    /// otherwise each robot asks the index itself.
+    swept: Option<DiscSweep>,
+}
+
+/// The pair sweep's answers, by slot of [`RobotIndex::by_slot`].
+#[derive(Default, Debug)]
+struct DiscSweep {
+    /// Every robot's radius, m.
+    radius: f64,
+    /// The sweep's reach: every pair within it was measured (and some farther).
+    near: f64,
+    /// The least squared centre distance from each slot's robot to another
+    /// the sweep measured, else infinity: the true least whenever it is within `near`.
+    nearest2: Vec<f64>,
+    /// `touching[starts[s]..starts[s + 1]]`: the robots slot `s` touches.
+    starts: Vec<u32>,
+    touching: Vec<RobotId>,
+    /// Scratch: the slot each entry of `touching` belongs to, as found.
+    touch_slots: Vec<u32>,
+    touch_found: Vec<RobotId>,
+}
+
+/// What one stripe of grid rows found: the least squared distances of the
+/// slots its pairs name (from `first`), and its touching pairs.
+struct StripeFound {
+    first: usize,
+    nearest2: Vec<f64>,
+    touching: Vec<(u32, u32)>,
+}
+
+impl RobotIndex {
+    /// Measures every robot's separation up to `horizon` into `into`
+    /// (its buffers are reused); [`Separations::of`] then reads each robot's.
+    pub fn separations(&self, horizon: f64, into: &mut Separations) {
+        self.check_fresh();
+        into.horizon = horizon;
+        let Some(radius) = self.equal_discs else {
+            into.swept = None;
+            return;
+        };
+        let sweep = into.swept.get_or_insert_with(DiscSweep::default);
+        sweep.radius = radius;
+        // Every touching pair lies within `near`; the cells within one cell
+        // width nearly always hold a robot's nearest (about one robot a cell).
+        let reach = horizon + 2.0 * radius;
+        sweep.near = (self.grid.cell_size() * (1.0 - 1e-9))
+            .max(2.0 * radius * (1.0 + 1e-6))
+            .min(reach);
+        let near = sweep.near;
+        let touch2 = touch_distance2(radius);
+        let slots = self.grid.entries().len();
+        let stripes = map_stripes(self.grid.rows(), slots, |rows| {
+            let window = self.grid.slots_paired_with_rows(near, rows.clone());
+            let first = window.start;
+            let mut found = StripeFound {
+                first,
+                nearest2: vec![f64::INFINITY; window.len()],
+                touching: Vec::new(),
+            };
+            let mut close = Vec::new();
+            self.grid
+                .least_pair_distances2(near, rows, &mut found.nearest2, first, touch2, &mut close);
+            found.touching.extend(
+                close
+                    .iter()
+                    .filter(|&&(_, _, d2)| touches(d2, radius))
+                    .map(|&(a, b, _)| (a, b)),
+            );
+            found
+        });
+        sweep.nearest2.clear();
+        if let [only] = &stripes[..]
+            && only.first == 0
+            && only.nearest2.len() == slots
+        {
+            sweep.nearest2.extend_from_slice(&only.nearest2);
+        } else {
+            sweep.nearest2.resize(slots, f64::INFINITY);
+            for stripe in &stripes {
+                let window = &mut sweep.nearest2[stripe.first..stripe.first + stripe.nearest2.len()];
+                for (least, &d2) in window.iter_mut().zip(&stripe.nearest2) {
+                    *least = least.min(d2);
+                }
+            }
+        }
+        // Each touching pair is listed under both of its robots.
+        sweep.touch_slots.clear();
+        sweep.touch_found.clear();
+        for &(a, b) in stripes.iter().flat_map(|s| &s.touching) {
+            sweep.touch_slots.extend([a, b]);
+            sweep
+                .touch_found
+                .extend([self.id_in_slot(b as usize), self.id_in_slot(a as usize)]);
+        }
+        sweep.touching.resize(sweep.touch_found.len(), RobotId(0));
+        let (touching, found) = (&mut sweep.touching, &sweep.touch_found);
+        counting_sort(&sweep.touch_slots, slots, &mut sweep.starts, |i, at| {
+            touching[at] = found[i];
+        });
+    }
+
+    /// The id of the robot in `slot` of the grid.
+    fn id_in_slot(&self, slot: usize) -> RobotId {
+        self.ids_by_rank[self.grid.entries()[slot] as usize]
+    }
+}
+
+impl Separations {
+    /// The body distance from the robot in `slot` to the nearest other robot,
+    /// if that lies within the horizon (else infinity), calling `touching(id)`
+    /// for every robot it touches: what [`RobotIndex::nearest_and_touching`]
+    /// answers. `index` is the one measured.
+    pub fn of(&self, index: &RobotIndex, slot: usize, mut touching: impl FnMut(RobotId)) -> f64 {
+        let Some(sweep) = &self.swept else {
+            return index.nearest_and_touching(slot, self.horizon, touching);
+        };
+        let (from, to) = (sweep.starts[slot] as usize, sweep.starts[slot + 1] as usize);
+        sweep.touching[from..to].iter().for_each(|&id| touching(id));
+        let p = index.grid.point_in_slot(slot);
+        let found = NearestFound {
+            nearest2: sweep.nearest2[slot],
+            near: sweep.near,
+            whole_box: false,
+        };
+        index.disc_separation(slot, p, sweep.radius, self.horizon, found)
+    }
+}
+
+/// The squared centre distance within which two discs of `radius` may
+/// touch, with a margin so rounding cannot put a touching pair outside.
+pub(super) fn touch_distance2(radius: f64) -> f64 {
+    4.0 * radius * radius * (1.0 + 1e-9)
+}
+
+/// Whether two discs of `radius`, `d2` apart (squared), touch.
+#[inline]
+pub(super) fn touches(d2: f64, radius: f64) -> bool {
+    d2.sqrt() - radius - radius <= 0.0
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::components::{Footprint, Pose};
+    use crate::geometry::Aabb;
+    use crate::index::RobotEntry;
+    use bevy_ecs::entity::Entity;
+    use glam::DVec2;
+    use rand::{Rng, SeedableRng};
+
+    /// Each robot's answer from the sweep, as (separation bits, sorted touching ids).
+    fn answers(index: &RobotIndex, robots: &[RobotEntry], horizon: f64) -> Vec<(u64, Vec<u32>)> {
+        let mut separations = Separations::default();
+        index.separations(horizon, &mut separations);
+        robots
+            .iter()
+            .map(|r| {
+                let slot = index.slot_of(r.id).unwrap();
+                let mut touching = Vec::new();
+                let d = separations.of(index, slot, |id| touching.push(id.0));
+                touching.sort();
+                (d.to_bits(), touching)
+            })
+            .collect()
+    }
+
+    #[test]
+    fn the_sweep_answers_what_each_robot_asking_answers_bit_for_bit_on_any_number_of_threads() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let arena = Aabb::around(DVec2::splat(20.0), 20.0);
+        // Enough robots for the sweep to cut stripes on a pool; crowded
+        // enough that many touch, and some outside the arena (edge cells).
+        for (count, radius) in [(3000, 0.25), (2500, 0.1)] {
+            let robots: Vec<RobotEntry> = (0..count)
+                .map(|i| {
+                    let pose = Pose {
+                        position: DVec2::new(rng.random_range(-0.5..40.5), rng.random_range(-0.5..40.5)),
+                        heading: rng.random_range(-3.0..3.0),
+                    };
+                    let entity = Entity::from_raw_u32(i + 1).unwrap();
+                    RobotEntry::new(entity, RobotId(i), pose, Footprint::Disc { radius }, false)
+                })
+                .collect();
+            let mut index = RobotIndex::new(&arena, count as usize, radius);
+            let mut arrival = robots.clone();
+            arrival.reverse();
+            index.rebuild(arrival.into_iter());
+            assert_eq!(index.equal_discs, Some(radius));
+            for horizon in [0.0, 0.05, 0.5, 2.0] {
+                let asked: Vec<(u64, Vec<u32>)> = robots
+                    .iter()
+                    .map(|r| {
+                        let slot = index.slot_of(r.id).unwrap();
+                        let mut touching = Vec::new();
+                        let d = index.nearest_and_touching(slot, horizon, |id| touching.push(id.0));
+                        touching.sort();
+                        (d.to_bits(), touching)
+                    })
+                    .collect();
+                let one = crate::parallel::sequentially(|| answers(&index, &robots, horizon));
+                assert_eq!(one, asked, "{count} robots, horizon {horizon}, one stripe");
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
+                let striped = pool.install(|| answers(&index, &robots, horizon));
+                assert_eq!(striped, asked, "{count} robots, horizon {horizon}, three stripes");
+                let touches: usize = asked.iter().map(|a| a.1.len()).sum();
+                assert!(touches > 50, "the crowd touches ({touches})");
+            }
+        }
+    }
+}
