@@ -20,6 +20,9 @@ pub struct NeighbourPushes {
     fields: Vec<Option<Field>>,
     /// The sum of the pushes on each slot's robot.
     totals: Vec<DVec2>,
+    /// Each slot's squared reach: a little more than the distance between
+    /// centres at which its field can still feel another robot (-1 without a field).
+    reaches2: Vec<f64>,
     /// Each push as found, when layers want them: the slot pushed, and (neighbour, force).
     found_slots: Vec<u32>,
     found: Vec<(DVec2, DVec2)>,
@@ -33,6 +36,7 @@ impl NeighbourPushes {
     pub fn sweep(&mut self, index: &RobotIndex, fields: &F2Fields, keep_detail: bool) {
         self.fields.clear();
         self.totals.clear();
+        self.reaches2.clear();
         self.found_slots.clear();
         self.found.clear();
         self.starts.clear();
@@ -44,7 +48,16 @@ impl NeighbourPushes {
         self.fields.extend(robots.iter().map(|r| fields.of(r.id).copied()));
         self.totals.resize(robots.len(), DVec2::ZERO);
         let reach = 2.0 * index.max_radius() + fields.max_reach;
-        let slot_fields = &self.fields;
+        // A pair is felt when its centres are nearer than the larger field's
+        // reach plus both radii; each slot's own reach plus its radius and the
+        // largest radius bounds that, with a margin for rounding.
+        self.reaches2.extend(robots.iter().zip(&self.fields).map(|(r, f)| {
+            f.map_or(-1.0, |f| {
+                let centres = (f.reach() + r.radius + index.max_radius()) * (1.0 + 1e-9);
+                centres * centres
+            })
+        }));
+        let (slot_fields, reaches2) = (&self.fields, &self.reaches2);
         let rows = index.grid_rows();
         let (totals, found_slots, found) = (&mut self.totals, &mut self.found_slots, &mut self.found);
         let mut add = |slot: usize, from: DVec2, force: DVec2| {
@@ -55,14 +68,16 @@ impl NeighbourPushes {
             }
         };
         if stripe_count(rows, robots.len()) == 1 {
-            index.for_each_pair_within(reach, |a, b, d2| pair_pushes(robots, slot_fields, a, b, d2, &mut add));
+            index.for_each_pair_within_reaches_rows(reach, reaches2, 0..rows, |a, b, d2| {
+                pair_pushes(robots, slot_fields, a, b, d2, &mut add)
+            });
         } else {
             // Stripes of grid rows find their pushes in parallel; laid end to
             // end they are the whole sweep's pushes in its order, so each
             // robot's total adds the same terms in the same order as one sweep.
             let stripes = map_stripes(rows, robots.len(), |rows| {
                 let mut pushes: Vec<(usize, DVec2, DVec2)> = Vec::new();
-                index.for_each_pair_within_rows(reach, rows, |a, b, d2| {
+                index.for_each_pair_within_reaches_rows(reach, reaches2, rows, |a, b, d2| {
                     pair_pushes(robots, slot_fields, a, b, d2, |slot, from, force| {
                         pushes.push((slot, from, force));
                     });

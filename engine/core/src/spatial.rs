@@ -273,13 +273,53 @@ impl UniformGrid {
         &self,
         reach: f64,
         rows_of_cells: std::ops::Range<usize>,
+        f: impl FnMut(usize, usize, f64),
+    ) {
+        let reach2 = reach * reach;
+        self.pairs_within_rows(reach, rows_of_cells, |_, _| reach2, f);
+    }
+
+    /// [`Self::for_each_pair_within_rows`] for the pairs whose squared
+    /// distance is also at most the larger of `reaches2[a]` and
+    /// `reaches2[b]` (by slot): a reader whose items mostly reach less far
+    /// than `reach` is handed only the pairs that can matter to it, in the
+    /// same order as the pairs of the whole reach.
+    pub fn for_each_pair_within_reaches_rows(
+        &self,
+        reach: f64,
+        reaches2: &[f64],
+        rows_of_cells: std::ops::Range<usize>,
+        f: impl FnMut(usize, usize, f64),
+    ) {
+        let reach2 = reach * reach;
+        let reaches2 = &reaches2[..self.entries.len()];
+        self.pairs_within_rows(
+            reach,
+            rows_of_cells,
+            |a, b| {
+                let (ra, rb) = (reaches2[a], reaches2[b]);
+                // Selects: no NaN handling, and no branch.
+                let pair = if ra > rb { ra } else { rb };
+                if pair < reach2 { pair } else { reach2 }
+            },
+            f,
+        );
+    }
+
+    /// The pairs of the cells of `rows_of_cells` within `reach`, kept when
+    /// their squared distance is at most `limit2(a, b)`.
+    #[inline(always)]
+    fn pairs_within_rows(
+        &self,
+        reach: f64,
+        rows_of_cells: std::ops::Range<usize>,
+        limit2: impl Fn(usize, usize) -> f64,
         mut f: impl FnMut(usize, usize, f64),
     ) {
         debug_assert!(self.is_point_grid(), "not a point grid");
         if reach.is_nan() || reach < 0.0 {
             return;
         }
-        let reach2 = reach * reach;
         let m = self.cells_within(reach);
         let points = &self.entry_points;
         // Each cell's close pairs are gathered first and handed to `f` after:
@@ -314,7 +354,7 @@ impl UniformGrid {
                 let mut test = |i: usize, j: usize, q: DVec2, p: DVec2| {
                     let d2 = (q - p).length_squared();
                     close[kept] = (i as u32, j as u32, d2);
-                    kept += usize::from(d2 <= reach2);
+                    kept += usize::from(d2 <= limit2(i, j));
                 };
                 // The rest of this cell.
                 for i in a0..a1 {

@@ -506,6 +506,20 @@ impl RobotIndex {
         self.grid.for_each_pair_within_rows(reach, rows, f);
     }
 
+    /// [`Self::for_each_pair_within_rows`] for the pairs whose squared centre
+    /// distance is also at most the larger of their two `reaches2` (by slot):
+    /// the same pairs in the same order, less those beyond both robots' reach.
+    pub fn for_each_pair_within_reaches_rows(
+        &self,
+        reach: f64,
+        reaches2: &[f64],
+        rows: std::ops::Range<usize>,
+        f: impl FnMut(usize, usize, f64),
+    ) {
+        self.check_fresh();
+        self.grid.for_each_pair_within_reaches_rows(reach, reaches2, rows, f);
+    }
+
     /// The body distance from the robot in `slot` (of [`Self::by_slot`]) to
     /// the nearest other robot, if that lies within `horizon` (else
     /// infinity), and `touching(id)` for every robot it touches, in no
