@@ -167,20 +167,28 @@ mod tests {
     use glam::DVec2;
     use rand::{Rng, SeedableRng};
 
-    /// Each robot's answer from the sweep, as (separation bits, sorted touching ids).
-    fn answers(index: &RobotIndex, robots: &[RobotEntry], horizon: f64) -> Vec<(u64, Vec<u32>)> {
-        let mut separations = Separations::default();
-        index.separations(horizon, &mut separations);
+    /// Each robot's answer from `ask(slot, touching)`, as (separation bits, sorted touching ids).
+    fn answers(
+        index: &RobotIndex,
+        robots: &[RobotEntry],
+        ask: impl Fn(usize, &mut dyn FnMut(RobotId)) -> f64,
+    ) -> Vec<(u64, Vec<u32>)> {
         robots
             .iter()
             .map(|r| {
-                let slot = index.slot_of(r.id).unwrap();
                 let mut touching = Vec::new();
-                let d = separations.of(index, slot, |id| touching.push(id.0));
+                let d = ask(index.slot_of(r.id).unwrap(), &mut |id| touching.push(id.0));
                 touching.sort();
                 (d.to_bits(), touching)
             })
             .collect()
+    }
+
+    /// Each robot's answer from the sweep.
+    fn swept(index: &RobotIndex, robots: &[RobotEntry], horizon: f64) -> Vec<(u64, Vec<u32>)> {
+        let mut separations = Separations::default();
+        index.separations(horizon, &mut separations);
+        answers(index, robots, |slot, touching| separations.of(index, slot, touching))
     }
 
     #[test]
@@ -206,20 +214,13 @@ mod tests {
             index.rebuild(arrival.into_iter());
             assert_eq!(index.equal_discs, Some(radius));
             for horizon in [0.0, 0.05, 0.5, 2.0] {
-                let asked: Vec<(u64, Vec<u32>)> = robots
-                    .iter()
-                    .map(|r| {
-                        let slot = index.slot_of(r.id).unwrap();
-                        let mut touching = Vec::new();
-                        let d = index.nearest_and_touching(slot, horizon, |id| touching.push(id.0));
-                        touching.sort();
-                        (d.to_bits(), touching)
-                    })
-                    .collect();
-                let one = crate::parallel::sequentially(|| answers(&index, &robots, horizon));
+                let asked = answers(&index, &robots, |slot, touching| {
+                    index.nearest_and_touching(slot, horizon, touching)
+                });
+                let one = crate::parallel::sequentially(|| swept(&index, &robots, horizon));
                 assert_eq!(one, asked, "{count} robots, horizon {horizon}, one stripe");
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
-                let striped = pool.install(|| answers(&index, &robots, horizon));
+                let striped = pool.install(|| swept(&index, &robots, horizon));
                 assert_eq!(striped, asked, "{count} robots, horizon {horizon}, three stripes");
                 let touches: usize = asked.iter().map(|a| a.1.len()).sum();
                 assert!(touches > 50, "the crowd touches ({touches})");
