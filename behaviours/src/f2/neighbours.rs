@@ -5,8 +5,9 @@
 //! the same number, so a pair costs two field evaluations where querying
 //! around each robot cost four.
 
+use rayon::prelude::*;
 use swarmsim_core::index::RobotEntry;
-use swarmsim_core::parallel::{map_stripes, stripe_count};
+use swarmsim_core::parallel::{map_rows, map_stripes, stripe_count};
 use swarmsim_core::prelude::*;
 use swarmsim_core::spatial::counting_sort;
 
@@ -45,18 +46,23 @@ impl NeighbourPushes {
             return;
         }
         let robots = index.by_slot();
-        self.fields.extend(robots.iter().map(|r| fields.of(r.id).copied()));
+        // Fields are read by id, all over the list: on the pool when there is one.
+        map_rows(&mut self.fields, robots.par_iter(), |r| fields.of(r.id).copied());
         self.totals.resize(robots.len(), DVec2::ZERO);
         let reach = 2.0 * index.max_radius() + fields.max_reach;
         // A pair is felt when its centres are nearer than the larger field's
         // reach plus both radii; each slot's own reach plus its radius and the
         // largest radius bounds that, with a margin for rounding.
-        self.reaches2.extend(robots.iter().zip(&self.fields).map(|(r, f)| {
-            f.map_or(-1.0, |f| {
-                let centres = (f.reach() + r.radius + index.max_radius()) * (1.0 + 1e-9);
-                centres * centres
-            })
-        }));
+        map_rows(
+            &mut self.reaches2,
+            (robots, &self.fields[..]).into_par_iter(),
+            |(r, f)| {
+                f.map_or(-1.0, |f| {
+                    let centres = (f.reach() + r.radius + index.max_radius()) * (1.0 + 1e-9);
+                    centres * centres
+                })
+            },
+        );
         let (slot_fields, reaches2) = (&self.fields, &self.reaches2);
         let rows = index.grid_rows();
         let (totals, found_slots, found) = (&mut self.totals, &mut self.found_slots, &mut self.found);
