@@ -449,7 +449,7 @@ impl UniformGrid {
         ((reach * self.inv_cell).ceil() as usize).min(self.nx.max(self.ny))
     }
 
-    /// The slots that pairs found by [`Self::for_each_pair_within_rows`]
+    /// The slots that pairs found by [`Self::least_pair_distances2`]
     /// for `reach` and `rows_of_cells` can name: those rows' points and
     /// those of the rows the pairs reach above them.
     pub fn slots_paired_with_rows(&self, reach: f64, rows_of_cells: std::ops::Range<usize>) -> std::ops::Range<usize> {

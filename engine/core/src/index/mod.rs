@@ -464,7 +464,7 @@ impl RobotIndex {
         self.eager_slot_entries = eager;
     }
 
-    /// The robots in slot order (grid cell by cell): what [`Self::for_each_pair_within`] indexes.
+    /// The robots in slot order (grid cell by cell): what [`Self::for_each_pair_within_reaches_rows`] indexes.
     pub fn by_slot(&self) -> &[RobotEntry] {
         self.check_fresh();
         // Built here on one thread, never on the pool: a pool thread waiting
@@ -482,33 +482,16 @@ impl RobotIndex {
         }
     }
 
-    /// Calls `f(slot_a, slot_b, squared centre distance)` once for every pair
-    /// of robots whose centres are at most `reach` apart (slots index [`Self::by_slot`]).
-    pub fn for_each_pair_within(&self, reach: f64, f: impl FnMut(usize, usize, f64)) {
-        self.check_fresh();
-        self.grid.for_each_pair_within(reach, f);
-    }
-
-    /// Rows of cells in the index's grid (see [`Self::for_each_pair_within_rows`]).
+    /// Rows of cells in the index's grid (see [`Self::for_each_pair_within_reaches_rows`]).
     pub fn grid_rows(&self) -> usize {
         self.grid.rows()
     }
 
-    /// [`Self::for_each_pair_within`] for the pairs whose first robot lies in
-    /// a grid row of `rows`: consecutive ranges give every pair once, in order.
-    pub fn for_each_pair_within_rows(
-        &self,
-        reach: f64,
-        rows: std::ops::Range<usize>,
-        f: impl FnMut(usize, usize, f64),
-    ) {
-        self.check_fresh();
-        self.grid.for_each_pair_within_rows(reach, rows, f);
-    }
-
-    /// [`Self::for_each_pair_within_rows`] for the pairs whose squared centre
-    /// distance is also at most the larger of their two `reaches2` (by slot):
-    /// the same pairs in the same order, less those beyond both robots' reach.
+    /// Calls `f(slot_a, slot_b, squared centre distance)` once for every pair
+    /// of robots whose first lies in a grid row of `rows`, whose centres are at
+    /// most `reach` apart and whose squared distance is at most the larger of
+    /// their two `reaches2` (by slot of [`Self::by_slot`]). Consecutive row
+    /// ranges give every such pair once, in the order of the whole.
     pub fn for_each_pair_within_reaches_rows(
         &self,
         reach: f64,

@@ -68,7 +68,7 @@ impl RobotIndex {
         let near = sweep.near;
         let touch2 = touch_distance2(radius);
         let slots = self.grid.entries().len();
-        let stripes = map_stripes(self.grid.rows(), slots, |rows| {
+        let mut stripes = map_stripes(self.grid.rows(), slots, |rows| {
             let window = self.grid.slots_paired_with_rows(near, rows.clone());
             let first = window.start;
             let mut found = StripeFound {
@@ -87,13 +87,14 @@ impl RobotIndex {
             );
             found
         });
-        sweep.nearest2.clear();
-        if let [only] = &stripes[..]
+        if let [only] = &mut stripes[..]
             && only.first == 0
             && only.nearest2.len() == slots
         {
-            sweep.nearest2.extend_from_slice(&only.nearest2);
+            // One stripe is the whole answer: taken, not copied.
+            sweep.nearest2 = std::mem::take(&mut only.nearest2);
         } else {
+            sweep.nearest2.clear();
             sweep.nearest2.resize(slots, f64::INFINITY);
             for stripe in &stripes {
                 let window = &mut sweep.nearest2[stripe.first..stripe.first + stripe.nearest2.len()];
