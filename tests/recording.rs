@@ -515,17 +515,33 @@ goals = { type = "random", min = [5.0, 5.0], max = [115.0, 115.0] }
             &swarmsim_core::components::RobotId,
             &swarmsim_core::components::Pose,
             &swarmsim_core::components::Twist,
+            &swarmsim_core::components::VelocityCommand,
             &swarmsim_core::measures::RobotMeasures,
+            &swarmsim_core::measures::Proximity,
             swarmsim_core::prelude::Has<swarmsim_core::components::Halted>,
             Option<&swarmsim_core::sensing::SonarReadings>,
         )>();
         let mut ranges = Vec::new();
-        for (id, pose, twist, measures, halted, sonar) in robots.iter(world) {
+        for (id, pose, twist, command, measures, proximity, halted, sonar) in robots.iter(world) {
             let k = r.id.binary_search(&id.0).expect("every robot is in the frame");
-            assert_eq!(r.x[k].to_bits(), pose.position.x.to_bits());
-            assert_eq!(r.heading[k].to_bits(), pose.heading.to_bits());
-            assert_eq!(r.v[k].to_bits(), twist.v.to_bits());
-            assert_eq!(r.path_length[k].to_bits(), measures.path_length.to_bits());
+            // Every column, bit for bit, from the robot's own components.
+            let columns = [
+                (r.x[k], pose.position.x),
+                (r.y[k], pose.position.y),
+                (r.heading[k], pose.heading),
+                (r.v[k], twist.v),
+                (r.omega[k], twist.omega),
+                (r.command_v[k], command.v),
+                (r.command_omega[k], command.omega),
+                (r.path_length[k], measures.path_length),
+                (r.distance_to_goal[k], measures.distance_to_goal),
+                (r.clearance[k], proximity.clearance),
+                (r.min_clearance[k], measures.min_clearance),
+            ];
+            for (column, (stored, own)) in columns.into_iter().enumerate() {
+                assert_eq!(stored.to_bits(), own.to_bits(), "robot {}, column {column}", id.0);
+            }
+            assert_eq!(r.collisions[k], measures.collisions);
             assert_eq!((r.reached[k], r.halted[k]), (measures.reached, halted));
             let own = sonar.map_or(&[][..], |s| &s.ranges[..]);
             assert_eq!(r.sonar_counts[k] as usize, own.len());

@@ -197,6 +197,28 @@ impl RobotColumns {
         }
     }
 
+    /// Columns of `n` robots, every value zero (false), to be written in place.
+    fn zeroed(n: usize) -> Self {
+        Self {
+            id: vec![0; n],
+            x: vec![0.0; n],
+            y: vec![0.0; n],
+            heading: vec![0.0; n],
+            v: vec![0.0; n],
+            omega: vec![0.0; n],
+            command_v: vec![0.0; n],
+            command_omega: vec![0.0; n],
+            path_length: vec![0.0; n],
+            distance_to_goal: vec![0.0; n],
+            clearance: vec![0.0; n],
+            min_clearance: vec![0.0; n],
+            collisions: vec![0; n],
+            reached: vec![false; n],
+            halted: vec![false; n],
+            ..Self::default()
+        }
+    }
+
     /// Number of robots.
     pub fn len(&self) -> usize {
         self.id.len()
@@ -507,28 +529,57 @@ impl FrameSnapshot {
     /// [`crate::state_hash::state_hash`] gives for the world it was taken from.
     pub fn assemble(self) -> StepFrame {
         let order = IdOrder::of(&self.ids);
-        let m = &self.measures;
-        let mut r = RobotColumns {
-            id: order.gather(&self.ids, |id| id.0),
-            x: order.gather(&self.poses, |p| p.position.x),
-            y: order.gather(&self.poses, |p| p.position.y),
-            heading: order.gather(&self.poses, |p| p.heading),
-            v: order.gather(&self.twists, |t| t.v),
-            omega: order.gather(&self.twists, |t| t.omega),
-            command_v: order.gather(&self.commands, |c| c.v),
-            command_omega: order.gather(&self.commands, |c| c.omega),
-            path_length: order.gather(m, |m| m.path_length),
-            distance_to_goal: order.gather(m, |m| m.distance_to_goal),
-            clearance: order.gather(&self.proximity, |p| p.clearance),
-            min_clearance: order.gather(m, |m| m.min_clearance),
-            collisions: order.gather(m, |m| m.collisions),
-            reached: order.gather(m, |m| m.reached),
-            halted: order.gather(&self.halted, |&h| h),
-            sonar_counts: Vec::new(),
-            sonar_ranges: Vec::with_capacity(self.sonar_ranges.len()),
-            goal_x: Vec::new(),
-            goal_y: Vec::new(),
-        };
+        let n = self.ids.len();
+        let mut r = RobotColumns::zeroed(n);
+        // One pass in storage order, each robot's values written to its place
+        // in id order: the snapshot was written on another core, and reading
+        // it in order lets the prefetcher bring it over, where reading it in
+        // id order would miss the cache at nearly every robot.
+        let mut sum = 0u64;
+        let hash_now = self.known_hash.is_none();
+        // Every column cut to `n`, so one check of a place covers them all.
+        let (id, x, y, heading) = (&mut r.id[..n], &mut r.x[..n], &mut r.y[..n], &mut r.heading[..n]);
+        let (v, omega, command_v, command_omega) = (
+            &mut r.v[..n],
+            &mut r.omega[..n],
+            &mut r.command_v[..n],
+            &mut r.command_omega[..n],
+        );
+        let (path_length, distance_to_goal, clearance, min_clearance) = (
+            &mut r.path_length[..n],
+            &mut r.distance_to_goal[..n],
+            &mut r.clearance[..n],
+            &mut r.min_clearance[..n],
+        );
+        let (collisions, reached, halted) = (&mut r.collisions[..n], &mut r.reached[..n], &mut r.halted[..n]);
+        let stored = (self.ids.iter().zip(&self.poses).zip(&self.twists).zip(&self.commands))
+            .zip(self.measures.iter().zip(&self.proximity).zip(&self.halted));
+        for (k, ((((&robot, pose), twist), command), ((m, proximity), &is_halted))) in stored.enumerate() {
+            let at = order.place(k);
+            // Never taken (places are below `n`); it lets the writes below go unchecked.
+            if at >= n {
+                continue;
+            }
+            id[at] = robot.0;
+            x[at] = pose.position.x;
+            y[at] = pose.position.y;
+            heading[at] = pose.heading;
+            v[at] = twist.v;
+            omega[at] = twist.omega;
+            command_v[at] = command.v;
+            command_omega[at] = command.omega;
+            path_length[at] = m.path_length;
+            distance_to_goal[at] = m.distance_to_goal;
+            clearance[at] = proximity.clearance;
+            min_clearance[at] = m.min_clearance;
+            collisions[at] = m.collisions;
+            reached[at] = m.reached;
+            halted[at] = is_halted;
+            if hash_now {
+                // The sum is order-free, so storage order serves.
+                sum = sum.wrapping_add(robot_state_hash(robot, pose, twist, command, m));
+            }
+        }
         if !self.sonar_counts.is_empty() {
             r.sonar_counts = order.gather(&self.sonar_counts, |&c| c);
             // Each robot's readings in storage order, then read out in id order.
@@ -539,6 +590,7 @@ impl FrameSnapshot {
                     at - c as usize..at
                 })
                 .collect();
+            r.sonar_ranges.reserve(self.sonar_ranges.len());
             for span in order.gather(&spans, |s| s.clone()) {
                 r.sonar_ranges.extend_from_slice(&self.sonar_ranges[span]);
             }
@@ -547,13 +599,9 @@ impl FrameSnapshot {
             r.goal_x = order.gather(&self.goals, |g| g.x);
             r.goal_y = order.gather(&self.goals, |g| g.y);
         }
-        let hash = self.known_hash.unwrap_or_else(|| {
-            // The sum is order-free, so storage order serves.
-            let sum = (0..self.ids.len())
-                .map(|i| robot_state_hash(self.ids[i], &self.poses[i], &self.twists[i], &self.commands[i], &m[i]))
-                .fold(0, u64::wrapping_add);
-            state_hash_of(self.step, sum, self.ids.len() as u64)
-        });
+        let hash = self
+            .known_hash
+            .unwrap_or_else(|| state_hash_of(self.step, sum, n as u64));
         StepFrame {
             step: self.step,
             time: self.time,
@@ -571,31 +619,43 @@ impl FrameSnapshot {
 enum IdOrder {
     /// Storage order is id order already.
     Stored,
-    /// `ids[k]`'s are listed `k` by `k` of this permutation.
-    Permuted(Vec<u32>),
+    /// `ids[order[r]]` is the `r`-th smallest id, and `rank` is the inverse:
+    /// `ids[k]` goes to place `rank[k]`.
+    Permuted { order: Vec<u32>, rank: Vec<u32> },
 }
 
 impl IdOrder {
     /// The order that lists `ids` (unique) ascending: storage order when
-    /// they already are (storage keeps spawn order, which is id order, until
-    /// a robot moves table), else each placed at its id in a table as long
-    /// as the largest id, which ids dense from 0 keep short; a sort otherwise.
+    /// they already are, else each placed at its id in a table as long as the
+    /// largest id, which ids dense from 0 keep short; a sort otherwise.
+    /// (Robots are spawned in spatial order, so storage is rarely id order.)
     fn of(ids: &[RobotId]) -> Self {
         if ids.is_sorted() {
             return Self::Stored;
         }
         let largest = ids.iter().map(|id| id.0 as usize).max().unwrap_or(0);
         let places = if largest <= 4 * ids.len() { largest + 1 } else { 0 };
-        Self::Permuted(ascending_order(ids, places, |id| {
-            Some(id.0 as usize).filter(|&i| i < places)
-        }))
+        let order = ascending_order(ids, places, |id| Some(id.0 as usize).filter(|&i| i < places));
+        let mut rank = vec![0; order.len()];
+        for (r, &k) in order.iter().enumerate() {
+            rank[k as usize] = r as u32;
+        }
+        Self::Permuted { order, rank }
+    }
+
+    /// The place in id order of the robot stored `k`-th.
+    fn place(&self, k: usize) -> usize {
+        match self {
+            Self::Stored => k,
+            Self::Permuted { rank, .. } => rank[k] as usize,
+        }
     }
 
     /// `value` of each of `stored` (one per robot, in storage order), in id order.
     fn gather<S, T>(&self, stored: &[S], value: impl Fn(&S) -> T) -> Vec<T> {
         match self {
             Self::Stored => stored.iter().map(value).collect(),
-            Self::Permuted(order) => order.iter().map(|&k| value(&stored[k as usize])).collect(),
+            Self::Permuted { order, .. } => order.iter().map(|&k| value(&stored[k as usize])).collect(),
         }
     }
 }

@@ -189,6 +189,10 @@ struct Logger {
     goals_sent: Option<(Vec<f64>, Vec<f64>)>,
     /// By robot id: drawn as a disc (else as an outline). Footprints never change.
     is_disc: Vec<bool>,
+    /// Whether every robot is a disc (no outlines to sort out).
+    all_discs: bool,
+    /// By robot id: the length of its heading arrow, m.
+    heading_length: Vec<f32>,
 }
 
 const DISCS: &str = "world/robots/discs";
@@ -227,6 +231,11 @@ impl Logger {
             goals_sent: None,
             is_disc: (scene.robots.iter())
                 .map(|r| matches!(r.footprint, swarmsim_core::components::Footprint::Disc { .. }))
+                .collect(),
+            all_discs: (scene.robots.iter())
+                .all(|r| matches!(r.footprint, swarmsim_core::components::Footprint::Disc { .. })),
+            heading_length: (scene.robots.iter())
+                .map(|r| (r.footprint.circumradius() * 1.3) as f32)
                 .collect(),
             scene,
         }

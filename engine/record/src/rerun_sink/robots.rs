@@ -18,16 +18,20 @@ impl Logger {
         // Discs as ellipses (centre; the sizes are static), rectangles as closed outlines.
         let b = &mut self.bodies;
         b.steps.push(frame);
-        b.disc_centres
-            .push_row((0..n).filter(|&k| is_disc(k)).map(|k| origins[k]));
-        b.outlines.push_row(
-            (0..n)
-                .filter(|&k| !is_disc(k))
-                .map(|k| ring(&scene::outline(&footprint(k), position(k), r.heading[k]))),
-        );
+        if self.all_discs {
+            b.disc_centres.push_row(origins.iter().copied());
+        } else {
+            b.disc_centres
+                .push_row((0..n).filter(|&k| is_disc(k)).map(|k| origins[k]));
+            b.outlines.push_row(
+                (0..n)
+                    .filter(|&k| !is_disc(k))
+                    .map(|k| ring(&scene::outline(&footprint(k), position(k), r.heading[k]))),
+            );
+        }
         b.heading_origins.push_row(origins.iter().copied());
         b.heading_vectors
-            .push_row((0..n).map(|k| direction(r.heading[k]) * (footprint(k).circumradius() * 1.3) as f32));
+            .push_row((r.heading.iter().zip(&r.id)).map(|(&h, &id)| direction(h) * self.heading_length[id as usize]));
         let colours: Vec<[u8; 4]> = (0..n).map(|k| SceneInfo::robot_color(frame, k)).collect();
         if self.colours_sent.as_ref() != Some(&colours) {
             b.colour_steps.push(frame);
@@ -119,7 +123,9 @@ fn direction(heading: f64) -> Vec2 {
     if !heading.is_finite() {
         return Vec2::NAN;
     }
-    let quarter = (heading / FRAC_PI_2).round();
+    // Rounded through an integer: `f64::round` is a library call on the baseline x86-64.
+    let scaled = heading / FRAC_PI_2;
+    let quarter = (scaled + 0.5_f64.copysign(scaled)) as i64 as f64;
     // Within an eighth of a turn of zero, where the series below are good to 3e-8.
     let r = (heading - quarter * FRAC_PI_2) as f32;
     let r2 = r * r;
