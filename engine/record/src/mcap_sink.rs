@@ -341,6 +341,8 @@ fn write_messages(
     let visual_every = scene.visual_every();
     let mut last_step = 0;
     let mut previous: Option<Arc<SharedFrame>> = None;
+    // The stored differences, one step's at a time, in buffers kept between steps.
+    let mut differences = swarmsim_core::capture::frame::RobotColumns::default();
     for message in receiver {
         match message {
             Message::Frame(frame) => {
@@ -348,12 +350,13 @@ fn write_messages(
                 last_step = frame.step;
                 progress.step = frame.step;
                 // Stored raw at keyframe steps, so a reader can start there.
-                let xored = previous
+                let base = previous
                     .as_ref()
                     .filter(|p| p.step + 1 == frame.step && !frame.step.is_multiple_of(keyframe_every))
-                    .and_then(|p| Some((p.step, frame.robots.xor(&p.robots)?)));
-                let stored = match &xored {
-                    Some((base, robots)) => StoredFrame::new(&frame, robots, Some(*base)),
+                    .filter(|p| frame.robots.xor_into(&p.robots, &mut differences))
+                    .map(|p| p.step);
+                let stored = match base {
+                    Some(base) => StoredFrame::new(&frame, &differences, Some(base)),
                     None => StoredFrame::new(&frame, &frame.robots, None),
                 };
                 buffer.clear();

@@ -166,7 +166,8 @@ mod le {
         bools,
         bool,
         1,
-        |v, s: S| s.serialize_bytes(&le_bytes(v, |b: bool| [u8::from(b)])),
+        // A bool's byte is 0 or 1, which is the column's byte.
+        |v, s: S| s.serialize_bytes(bytemuck::cast_slice::<bool, u8>(v)),
         |c: &[u8]| c[0] != 0
     );
 }
@@ -228,42 +229,53 @@ impl RobotColumns {
     /// robots with the same sonar rings (`None` otherwise). XOR is its own
     /// inverse: the same call turns a stored difference back into values.
     pub fn xor(&self, base: &RobotColumns) -> Option<RobotColumns> {
+        let mut out = RobotColumns::default();
+        self.xor_into(base, &mut out).then_some(out)
+    }
+
+    /// [`Self::xor`] written into `out`, whose buffers are reused from call to
+    /// call; false (with `out` left as it was) when the columns differ in shape.
+    pub fn xor_into(&self, base: &RobotColumns, out: &mut RobotColumns) -> bool {
         if self.id != base.id
             || self.sonar_counts != base.sonar_counts
             || self.goal_x.len() != base.goal_x.len()
             || self.check().is_err()
             || base.check().is_err()
         {
-            return None;
+            return false;
         }
-        fn each<T: Copy>(a: &[T], b: &[T], xor: impl Fn(T, T) -> T) -> Vec<T> {
-            a.iter().zip(b).map(|(&x, &y)| xor(x, y)).collect()
+        fn each<T: Copy>(a: &[T], b: &[T], out: &mut Vec<T>, xor: impl Fn(T, T) -> T) {
+            out.clear();
+            out.extend(a.iter().zip(b).map(|(&x, &y)| xor(x, y)));
         }
-        let f = |a: &[f64], b: &[f64]| each(a, b, |x, y| f64::from_bits(x.to_bits() ^ y.to_bits()));
-        let u = |a: &[u32], b: &[u32]| each(a, b, |x, y| x ^ y);
-        let flags = |a: &[bool], b: &[bool]| each(a, b, |x, y| x ^ y);
-        Some(RobotColumns {
-            // Kept as they are: equal to the base's, and what a reader matches on.
-            id: self.id.clone(),
-            sonar_counts: self.sonar_counts.clone(),
-            x: f(&self.x, &base.x),
-            y: f(&self.y, &base.y),
-            heading: f(&self.heading, &base.heading),
-            v: f(&self.v, &base.v),
-            omega: f(&self.omega, &base.omega),
-            command_v: f(&self.command_v, &base.command_v),
-            command_omega: f(&self.command_omega, &base.command_omega),
-            path_length: f(&self.path_length, &base.path_length),
-            distance_to_goal: f(&self.distance_to_goal, &base.distance_to_goal),
-            clearance: f(&self.clearance, &base.clearance),
-            min_clearance: f(&self.min_clearance, &base.min_clearance),
-            collisions: u(&self.collisions, &base.collisions),
-            reached: flags(&self.reached, &base.reached),
-            halted: flags(&self.halted, &base.halted),
-            sonar_ranges: f(&self.sonar_ranges, &base.sonar_ranges),
-            goal_x: f(&self.goal_x, &base.goal_x),
-            goal_y: f(&self.goal_y, &base.goal_y),
-        })
+        let f = |a: &[f64], b: &[f64], out: &mut Vec<f64>| {
+            each(a, b, out, |x, y| f64::from_bits(x.to_bits() ^ y.to_bits()))
+        };
+        // Kept as they are: equal to the base's, and what a reader matches on.
+        out.id.clone_from(&self.id);
+        out.sonar_counts.clone_from(&self.sonar_counts);
+        f(&self.x, &base.x, &mut out.x);
+        f(&self.y, &base.y, &mut out.y);
+        f(&self.heading, &base.heading, &mut out.heading);
+        f(&self.v, &base.v, &mut out.v);
+        f(&self.omega, &base.omega, &mut out.omega);
+        f(&self.command_v, &base.command_v, &mut out.command_v);
+        f(&self.command_omega, &base.command_omega, &mut out.command_omega);
+        f(&self.path_length, &base.path_length, &mut out.path_length);
+        f(
+            &self.distance_to_goal,
+            &base.distance_to_goal,
+            &mut out.distance_to_goal,
+        );
+        f(&self.clearance, &base.clearance, &mut out.clearance);
+        f(&self.min_clearance, &base.min_clearance, &mut out.min_clearance);
+        each(&self.collisions, &base.collisions, &mut out.collisions, |x, y| x ^ y);
+        each(&self.reached, &base.reached, &mut out.reached, |x, y| x ^ y);
+        each(&self.halted, &base.halted, &mut out.halted, |x, y| x ^ y);
+        f(&self.sonar_ranges, &base.sonar_ranges, &mut out.sonar_ranges);
+        f(&self.goal_x, &base.goal_x, &mut out.goal_x);
+        f(&self.goal_y, &base.goal_y, &mut out.goal_y);
+        true
     }
 
     /// Every column has one value per robot (a decoded file may not).
