@@ -131,12 +131,13 @@ fn direction(heading: f64) -> Vec2 {
     let r2 = r * r;
     let s = r * (1.0 + r2 * (-1.0 / 6.0 + r2 * (1.0 / 120.0 + r2 * (-1.0 / 5040.0 + r2 / 362_880.0))));
     let c = 1.0 + r2 * (-0.5 + r2 * (1.0 / 24.0 + r2 * (-1.0 / 720.0 + r2 / 40320.0)));
-    match (quarter as i64).rem_euclid(4) {
-        0 => Vec2::new(c, s),
-        1 => Vec2::new(-s, c),
-        2 => Vec2::new(-c, -s),
-        _ => Vec2::new(s, -c),
-    }
+    // Turned by the quarter turns with selects, not a branch: neighbouring
+    // robots' quarters differ at random, and a mispredicted branch cost more
+    // than the series.
+    let q = (quarter as i64).rem_euclid(4);
+    let (x, y) = if q & 1 == 0 { (c, s) } else { (-s, c) };
+    let half_turn = if q & 2 == 0 { 1.0 } else { -1.0 };
+    Vec2::new(x * half_turn, y * half_turn)
 }
 
 #[cfg(test)]
