@@ -75,10 +75,60 @@ pub fn hypot(x: f64, y: f64) -> f64 {
     libm::hypot(x, y)
 }
 
+/// `x` rounded to the nearest integer, halves away from zero: `f64::round`'s
+/// bits, without its library call (baseline x86-64 has no rounding instruction,
+/// and the recorders round every coordinate of every picture).
+#[inline]
+pub fn round(x: f64) -> f64 {
+    // From 2^52 on every f64 is an integer already (and NaN and infinities stay).
+    if x.is_nan() || x.abs() >= 4_503_599_627_370_496.0 {
+        return x;
+    }
+    let whole = x as i64;
+    // Exact: `x` and its whole part share an exponent range.
+    let fraction = x - whole as f64;
+    let away = if fraction.abs() >= 0.5 {
+        fraction.signum() as i64
+    } else {
+        0
+    };
+    // The sign kept, so -0.3 rounds to -0.0 as `f64::round` does.
+    ((whole + away) as f64).copysign(x)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+
+    #[test]
+    fn round_gives_the_bits_of_f64_round() {
+        let mut values = vec![
+            0.0,
+            -0.0,
+            0.5,
+            -0.5,
+            1.5,
+            2.5,
+            -2.5,
+            0.49999999999999994,
+            -0.49999999999999994,
+            4_503_599_627_370_495.5,
+            4_503_599_627_370_497.0,
+            9.3e18,
+            -9.3e18,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::MIN_POSITIVE,
+            f64::MAX,
+        ];
+        values.extend((-20_000..20_000).map(|k| f64::from(k) * 0.012_345_678_9));
+        values.extend((-2_000..2_000).map(|k| f64::from(k) * 0.25));
+        for x in values {
+            assert_eq!(round(x).to_bits(), x.round().to_bits(), "{x}");
+        }
+        assert!(round(f64::NAN).is_nan());
+    }
 
     /// Within an ulp or two of the platform's functions over the ranges the
     /// engine uses, and exact where the answer is exact.

@@ -56,7 +56,7 @@ fn finite(x: f64) -> f64 {
 /// compresses about a third smaller (`/world/state` keeps every value exact).
 pub fn visual(x: f64) -> f64 {
     const STEP: f64 = 8192.0;
-    (finite(x) * STEP).round() / STEP
+    math::round(finite(x) * STEP) / STEP
 }
 
 /// A Foxglove vector, each component rounded by [`visual`] (m).

@@ -176,46 +176,39 @@ impl RobotColumns {
     /// Empty columns with room for `n` robots.
     pub fn with_capacity(n: usize) -> Self {
         Self {
-            id: Vec::with_capacity(n),
-            x: Vec::with_capacity(n),
-            y: Vec::with_capacity(n),
-            heading: Vec::with_capacity(n),
-            v: Vec::with_capacity(n),
-            omega: Vec::with_capacity(n),
-            command_v: Vec::with_capacity(n),
-            command_omega: Vec::with_capacity(n),
-            path_length: Vec::with_capacity(n),
-            distance_to_goal: Vec::with_capacity(n),
-            clearance: Vec::with_capacity(n),
-            min_clearance: Vec::with_capacity(n),
-            collisions: Vec::with_capacity(n),
-            reached: Vec::with_capacity(n),
-            halted: Vec::with_capacity(n),
             sonar_counts: Vec::with_capacity(n),
-            sonar_ranges: Vec::new(),
-            goal_x: Vec::new(),
-            goal_y: Vec::new(),
+            ..Self::per_robot(
+                || Vec::with_capacity(n),
+                || Vec::with_capacity(n),
+                || Vec::with_capacity(n),
+            )
         }
     }
 
     /// Columns of `n` robots, every value zero (false), to be written in place.
     fn zeroed(n: usize) -> Self {
+        Self::per_robot(|| vec![0.0; n], || vec![0; n], || vec![false; n])
+    }
+
+    /// The columns with one value per robot made by `reals`, `counts` and
+    /// `flags` by type; the ragged and optional ones empty.
+    fn per_robot(reals: impl Fn() -> Vec<f64>, counts: impl Fn() -> Vec<u32>, flags: impl Fn() -> Vec<bool>) -> Self {
         Self {
-            id: vec![0; n],
-            x: vec![0.0; n],
-            y: vec![0.0; n],
-            heading: vec![0.0; n],
-            v: vec![0.0; n],
-            omega: vec![0.0; n],
-            command_v: vec![0.0; n],
-            command_omega: vec![0.0; n],
-            path_length: vec![0.0; n],
-            distance_to_goal: vec![0.0; n],
-            clearance: vec![0.0; n],
-            min_clearance: vec![0.0; n],
-            collisions: vec![0; n],
-            reached: vec![false; n],
-            halted: vec![false; n],
+            id: counts(),
+            x: reals(),
+            y: reals(),
+            heading: reals(),
+            v: reals(),
+            omega: reals(),
+            command_v: reals(),
+            command_omega: reals(),
+            path_length: reals(),
+            distance_to_goal: reals(),
+            clearance: reals(),
+            min_clearance: reals(),
+            collisions: counts(),
+            reached: flags(),
+            halted: flags(),
             ..Self::default()
         }
     }

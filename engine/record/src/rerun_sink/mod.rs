@@ -204,6 +204,9 @@ impl Logger {
     fn new(rec: RecordingStream, scene: Arc<SceneInfo>, horizon: f64, file: Option<Arc<RrdFile>>) -> Self {
         let n = scene.robots.len();
         let per_robot = n.min(MAX_ROBOT_SERIES);
+        let is_disc: Vec<bool> = (scene.robots.iter())
+            .map(|r| matches!(r.footprint, swarmsim_core::components::Footprint::Disc { .. }))
+            .collect();
         Self {
             rec,
             file,
@@ -229,11 +232,8 @@ impl Logger {
             body_steps: (BODY_BLOCK_INSTANCES / n.max(1)).clamp(1, MAX_BODY_STEPS),
             colours_sent: None,
             goals_sent: None,
-            is_disc: (scene.robots.iter())
-                .map(|r| matches!(r.footprint, swarmsim_core::components::Footprint::Disc { .. }))
-                .collect(),
-            all_discs: (scene.robots.iter())
-                .all(|r| matches!(r.footprint, swarmsim_core::components::Footprint::Disc { .. })),
+            all_discs: is_disc.iter().all(|&d| d),
+            is_disc,
             heading_length: (scene.robots.iter())
                 .map(|r| (r.footprint.circumradius() * 1.3) as f32)
                 .collect(),

@@ -123,9 +123,7 @@ fn direction(heading: f64) -> Vec2 {
     if !heading.is_finite() {
         return Vec2::NAN;
     }
-    // Rounded through an integer: `f64::round` is a library call on the baseline x86-64.
-    let scaled = heading / FRAC_PI_2;
-    let quarter = (scaled + 0.5_f64.copysign(scaled)) as i64 as f64;
+    let quarter = swarmsim_core::math::round(heading / FRAC_PI_2);
     // Within an eighth of a turn of zero, where the series below are good to 3e-8.
     let r = (heading - quarter * FRAC_PI_2) as f32;
     let r2 = r * r;
