@@ -33,7 +33,7 @@ from mcap_protobuf.decoder import DecoderFactory
 
 RESULTS = []  # one bool per check
 # The recording format this reader implements (docs/recording-format.md).
-READER_FORMAT_VERSION = 1
+READER_FORMAT_VERSION = 2
 
 
 class CheckFailed(Exception):
@@ -100,23 +100,47 @@ def load_mcap(path):
     return channels, metadata, attachments, messages
 
 
+# Each column's values as unsigned integers of their width (an f64 as its bits).
+WORDS = {"id": "I", "collisions": "I", "sonar_counts": "I", "reached": "B", "halted": "B"}
+
+
 def undo_xor(states):
-    """Between keyframes a state stores its columns XORed bit for bit with the
-    state before (named by xor_base); ids and sonar counts are kept as they are.
-    Puts the values back in place; returns how many states were differences."""
+    """Between keyframes a state stores only the robots whose values changed
+    since the state before (named by xor_base), in ascending id, each value
+    XORed bit for bit with that state's; ids and sonar counts are kept as they
+    are. Puts every value back in place; returns how many states were differences."""
     previous = None
     differenced = 0
     for _, s in states:
         base = s.pop("xor_base", None)
         if base is not None:
+            step = s["step"]
             expect(previous is not None and previous["step"] == base,
-                   f"step {s['step']}: stored against step {base}, not the state before")
-            for k, v in s["robots"].items():
-                if k not in ("id", "sonar_counts"):
-                    before = previous["robots"][k]
-                    expect(len(before) == len(v), f"step {s['step']}: column {k} changed length")
-                    s["robots"][k] = (int.from_bytes(v, "little") ^ int.from_bytes(before, "little")).to_bytes(
-                        len(v), "little")
+                   f"step {step}: stored against step {base}, not the state before")
+            before = {k: array(WORDS.get(k, "Q"), v) for k, v in previous["robots"].items()}
+            diff = {k: array(WORDS.get(k, "Q"), v) for k, v in s["robots"].items()}
+            row_of = {robot: i for i, robot in enumerate(before["id"])}
+            counts = before.get("sonar_counts", array("I"))
+            starts = [0]
+            for c in counts:
+                starts.append(starts[-1] + c)
+            expect(list(diff["id"]) == sorted(set(diff["id"])), f"step {step}: ids not strictly ascending")
+            reading = 0
+            for j, robot in enumerate(diff["id"]):
+                expect(robot in row_of, f"step {step}: robot {robot} is not in the state before")
+                i = row_of[robot]
+                for k, column in diff.items():
+                    if k in ("id", "sonar_counts", "sonar_ranges"):
+                        continue
+                    expect(len(column) == len(diff["id"]), f"step {step}: column {k} is not one value per listed robot")
+                    before[k][i] ^= column[j]
+                if len(diff.get("sonar_counts", ())):
+                    count = diff["sonar_counts"][j]
+                    expect(count == counts[i], f"step {step}: robot {robot} changed its sonar count")
+                    for r in range(count):
+                        before["sonar_ranges"][starts[i] + r] ^= diff["sonar_ranges"][reading + r]
+                    reading += count
+            s["robots"] = {k: v.tobytes() for k, v in before.items()}
             differenced += 1
         previous = s
     return differenced
@@ -178,8 +202,8 @@ def check_mcap(mcap_path):
     kinds = {"id": "I", "collisions": "I", "reached": "B", "halted": "B", "sonar_counts": "I"}
     # Sonar columns are ragged: a count per robot (or none), then every reading.
     ragged = {"sonar_counts", "sonar_ranges"}
-    # Between keyframes a state stores its columns XORed bit for bit with the
-    # state before (named by xor_base); ids and sonar counts are kept as they are.
+    # Between keyframes a state stores the robots that changed, XORed bit for
+    # bit with the state before (named by xor_base).
     with check("every xor_base names the state just before, whose columns undo the difference"):
         expect(undo_xor(states), "no state is stored as a difference")
     with check("robots is a dict of equal-length little-endian columns with id, x, y, heading, v, omega"):
@@ -324,6 +348,19 @@ def check_tune_rrd(swarmsim, rerun, workdir):
             expect(p.returncode == 0, (p.stdout + p.stderr)[-500:])
 
 
+def check_documented_reader(mcap_path):
+    """The Python reader that docs/recording-format.md gives, run as written:
+    it undoes the stored differences and recomputes every state hash."""
+    with check(f"the reader in docs/recording-format.md recomputes every state hash of {mcap_path.name}"):
+        doc = (Path(__file__).resolve().parent.parent / "docs" / "recording-format.md").read_text()
+        section = doc[doc.index("## A reader in Python"):]
+        code = section[section.index("```python") + len("```python"):]
+        code = code[:code.index("```")]
+        namespace = {"__name__": "documented_reader"}
+        exec(compile(code, "docs/recording-format.md", "exec"), namespace)
+        namespace["check"](str(mcap_path))
+
+
 def check_moving_goals(swarmsim, rerun, workdir):
     """roaming_200 re-draws each goal on arrival: every state carries goal_x and
     goal_y, a robot's goal moves only on a step where it reached its goal, and
@@ -334,6 +371,7 @@ def check_moving_goals(swarmsim, rerun, workdir):
             outputs.append(run_swarmsim(swarmsim, "roaming_200", workdir / name))
     if len(outputs) < 2:
         return
+    check_documented_reader(outputs[0][0])
     with check("roaming_200: goals move only where their robot reached its goal, and stay in their box"):
         with open(outputs[0][0], "rb") as f:
             states = [(m.log_time, cbor2.loads(m.data))
@@ -374,6 +412,7 @@ def main():
             outputs.append(run_swarmsim(args.swarmsim, args.scenario, out))
     if outputs:
         check_mcap(outputs[0][0])
+        check_documented_reader(outputs[0][0])
     if len(outputs) == 2:
         check_rrd(rerun_command(args.rerun), outputs[0][1], outputs[1][1])
     check_recovered(args.swarmsim, args.workdir)

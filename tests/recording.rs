@@ -89,7 +89,11 @@ fn the_mcap_crate_reads_every_step_back() {
         if message.channel.topic == "/world/state" {
             let frame: swarmsim_core::capture::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
             assert_eq!(message.log_time, (frame.step as f64 * 0.05 * 1e9).round() as u64);
-            assert_eq!(frame.robots.len(), 60);
+            // A difference lists only the robots that changed since the step before.
+            match frame.xor_base {
+                None => assert_eq!(frame.robots.len(), 60),
+                Some(_) => assert!(frame.robots.len() <= 60 && frame.robots.id.is_sorted()),
+            }
             assert_eq!(frame.hash, live[frame.step as usize - 1], "step {}", frame.step);
             steps.push(frame.step);
         }
@@ -407,7 +411,7 @@ fn replay_and_resume_refuse_another_format_version_and_name_both() {
             let (code, stderr) = swarmsim(&args);
             assert_eq!(code, Some(2), "{args:?}: {stderr}");
             assert!(
-                stderr.contains("format version 0") && stderr.contains("version 1"),
+                stderr.contains("format version 0") && stderr.contains("versions 1 to 2"),
                 "{args:?} should name both versions: {stderr}"
             );
             assert!(!stderr.contains("panicked") && !stderr.contains("hash"), "{stderr}");
@@ -485,11 +489,10 @@ fn every_behaviour_resumes_exactly_from_several_steps() {
     }
 }
 
-#[test]
-fn a_frame_lists_every_robot_in_id_order_whichever_table_it_is_stored_in() {
-    // Sonar robots, disc robots and robots halted by a collision sit in
-    // different tables; the index has put storage in spatial order.
-    let text = common::crowd(60, 200)
+/// Disc robots that stop for good at a collision, and sonar robots: robots
+/// at rest and moving, with and without rings, in several tables.
+fn halting_crowd_with_sonar(steps: u64) -> String {
+    common::crowd(60, steps)
         .replace(r#"collision_response = "block""#, r#"collision_response = "stop""#)
         .replace("radius = 0.25\n", "")
         + r#"
@@ -498,7 +501,64 @@ count = 20
 robot = { preset = "p3dx" }
 layout = { type = "random", min = [1.0, 1.0], max = [119.0, 119.0] }
 goals = { type = "random", min = [5.0, 5.0], max = [115.0, 115.0] }
-"#;
+"#
+}
+
+#[test]
+fn every_stored_difference_decodes_to_the_live_frame_bit_for_bit() {
+    let dir = temp_dir("differences");
+    let path = dir.join("run.mcap");
+    let text = halting_crowd_with_sonar(150);
+    record(&text, &mcap_only(&path), 1);
+    // The stored form: how many robots each difference lists.
+    let mut listed = Vec::new();
+    for message in mcap::MessageStream::new(&std::fs::read(&path).unwrap()).unwrap() {
+        let message = message.unwrap();
+        if message.channel.topic == "/world/state" {
+            let frame: swarmsim_core::capture::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+            if frame.xor_base.is_some() {
+                listed.push((frame.robots.len(), frame.robots.sonar_ranges.len()));
+            }
+        }
+    }
+    assert!(
+        listed.iter().any(|&(n, _)| n < 80),
+        "robots at rest are left out: {listed:?}"
+    );
+    assert!(
+        listed.iter().any(|&(_, sonars)| sonars > 0),
+        "sonar readings are differenced"
+    );
+    // The same run again, live: every decoded step's columns are the live
+    // ones, byte for byte in CBOR (NaN and infinity included).
+    let mut sim = Simulation::new(&common::engine(), &common::parse(&text), SimOptions::default()).unwrap();
+    let mut capture = swarmsim_core::capture::FrameCapture::new(sim.world_mut());
+    let file = RecordingFile::open(&path).unwrap();
+    let cbor = |f: &swarmsim_core::capture::frame::RobotColumns| {
+        let mut bytes = Vec::new();
+        ciborium::into_writer(f, &mut bytes).unwrap();
+        bytes
+    };
+    let mut decoded = 0;
+    for stored in file.frames() {
+        sim.step();
+        let (live, stored) = (capture.capture(sim.world()), stored.unwrap());
+        assert_eq!((stored.step, stored.hash), (live.step, live.hash));
+        assert!(
+            cbor(&stored.robots) == cbor(&live.robots),
+            "step {}: other columns",
+            live.step
+        );
+        decoded += 1;
+    }
+    assert_eq!(decoded, 150);
+}
+
+#[test]
+fn a_frame_lists_every_robot_in_id_order_whichever_table_it_is_stored_in() {
+    // Sonar robots, disc robots and robots halted by a collision sit in
+    // different tables; the index has put storage in spatial order.
+    let text = halting_crowd_with_sonar(200);
     let mut sim = Simulation::new(&common::engine(), &common::parse(&text), SimOptions::default()).unwrap();
     let mut capture = swarmsim_core::capture::FrameCapture::new(sim.world_mut());
     let mut tables_seen = 0;

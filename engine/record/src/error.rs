@@ -95,9 +95,9 @@ pub enum RecordError {
         /// What is wrong with it.
         reason: String,
     },
-    /// A recording was written in another format version than this build reads.
+    /// A recording was written in a format version this build does not read.
     #[error(
-        "{file}: recording format version {found}, but this build of swarmsim reads and writes version {expected}; \
+        "{file}: recording format version {found}, but this build of swarmsim reads versions {oldest} to {current}; \
          replay or resume it with a swarmsim whose recording format is {found} (`swarmsim info` still describes it)"
     )]
     FormatVersion {
@@ -105,8 +105,10 @@ pub enum RecordError {
         file: String,
         /// The file's format version (0 for files from before versions were stored).
         found: u32,
-        /// This build's format version.
-        expected: u32,
+        /// The oldest format version this build reads.
+        oldest: u32,
+        /// The format version this build writes.
+        current: u32,
     },
     /// The simulation being recorded or restored failed.
     #[error(transparent)]

@@ -4,8 +4,9 @@
 //! - `/world/state` (CBOR, schemaless): every step's [`StepFrame`]. CBOR keeps
 //!   every f64 bit-exact, is self-describing (Python's `cbor2` reads it with no
 //!   schema file) and costs one pass to write. Between keyframe steps a
-//!   frame's robot columns are stored XORed with the previous step's
-//!   (`xor_base` names that step), which zstd compresses about three times faster.
+//!   frame's robot columns are stored as a difference from the previous
+//!   step's (`xor_base` names that step): only the robots that changed, their
+//!   values XORed with the step before's.
 //! - `/world/keyframe` (CBOR): the restorable state every `keyframe_every` steps.
 //! - `/scene` (`foxglove.SceneUpdate`, protobuf): arena, obstacles, goals,
 //!   robot bodies and headings, and behaviours' layers.
@@ -34,6 +35,7 @@ use super::scene::SceneInfo;
 use crate::SharedFrame;
 use crate::error::{RecordError, Result};
 use crate::worker::Worker;
+use swarmsim_core::capture::difference::Differences;
 use swarmsim_core::capture::frame::StoredFrame;
 use swarmsim_core::capture::keyframe::Keyframe;
 
@@ -55,7 +57,10 @@ pub const RESULT_METADATA: &str = "swarmsim.result";
 /// channel and record, and what the state hash covers. It changes whenever a
 /// file written before could not be replayed to the same hashes; the engine
 /// version (`engine_version`) is recorded beside it for information only.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
+/// The oldest recording format this build still reads and replays. Format 1
+/// stored every robot in a difference, which the same reading undoes.
+pub const OLDEST_READ_FORMAT: u32 = 1;
 /// Attachment holding the exact scenario text.
 pub const SCENARIO_ATTACHMENT: &str = "scenario.toml";
 
@@ -342,21 +347,20 @@ fn write_messages(
     let mut last_step = 0;
     let mut previous: Option<Arc<SharedFrame>> = None;
     // The stored differences, one step's at a time, in buffers kept between steps.
-    let mut differences = swarmsim_core::capture::frame::RobotColumns::default();
+    let mut differences = Differences::default();
     for message in receiver {
         match message {
             Message::Frame(frame) => {
                 let time = sim_nanos(frame.step, scene.dt);
                 last_step = frame.step;
                 progress.step = frame.step;
-                // Stored raw at keyframe steps, so a reader can start there.
-                let base = previous
+                // Stored whole at keyframe steps, so a reader can start there.
+                let difference = previous
                     .as_ref()
                     .filter(|p| p.step + 1 == frame.step && !frame.step.is_multiple_of(keyframe_every))
-                    .filter(|p| frame.robots.xor_into(&p.robots, &mut differences))
-                    .map(|p| p.step);
-                let stored = match base {
-                    Some(base) => StoredFrame::new(&frame, &differences, Some(base)),
+                    .and_then(|p| Some((differences.between(&frame.robots, &p.robots)?, p.step)));
+                let stored = match difference {
+                    Some((robots, base)) => StoredFrame::new(&frame, robots, Some(base)),
                     None => StoredFrame::new(&frame, &frame.robots, None),
                 };
                 buffer.clear();

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use crate::error::{RecordError, Result};
 use crate::mcap_sink::{
-    FORMAT_VERSION, KEYFRAME_TOPIC, RESULT_METADATA, RUN_METADATA, SCENARIO_ATTACHMENT, STATE_TOPIC,
+    FORMAT_VERSION, KEYFRAME_TOPIC, OLDEST_READ_FORMAT, RESULT_METADATA, RUN_METADATA, SCENARIO_ATTACHMENT, STATE_TOPIC,
 };
 use crate::records::walk_records;
 use swarmsim_core::capture::frame::StepFrame;
@@ -170,17 +170,18 @@ impl RecordingFile {
         }
     }
 
-    /// Refuses a file of another format version than this build's, before
+    /// Refuses a file of a format version this build does not read, before
     /// any replay or resume could mistake the difference for a divergence.
-    pub fn require_current_format(&self) -> Result<()> {
+    pub fn require_readable_format(&self) -> Result<()> {
         let found = self.format_version()?;
-        if found == FORMAT_VERSION {
+        if (OLDEST_READ_FORMAT..=FORMAT_VERSION).contains(&found) {
             Ok(())
         } else {
             Err(RecordError::FormatVersion {
                 file: self.file.clone(),
                 found,
-                expected: FORMAT_VERSION,
+                oldest: OLDEST_READ_FORMAT,
+                current: FORMAT_VERSION,
             })
         }
     }
@@ -235,13 +236,12 @@ impl RecordingFile {
                 .map_err(|e| self.bad(format!("a state message does not decode: {e}")))?;
             if let Some(base) = frame.xor_base.take() {
                 let restored = match &previous {
-                    Some((step, robots)) if *step == base => frame.robots.xor(robots),
-                    _ => None,
+                    Some((step, robots)) if *step == base => robots.with_difference(&frame.robots),
+                    _ => Err("which is not the state message before it".into()),
                 };
-                frame.robots = restored.ok_or_else(|| {
+                frame.robots = restored.map_err(|reason| {
                     self.bad(format!(
-                        "the state at step {} is stored as a difference from step {base}, \
-                         which is not the state message before it",
+                        "the state at step {} is stored as a difference from step {base}, {reason}",
                         frame.step
                     ))
                 })?;

@@ -91,7 +91,7 @@ pub fn compare(sim: &mut Simulation, file: &RecordingFile, from_step: u64) -> Re
 /// prints the verdict.
 pub fn replay(path: &Path, threads: usize) -> Result<Verdict> {
     let file = RecordingFile::open(path)?;
-    file.require_current_format()?;
+    file.require_readable_format()?;
     let scenario = recorded_scenario(&file)?;
     let mut sim = Simulation::new(&engine(), &scenario, SimOptions::with_threads(threads))?;
     // A continuation (resume, or a branch from a snapshot) starts from the keyframe it opens with.
@@ -154,7 +154,7 @@ pub fn resume(config: &ResumeConfig) -> Result<run::RunReport> {
     } = config;
     let (threads, quiet) = (*threads, *quiet);
     let file = RecordingFile::open(path)?;
-    file.require_current_format()?;
+    file.require_readable_format()?;
     // Without a step, continue from the last keyframe (a killed run's last restorable state).
     let keyframe = file.keyframe_at_or_before(from_step.unwrap_or(u64::MAX))?;
     let from_step = from_step.unwrap_or_else(|| keyframe.as_ref().map_or(0, |k| k.step));

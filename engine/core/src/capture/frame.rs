@@ -13,7 +13,7 @@ use crate::measures::Proximity;
 use crate::measures::RobotMeasures;
 use crate::parallel::IN_TABLES;
 use crate::schedule::SimClock;
-use crate::state_hash::{StateHash, robot_state_hash, state_hash_of};
+use crate::state_hash::{StateHash, robot_state_hash_sum, state_hash_of};
 use glam::DVec2;
 
 /// Per-robot columns, all of one length, in ascending robot id.
@@ -218,57 +218,55 @@ impl RobotColumns {
         self.id.len()
     }
 
-    /// Every value XORed bit for bit with `base`'s, when both hold the same
-    /// robots with the same sonar rings (`None` otherwise). XOR is its own
-    /// inverse: the same call turns a stored difference back into values.
-    pub fn xor(&self, base: &RobotColumns) -> Option<RobotColumns> {
-        let mut out = RobotColumns::default();
-        self.xor_into(base, &mut out).then_some(out)
+    /// The real-valued columns, in field order: the eleven per-robot ones,
+    /// then `goal_x` and `goal_y` (empty in runs with fixed goals).
+    pub(crate) fn reals(&self) -> [&[f64]; 13] {
+        [
+            &self.x,
+            &self.y,
+            &self.heading,
+            &self.v,
+            &self.omega,
+            &self.command_v,
+            &self.command_omega,
+            &self.path_length,
+            &self.distance_to_goal,
+            &self.clearance,
+            &self.min_clearance,
+            &self.goal_x,
+            &self.goal_y,
+        ]
     }
 
-    /// [`Self::xor`] written into `out`, whose buffers are reused from call to
-    /// call; false (with `out` left as it was) when the columns differ in shape.
-    pub fn xor_into(&self, base: &RobotColumns, out: &mut RobotColumns) -> bool {
-        if self.id != base.id
-            || self.sonar_counts != base.sonar_counts
-            || self.goal_x.len() != base.goal_x.len()
-            || self.check().is_err()
-            || base.check().is_err()
-        {
-            return false;
-        }
-        fn each<T: Copy>(a: &[T], b: &[T], out: &mut Vec<T>, xor: impl Fn(T, T) -> T) {
-            out.clear();
-            out.extend(a.iter().zip(b).map(|(&x, &y)| xor(x, y)));
-        }
-        let f = |a: &[f64], b: &[f64], out: &mut Vec<f64>| {
-            each(a, b, out, |x, y| f64::from_bits(x.to_bits() ^ y.to_bits()))
-        };
-        // Kept as they are: equal to the base's, and what a reader matches on.
-        out.id.clone_from(&self.id);
-        out.sonar_counts.clone_from(&self.sonar_counts);
-        f(&self.x, &base.x, &mut out.x);
-        f(&self.y, &base.y, &mut out.y);
-        f(&self.heading, &base.heading, &mut out.heading);
-        f(&self.v, &base.v, &mut out.v);
-        f(&self.omega, &base.omega, &mut out.omega);
-        f(&self.command_v, &base.command_v, &mut out.command_v);
-        f(&self.command_omega, &base.command_omega, &mut out.command_omega);
-        f(&self.path_length, &base.path_length, &mut out.path_length);
-        f(
-            &self.distance_to_goal,
-            &base.distance_to_goal,
-            &mut out.distance_to_goal,
-        );
-        f(&self.clearance, &base.clearance, &mut out.clearance);
-        f(&self.min_clearance, &base.min_clearance, &mut out.min_clearance);
-        each(&self.collisions, &base.collisions, &mut out.collisions, |x, y| x ^ y);
-        each(&self.reached, &base.reached, &mut out.reached, |x, y| x ^ y);
-        each(&self.halted, &base.halted, &mut out.halted, |x, y| x ^ y);
-        f(&self.sonar_ranges, &base.sonar_ranges, &mut out.sonar_ranges);
-        f(&self.goal_x, &base.goal_x, &mut out.goal_x);
-        f(&self.goal_y, &base.goal_y, &mut out.goal_y);
-        true
+    /// [`Self::reals`], to be written.
+    pub(crate) fn reals_mut(&mut self) -> [&mut Vec<f64>; 13] {
+        [
+            &mut self.x,
+            &mut self.y,
+            &mut self.heading,
+            &mut self.v,
+            &mut self.omega,
+            &mut self.command_v,
+            &mut self.command_omega,
+            &mut self.path_length,
+            &mut self.distance_to_goal,
+            &mut self.clearance,
+            &mut self.min_clearance,
+            &mut self.goal_x,
+            &mut self.goal_y,
+        ]
+    }
+
+    /// Where each robot's sonar readings start in `sonar_ranges` (empty without the column).
+    pub(crate) fn sonar_starts(&self) -> Vec<usize> {
+        self.sonar_counts
+            .iter()
+            .scan(0, |start, &c| {
+                let at = *start;
+                *start += c as usize;
+                Some(at)
+            })
+            .collect()
     }
 
     /// Every column has one value per robot (a decoded file may not).
@@ -362,18 +360,19 @@ pub struct StepFrame {
     /// Whole-swarm measures by name (see [`crate::swarm_metrics::SwarmMetrics`]).
     #[serde(default)]
     pub metrics: std::collections::BTreeMap<String, f64>,
-    /// Set only in the stored form: the robot columns hold their values XORed
-    /// with those of the state message before, which is of this step
-    /// ([`RobotColumns::xor`]). Consecutive steps share most bits, so zstd
-    /// compresses the difference about three times faster. Readers of this
-    /// crate undo it; [`RecordingFile::frames`](super::reader::RecordingFile::frames) never returns it set.
+    /// Set only in the stored form: the robot columns hold only the robots
+    /// whose values changed since the state message before, which is of this
+    /// step, their values XORed with that message's
+    /// ([`Differences`](super::difference::Differences)). Readers of this
+    /// crate undo it (`RecordingFile::frames` never returns it set).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub xor_base: Option<u64>,
 }
 
 /// A [`StepFrame`] as the state channel stores it, borrowed: the same fields
 /// under the same names, with the robot columns given separately (they may
-/// be [`RobotColumns::xor`]ed against the message before, named by `xor_base`).
+/// be a [`Differences`](super::difference::Differences) from the message
+/// before, named by `xor_base`).
 #[derive(Serialize)]
 pub struct StoredFrame<'a> {
     /// The step's number ([`StepFrame::step`]).
@@ -382,7 +381,7 @@ pub struct StoredFrame<'a> {
     pub time: f64,
     /// The engine's state hash after the step.
     pub hash: u64,
-    /// The robot columns, as they are or XORed against the message named by `xor_base`.
+    /// The robot columns, as they are or as a difference from the message named by `xor_base`.
     pub robots: &'a RobotColumns,
     /// The step's events.
     pub events: &'a [EventRecord],
@@ -390,7 +389,7 @@ pub struct StoredFrame<'a> {
     pub layers: &'a VisualLayers,
     /// Whole-swarm measures by name.
     pub metrics: &'a std::collections::BTreeMap<String, f64>,
-    /// Step of the message the robot columns are XORed against (`None`: stored as they are).
+    /// Step of the message the robot columns are a difference from (`None`: stored as they are).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub xor_base: Option<u64>,
 }
@@ -540,8 +539,6 @@ impl FrameSnapshot {
         // in id order: the snapshot was written on another core, and reading
         // it in order lets the prefetcher bring it over, where reading it in
         // id order would miss the cache at nearly every robot.
-        let mut sum = 0u64;
-        let hash_now = self.known_hash.is_none();
         // Every column cut to `n`, so one check of a place covers them all.
         let (id, x, y, heading) = (&mut r.id[..n], &mut r.x[..n], &mut r.y[..n], &mut r.heading[..n]);
         let (v, omega, command_v, command_omega) = (
@@ -580,10 +577,6 @@ impl FrameSnapshot {
             collisions[at] = m.collisions;
             reached[at] = m.reached;
             halted[at] = is_halted;
-            if hash_now {
-                // The sum is order-free, so storage order serves.
-                sum = sum.wrapping_add(robot_state_hash(robot, pose, twist, command, m));
-            }
         }
         if !self.sonar_counts.is_empty() {
             r.sonar_counts = order.gather(&self.sonar_counts, |&c| c);
@@ -604,9 +597,11 @@ impl FrameSnapshot {
             r.goal_x = order.gather(&self.goals, |g| g.x);
             r.goal_y = order.gather(&self.goals, |g| g.y);
         }
-        let hash = self
-            .known_hash
-            .unwrap_or_else(|| state_hash_of(self.step, sum, n as u64));
+        // The sum is order-free, so storage order serves.
+        let hash = self.known_hash.unwrap_or_else(|| {
+            let sum = robot_state_hash_sum(&self.ids, &self.poses, &self.twists, &self.commands, &self.measures);
+            state_hash_of(self.step, sum, n as u64)
+        });
         StepFrame {
             step: self.step,
             time: self.time,
@@ -665,39 +660,43 @@ impl IdOrder {
     }
 }
 
+/// Columns of `n` robots (ids 0, 2, 4, ...) with two sonars each, every
+/// value distinct; `shift` moves them all.
+#[cfg(test)]
+pub(crate) fn sample_columns(n: u32, shift: f64) -> RobotColumns {
+    let f = |k: u32, c: f64| f64::from(k) * 0.37 + c + shift;
+    let mut r = RobotColumns::with_capacity(n as usize);
+    for k in 0..n {
+        r.id.push(k * 2);
+        for (col, c) in [
+            (&mut r.x, 1.0),
+            (&mut r.y, 2.0),
+            (&mut r.heading, 0.1),
+            (&mut r.v, 0.2),
+            (&mut r.omega, -0.3),
+            (&mut r.command_v, 0.4),
+            (&mut r.command_omega, 0.5),
+            (&mut r.path_length, 6.0),
+            (&mut r.distance_to_goal, 7.0),
+            (&mut r.min_clearance, 0.8),
+        ] {
+            col.push(f(k, c));
+        }
+        // Infinity (nothing within the horizon) and NaN survive bit for bit.
+        r.clearance.push(if k % 2 == 0 { f64::INFINITY } else { f64::NAN });
+        r.collisions.push(k + shift as u32);
+        r.reached.push(k % 3 == 0);
+        r.halted.push(shift > 0.5);
+        r.sonar_counts.push(2);
+        r.sonar_ranges.extend([f(k, 0.9), f(k, 1.1)]);
+    }
+    r
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn columns(n: u32, shift: f64) -> RobotColumns {
-        let f = |k: u32, c: f64| f64::from(k) * 0.37 + c + shift;
-        let mut r = RobotColumns::with_capacity(n as usize);
-        for k in 0..n {
-            r.id.push(k * 2);
-            for (col, c) in [
-                (&mut r.x, 1.0),
-                (&mut r.y, 2.0),
-                (&mut r.heading, 0.1),
-                (&mut r.v, 0.2),
-                (&mut r.omega, -0.3),
-                (&mut r.command_v, 0.4),
-                (&mut r.command_omega, 0.5),
-                (&mut r.path_length, 6.0),
-                (&mut r.distance_to_goal, 7.0),
-                (&mut r.min_clearance, 0.8),
-            ] {
-                col.push(f(k, c));
-            }
-            // Infinity (nothing within the horizon) and NaN survive bit for bit.
-            r.clearance.push(if k % 2 == 0 { f64::INFINITY } else { f64::NAN });
-            r.collisions.push(k + shift as u32);
-            r.reached.push(k % 3 == 0);
-            r.halted.push(shift > 0.5);
-            r.sonar_counts.push(2);
-            r.sonar_ranges.extend([f(k, 0.9), f(k, 1.1)]);
-        }
-        r
-    }
+    use sample_columns as columns;
 
     #[test]
     fn the_id_order_lists_any_ids_ascending() {
@@ -712,32 +711,6 @@ mod tests {
         // Ids too sparse for a table, and a repeat: sorted instead.
         assert_eq!(listed(&[900, 3, 70_000, 12]), vec![3, 12, 900, 70_000]);
         assert_eq!(listed(&[3, 1, 3, 0]), vec![0, 1, 3, 3]);
-    }
-
-    #[test]
-    fn xor_against_the_step_before_is_undone_by_the_same_xor() {
-        let (before, after) = (columns(5, 0.0), columns(5, 1.0));
-        let stored = after.xor(&before).unwrap();
-        assert_eq!(stored.id, after.id, "ids stay readable");
-        assert_ne!(stored.x, after.x);
-        let back = stored.xor(&before).unwrap();
-        let bits = |c: &RobotColumns| {
-            format!(
-                "{:?}",
-                (
-                    c.x.iter().chain(&c.clearance).map(|v| v.to_bits()).collect::<Vec<_>>(),
-                    &c.collisions,
-                    &c.halted,
-                    &c.sonar_ranges.iter().map(|v| v.to_bits()).collect::<Vec<_>>()
-                )
-            )
-        };
-        assert_eq!(bits(&back), bits(&after));
-        // Different robots (or rings) are never differenced.
-        assert!(columns(4, 1.0).xor(&before).is_none());
-        let mut other_ids = columns(5, 1.0);
-        other_ids.id[2] = 99;
-        assert!(other_ids.xor(&before).is_none());
     }
 
     #[test]
