@@ -28,73 +28,91 @@ impl Differences {
         {
             return None;
         }
-        self.mark_changed(now, base);
-        let rows = &self.rows;
+        // Every value XORed in one pass over both steps; the robots that
+        // changed are then read from the XORed values, still in cache.
         let out = &mut self.columns;
-        fn gather<T: Copy>(rows: &[usize], a: &[T], b: &[T], out: &mut Vec<T>, xor: impl Fn(T, T) -> T) {
+        fn xor_all<T: Copy>(a: &[T], b: &[T], out: &mut Vec<T>, xor: impl Fn(T, T) -> T) {
             out.clear();
-            if !a.is_empty() {
-                out.extend(rows.iter().map(|&i| xor(a[i], b[i])));
-            }
+            out.extend(a.iter().zip(b).map(|(&x, &y)| xor(x, y)));
         }
         let xor_reals = |x: f64, y: f64| f64::from_bits(x.to_bits() ^ y.to_bits());
         for ((a, b), out) in now.reals().into_iter().zip(base.reals()).zip(out.reals_mut()) {
-            gather(rows, a, b, out, xor_reals);
+            xor_all(a, b, out, xor_reals);
         }
-        gather(rows, &now.id, &base.id, &mut out.id, |x, _| x);
-        gather(
-            rows,
-            &now.sonar_counts,
-            &base.sonar_counts,
-            &mut out.sonar_counts,
-            |x, _| x,
-        );
-        gather(rows, &now.collisions, &base.collisions, &mut out.collisions, |x, y| {
-            x ^ y
-        });
-        gather(rows, &now.reached, &base.reached, &mut out.reached, |x, y| x ^ y);
-        gather(rows, &now.halted, &base.halted, &mut out.halted, |x, y| x ^ y);
-        out.sonar_ranges.clear();
-        if !now.sonar_ranges.is_empty() {
-            let starts = now.sonar_starts();
-            for &i in rows {
-                let span = starts[i]..starts[i] + now.sonar_counts[i] as usize;
-                let pairs = now.sonar_ranges[span.clone()].iter().zip(&base.sonar_ranges[span]);
-                out.sonar_ranges.extend(pairs.map(|(&x, &y)| xor_reals(x, y)));
-            }
+        out.id.clone_from(&now.id);
+        out.sonar_counts.clone_from(&now.sonar_counts);
+        xor_all(&now.collisions, &base.collisions, &mut out.collisions, |x, y| x ^ y);
+        xor_all(&now.reached, &base.reached, &mut out.reached, |x, y| x ^ y);
+        xor_all(&now.halted, &base.halted, &mut out.halted, |x, y| x ^ y);
+        xor_all(&now.sonar_ranges, &base.sonar_ranges, &mut out.sonar_ranges, xor_reals);
+        self.mark_changed();
+        if self.rows.len() < now.len() {
+            self.keep_changed_rows();
         }
         Some(&self.columns)
     }
 
-    /// Lists in `rows` the robots whose values differ in any bit: each
-    /// robot's XORed bits of every column ORed together, column by column
-    /// (each pass a straight XOR and OR the compiler vectorises).
-    fn mark_changed(&mut self, now: &RobotColumns, base: &RobotColumns) {
-        let changed = &mut self.changed;
+    /// Lists in `rows` the robots with a nonzero XORed value: each robot's
+    /// bits of every column ORed together, column by column (each pass a
+    /// straight OR the compiler vectorises).
+    fn mark_changed(&mut self) {
+        let (c, changed) = (&self.columns, &mut self.changed);
         changed.clear();
-        changed.resize(now.len(), 0);
-        fn mark<T: Copy>(changed: &mut [u64], a: &[T], b: &[T], bits: impl Fn(T) -> u64) {
-            for ((c, &x), &y) in changed.iter_mut().zip(a).zip(b) {
-                *c |= bits(x) ^ bits(y);
+        changed.resize(c.len(), 0);
+        fn mark<T: Copy>(changed: &mut [u64], values: &[T], bits: impl Fn(T) -> u64) {
+            for (c, &v) in changed.iter_mut().zip(values) {
+                *c |= bits(v);
             }
         }
-        for (a, b) in now.reals().into_iter().zip(base.reals()) {
-            mark(changed, a, b, f64::to_bits);
+        for values in c.reals() {
+            mark(changed, values, f64::to_bits);
         }
-        mark(changed, &now.collisions, &base.collisions, u64::from);
-        mark(changed, &now.reached, &base.reached, u64::from);
-        mark(changed, &now.halted, &base.halted, u64::from);
-        if !now.sonar_ranges.is_empty() {
-            let starts = now.sonar_starts();
-            for (i, c) in changed.iter_mut().enumerate() {
-                let span = starts[i]..starts[i] + now.sonar_counts[i] as usize;
-                let (a, b) = (&now.sonar_ranges[span.clone()], &base.sonar_ranges[span]);
-                *c |= a.iter().zip(b).fold(0, |acc, (x, y)| acc | (x.to_bits() ^ y.to_bits()));
+        mark(changed, &c.collisions, u64::from);
+        mark(changed, &c.reached, u64::from);
+        mark(changed, &c.halted, u64::from);
+        if !c.sonar_ranges.is_empty() {
+            let starts = c.sonar_starts();
+            for (i, changed) in changed.iter_mut().enumerate() {
+                let span = starts[i]..starts[i] + c.sonar_counts[i] as usize;
+                *changed |= c.sonar_ranges[span].iter().fold(0, |acc, v| acc | v.to_bits());
             }
         }
         self.rows.clear();
         self.rows
             .extend(changed.iter().enumerate().filter(|(_, c)| **c != 0).map(|(i, _)| i));
+    }
+
+    /// Cuts every column down to the robots in `rows`, in place.
+    fn keep_changed_rows(&mut self) {
+        let (c, rows) = (&mut self.columns, &self.rows);
+        fn keep<T: Copy>(rows: &[usize], column: &mut Vec<T>) {
+            if column.is_empty() {
+                return;
+            }
+            // Rows ascend, so each value moves down or stays.
+            for (to, &from) in rows.iter().enumerate() {
+                column[to] = column[from];
+            }
+            column.truncate(rows.len());
+        }
+        if !c.sonar_ranges.is_empty() {
+            let starts = c.sonar_starts();
+            let mut to = 0;
+            for &i in rows {
+                let count = c.sonar_counts[i] as usize;
+                c.sonar_ranges.copy_within(starts[i]..starts[i] + count, to);
+                to += count;
+            }
+            c.sonar_ranges.truncate(to);
+        }
+        for column in c.reals_mut() {
+            keep(rows, column);
+        }
+        keep(rows, &mut c.id);
+        keep(rows, &mut c.sonar_counts);
+        keep(rows, &mut c.collisions);
+        keep(rows, &mut c.reached);
+        keep(rows, &mut c.halted);
     }
 }
 
