@@ -28,58 +28,54 @@ impl Differences {
         {
             return None;
         }
-        // Every value XORed in one pass over both steps; the robots that
-        // changed are then read from the XORed values, still in cache.
-        let out = &mut self.columns;
-        fn xor_all<T: Copy>(a: &[T], b: &[T], out: &mut Vec<T>, xor: impl Fn(T, T) -> T) {
-            out.clear();
-            out.extend(a.iter().zip(b).map(|(&x, &y)| xor(x, y)));
-        }
-        let xor_reals = |x: f64, y: f64| f64::from_bits(x.to_bits() ^ y.to_bits());
+        // Every value XORed in one pass over both steps, each robot's XORed
+        // bits ORed together on the way: nonzero where the robot changed.
+        let (out, changed) = (&mut self.columns, &mut self.changed);
+        changed.clear();
+        changed.resize(now.len(), 0);
         for ((a, b), out) in now.reals().into_iter().zip(base.reals()).zip(out.reals_mut()) {
-            xor_all(a, b, out, xor_reals);
+            out.clear();
+            out.extend(a.iter().zip(b).zip(changed.iter_mut()).map(|((&x, &y), c)| {
+                let d = x.to_bits() ^ y.to_bits();
+                *c |= d;
+                f64::from_bits(d)
+            }));
         }
         out.id.clone_from(&now.id);
         out.sonar_counts.clone_from(&now.sonar_counts);
-        xor_all(&now.collisions, &base.collisions, &mut out.collisions, |x, y| x ^ y);
-        xor_all(&now.reached, &base.reached, &mut out.reached, |x, y| x ^ y);
-        xor_all(&now.halted, &base.halted, &mut out.halted, |x, y| x ^ y);
-        xor_all(&now.sonar_ranges, &base.sonar_ranges, &mut out.sonar_ranges, xor_reals);
-        self.mark_changed();
-        if self.rows.len() < now.len() {
-            self.keep_changed_rows();
-        }
-        Some(&self.columns)
-    }
-
-    /// Lists in `rows` the robots with a nonzero XORed value: each robot's
-    /// bits of every column ORed together, column by column (each pass a
-    /// straight OR the compiler vectorises).
-    fn mark_changed(&mut self) {
-        let (c, changed) = (&self.columns, &mut self.changed);
-        changed.clear();
-        changed.resize(c.len(), 0);
-        fn mark<T: Copy>(changed: &mut [u64], values: &[T], bits: impl Fn(T) -> u64) {
-            for (c, &v) in changed.iter_mut().zip(values) {
-                *c |= bits(v);
-            }
-        }
-        for values in c.reals() {
-            mark(changed, values, f64::to_bits);
-        }
-        mark(changed, &c.collisions, u64::from);
-        mark(changed, &c.reached, u64::from);
-        mark(changed, &c.halted, u64::from);
-        if !c.sonar_ranges.is_empty() {
-            let starts = c.sonar_starts();
+        out.collisions.clear();
+        let pairs = now.collisions.iter().zip(&base.collisions).zip(changed.iter_mut());
+        out.collisions.extend(pairs.map(|((&x, &y), c)| {
+            *c |= u64::from(x ^ y);
+            x ^ y
+        }));
+        let flags = |a: &[bool], b: &[bool], out: &mut Vec<bool>, changed: &mut [u64]| {
+            out.clear();
+            out.extend(a.iter().zip(b).zip(changed.iter_mut()).map(|((&x, &y), c)| {
+                *c |= u64::from(x != y);
+                x != y
+            }));
+        };
+        flags(&now.reached, &base.reached, &mut out.reached, changed);
+        flags(&now.halted, &base.halted, &mut out.halted, changed);
+        out.sonar_ranges.clear();
+        let pairs = now.sonar_ranges.iter().zip(&base.sonar_ranges);
+        out.sonar_ranges
+            .extend(pairs.map(|(&x, &y)| f64::from_bits(x.to_bits() ^ y.to_bits())));
+        if !out.sonar_ranges.is_empty() {
+            let starts = out.sonar_starts();
             for (i, changed) in changed.iter_mut().enumerate() {
-                let span = starts[i]..starts[i] + c.sonar_counts[i] as usize;
-                *changed |= c.sonar_ranges[span].iter().fold(0, |acc, v| acc | v.to_bits());
+                let span = starts[i]..starts[i] + out.sonar_counts[i] as usize;
+                *changed |= out.sonar_ranges[span].iter().fold(0, |acc, v| acc | v.to_bits());
             }
         }
         self.rows.clear();
         self.rows
             .extend(changed.iter().enumerate().filter(|(_, c)| **c != 0).map(|(i, _)| i));
+        if self.rows.len() < now.len() {
+            self.keep_changed_rows();
+        }
+        Some(&self.columns)
     }
 
     /// Cuts every column down to the robots in `rows`, in place.

@@ -13,7 +13,7 @@ use crate::measures::Proximity;
 use crate::measures::RobotMeasures;
 use crate::parallel::IN_TABLES;
 use crate::schedule::SimClock;
-use crate::state_hash::{StateHash, robot_state_hash_sum, state_hash_of};
+use crate::state_hash::{StateHash, robot_state_hash, state_hash_of};
 use glam::DVec2;
 
 /// Per-robot columns, all of one length, in ascending robot id.
@@ -539,6 +539,8 @@ impl FrameSnapshot {
         // in id order: the snapshot was written on another core, and reading
         // it in order lets the prefetcher bring it over, where reading it in
         // id order would miss the cache at nearly every robot.
+        let mut sum = 0u64;
+        let hash_now = self.known_hash.is_none();
         // Every column cut to `n`, so one check of a place covers them all.
         let (id, x, y, heading) = (&mut r.id[..n], &mut r.x[..n], &mut r.y[..n], &mut r.heading[..n]);
         let (v, omega, command_v, command_omega) = (
@@ -577,6 +579,10 @@ impl FrameSnapshot {
             collisions[at] = m.collisions;
             reached[at] = m.reached;
             halted[at] = is_halted;
+            if hash_now {
+                // The sum is order-free, so storage order serves.
+                sum = sum.wrapping_add(robot_state_hash(robot, pose, twist, command, m));
+            }
         }
         if !self.sonar_counts.is_empty() {
             r.sonar_counts = order.gather(&self.sonar_counts, |&c| c);
@@ -597,11 +603,9 @@ impl FrameSnapshot {
             r.goal_x = order.gather(&self.goals, |g| g.x);
             r.goal_y = order.gather(&self.goals, |g| g.y);
         }
-        // The sum is order-free, so storage order serves.
-        let hash = self.known_hash.unwrap_or_else(|| {
-            let sum = robot_state_hash_sum(&self.ids, &self.poses, &self.twists, &self.commands, &self.measures);
-            state_hash_of(self.step, sum, n as u64)
-        });
+        let hash = self
+            .known_hash
+            .unwrap_or_else(|| state_hash_of(self.step, sum, n as u64));
         StepFrame {
             step: self.step,
             time: self.time,
