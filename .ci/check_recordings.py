@@ -100,7 +100,10 @@ def load_mcap(path):
     return channels, metadata, attachments, messages
 
 
-# Each column's values as unsigned integers of their width (an f64 as its bits).
+# Each column's values as unsigned integers of their width (an f64 as its
+# bits), read in the machine's byte order: the columns are little-endian.
+if sys.byteorder != "little":
+    sys.exit("check_recordings.py reads the columns as native arrays and needs a little-endian machine")
 WORDS = {"id": "I", "collisions": "I", "sonar_counts": "I", "reached": "B", "halted": "B"}
 
 
@@ -119,8 +122,18 @@ def undo_xor(states):
                    f"step {step}: stored against step {base}, not the state before")
             before = {k: array(WORDS.get(k, "Q"), v) for k, v in previous["robots"].items()}
             diff = {k: array(WORDS.get(k, "Q"), v) for k, v in s["robots"].items()}
+            listed = len(diff.get("id", ()))
+            if listed:
+                expect(diff.keys() == before.keys(),
+                       f"step {step}: columns {sorted(diff)} differ from the state before's {sorted(before)}")
+            for k, column in diff.items():
+                expect(k in ("sonar_counts", "sonar_ranges") or len(column) == listed,
+                       f"step {step}: column {k} holds {len(column)} values for {listed} listed robots")
             row_of = {robot: i for i, robot in enumerate(before["id"])}
             counts = before.get("sonar_counts", array("I"))
+            expect(len(diff.get("sonar_counts", ())) in (0, listed), f"step {step}: sonar counts do not match the ids")
+            expect(sum(diff.get("sonar_counts", ())) == len(diff.get("sonar_ranges", ())),
+                   f"step {step}: sonar readings do not match the counts")
             starts = [0]
             for c in counts:
                 starts.append(starts[-1] + c)
@@ -136,7 +149,7 @@ def undo_xor(states):
                     before[k][i] ^= column[j]
                 if len(diff.get("sonar_counts", ())):
                     count = diff["sonar_counts"][j]
-                    expect(count == counts[i], f"step {step}: robot {robot} changed its sonar count")
+                    expect(i < len(counts) and count == counts[i], f"step {step}: robot {robot} changed its sonar count")
                     for r in range(count):
                         before["sonar_ranges"][starts[i] + r] ^= diff["sonar_ranges"][reading + r]
                     reading += count

@@ -7,6 +7,8 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
+use swarmsim_core::capture::StepFrame;
+use swarmsim_core::capture::frame::RobotColumns;
 use swarmsim_core::sim::{SimOptions, Simulation};
 use swarmsim_record::reader::RecordingFile;
 use swarmsim_record::{RecordConfig, RerunTarget};
@@ -87,7 +89,7 @@ fn the_mcap_crate_reads_every_step_back() {
     for message in mcap::MessageStream::new(&bytes).unwrap() {
         let message = message.unwrap();
         if message.channel.topic == "/world/state" {
-            let frame: swarmsim_core::capture::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+            let frame: StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
             assert_eq!(message.log_time, (frame.step as f64 * 0.05 * 1e9).round() as u64);
             // A difference lists only the robots that changed since the step before.
             match frame.xor_base {
@@ -299,7 +301,7 @@ fn a_state_stored_against_a_missing_step_is_an_error_and_the_rest_decode_exactly
             let message = message.unwrap();
             let ch = &message.channel;
             if ch.topic == "/world/state" {
-                let frame: swarmsim_core::capture::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+                let frame: StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
                 differenced += usize::from(frame.xor_base.is_some());
                 if frame.step == 40 {
                     assert_eq!(
@@ -381,13 +383,6 @@ fn replay_and_resume_refuse_another_format_version_and_name_both() {
     let dir = temp_dir("format");
     let path = dir.join("run.mcap");
     record(&common::crowd(30, 40), &mcap_only(&path), 1);
-    let swarmsim = |args: &[&str]| {
-        let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmsim"))
-            .args(args)
-            .output()
-            .unwrap();
-        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
-    };
     // The file as written replays: the copying itself changes nothing that matters.
     let same = dir.join("same.mcap");
     rewrite_run_metadata(&path, &same, |_| {});
@@ -421,6 +416,132 @@ fn replay_and_resume_refuse_another_format_version_and_name_both() {
         let (code, _) = swarmsim(&["info", name]);
         assert_eq!(code, Some(0));
     }
+}
+
+/// The CLI's exit code and standard error for `args`.
+fn swarmsim(args: &[&str]) -> (Option<i32>, String) {
+    let out = std::process::Command::new(env!("CARGO_BIN_EXE_swarmsim"))
+        .args(args)
+        .output()
+        .unwrap();
+    (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+}
+
+/// The columns' CBOR: equal exactly when every value is, bit for bit (NaN too).
+fn cbor_of(c: &RobotColumns) -> Vec<u8> {
+    let mut bytes = Vec::new();
+    ciborium::into_writer(c, &mut bytes).unwrap();
+    bytes
+}
+
+/// `now`'s columns XORed with `base`'s as format 1 stores a difference: every
+/// robot listed, ids and sonar counts as they are.
+fn format_1_difference(now: &RobotColumns, base: &RobotColumns) -> ciborium::Value {
+    let map = |c: &RobotColumns| match ciborium::Value::serialized(c).unwrap() {
+        ciborium::Value::Map(entries) => entries,
+        other => panic!("columns are a map, not {other:?}"),
+    };
+    let base = map(base);
+    let entries = (map(now).into_iter().zip(base))
+        .map(|((key, value), (_, before))| {
+            let kept = matches!(key.as_text(), Some("id" | "sonar_counts"));
+            let value = match (value, before) {
+                (ciborium::Value::Bytes(a), ciborium::Value::Bytes(b)) if !kept => {
+                    ciborium::Value::Bytes(a.iter().zip(&b).map(|(x, y)| x ^ y).collect())
+                }
+                (value, _) => value,
+            };
+            (key, value)
+        })
+        .collect();
+    ciborium::Value::Map(entries)
+}
+
+#[test]
+fn a_format_1_recording_reads_and_replays_and_format_3_is_refused() {
+    let dir = temp_dir("format-1");
+    let path = dir.join("run.mcap");
+    record(&halting_crowd_with_sonar(120), &mcap_only(&path), 1);
+    let truth: std::collections::BTreeMap<u64, RobotColumns> = RecordingFile::open(&path)
+        .unwrap()
+        .frames()
+        .map(|f| f.map(|f| (f.step, f.robots)).unwrap())
+        .collect();
+    // The same run as format 1 wrote it: each difference lists every robot.
+    let v1 = dir.join("v1.mcap");
+    rewrite(
+        &path,
+        &v1,
+        |m| {
+            m.insert("format_version".into(), "1".into());
+        },
+        |message| {
+            if message.channel.topic != "/world/state" {
+                return;
+            }
+            let frame: StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+            if let Some(base) = frame.xor_base {
+                let mut stored = ciborium::Value::serialized(&frame).unwrap();
+                if let ciborium::Value::Map(entries) = &mut stored {
+                    for (key, value) in entries.iter_mut() {
+                        if key.as_text() == Some("robots") {
+                            *value = format_1_difference(&truth[&frame.step], &truth[&base]);
+                        }
+                    }
+                }
+                let mut bytes = Vec::new();
+                ciborium::into_writer(&stored, &mut bytes).unwrap();
+                message.data = std::borrow::Cow::Owned(bytes);
+            }
+        },
+    );
+    let listed = |file: &Path| -> Vec<usize> {
+        let bytes = std::fs::read(file).unwrap();
+        (mcap::MessageStream::new(&bytes).unwrap().map(Result::unwrap))
+            .filter(|m| m.channel.topic == "/world/state")
+            .map(|m| ciborium::from_reader::<StepFrame, _>(&m.data[..]).unwrap())
+            .filter(|f| f.xor_base.is_some())
+            .map(|f| f.robots.len())
+            .collect()
+    };
+    assert!(listed(&v1).iter().all(|&n| n == 80), "format 1 lists every robot");
+    assert!(
+        listed(&path).iter().any(|&n| n < 80),
+        "format 2 leaves robots at rest out"
+    );
+    let decoded: Vec<_> = RecordingFile::open(&v1).unwrap().frames().map(Result::unwrap).collect();
+    assert_eq!(decoded.len(), truth.len());
+    for frame in &decoded {
+        assert!(
+            cbor_of(&frame.robots) == cbor_of(&truth[&frame.step]),
+            "step {}",
+            frame.step
+        );
+    }
+    let (code, stderr) = swarmsim(&["replay", v1.to_str().unwrap()]);
+    assert_eq!(code, Some(0), "{stderr}");
+    let resumed = dir.join("resumed");
+    let args = [
+        "resume",
+        v1.to_str().unwrap(),
+        "--from-step",
+        "100",
+        "--out",
+        resumed.to_str().unwrap(),
+    ];
+    let (code, stderr) = swarmsim(&args);
+    assert_eq!(code, Some(0), "{stderr}");
+    // A version this build does not know yet is refused.
+    let v3 = dir.join("v3.mcap");
+    rewrite_run_metadata(&path, &v3, |m| {
+        m.insert("format_version".into(), "3".into());
+    });
+    let (code, stderr) = swarmsim(&["replay", v3.to_str().unwrap()]);
+    assert_eq!(code, Some(2), "{stderr}");
+    assert!(
+        stderr.contains("format version 3") && stderr.contains("versions 1 to 2"),
+        "{stderr}"
+    );
 }
 
 #[test]
@@ -515,7 +636,7 @@ fn every_stored_difference_decodes_to_the_live_frame_bit_for_bit() {
     for message in mcap::MessageStream::new(&std::fs::read(&path).unwrap()).unwrap() {
         let message = message.unwrap();
         if message.channel.topic == "/world/state" {
-            let frame: swarmsim_core::capture::StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
+            let frame: StepFrame = ciborium::from_reader(&message.data[..]).unwrap();
             if frame.xor_base.is_some() {
                 listed.push((frame.robots.len(), frame.robots.sonar_ranges.len()));
             }
@@ -534,18 +655,13 @@ fn every_stored_difference_decodes_to_the_live_frame_bit_for_bit() {
     let mut sim = Simulation::new(&common::engine(), &common::parse(&text), SimOptions::default()).unwrap();
     let mut capture = swarmsim_core::capture::FrameCapture::new(sim.world_mut());
     let file = RecordingFile::open(&path).unwrap();
-    let cbor = |f: &swarmsim_core::capture::frame::RobotColumns| {
-        let mut bytes = Vec::new();
-        ciborium::into_writer(f, &mut bytes).unwrap();
-        bytes
-    };
     let mut decoded = 0;
     for stored in file.frames() {
         sim.step();
         let (live, stored) = (capture.capture(sim.world()), stored.unwrap());
         assert_eq!((stored.step, stored.hash), (live.step, live.hash));
         assert!(
-            cbor(&stored.robots) == cbor(&live.robots),
+            cbor_of(&stored.robots) == cbor_of(&live.robots),
             "step {}: other columns",
             live.step
         );

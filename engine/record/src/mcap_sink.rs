@@ -53,13 +53,13 @@ pub const EVENTS_TOPIC: &str = "/events";
 pub const RUN_METADATA: &str = "swarmsim.run";
 /// The metadata record written at finish: whether the run completed, its steps and its final state hash.
 pub const RESULT_METADATA: &str = "swarmsim.result";
-/// The recording format this build writes and replays: the layout of every
-/// channel and record, and what the state hash covers. It changes whenever a
-/// file written before could not be replayed to the same hashes; the engine
-/// version (`engine_version`) is recorded beside it for information only.
+/// The recording format this build writes: the layout of every channel and
+/// record, and what the state hash covers. It changes whenever that layout
+/// does; [`OLDEST_READ_FORMAT`] says how far back this build still reads. The
+/// engine version (`engine_version`) is recorded beside it for information only.
 pub const FORMAT_VERSION: u32 = 2;
-/// The oldest recording format this build still reads and replays. Format 1
-/// stored every robot in a difference, which the same reading undoes.
+/// The oldest recording format this build still reads and replays. A
+/// format-1 file lists every robot in a difference, which the same reading undoes.
 pub const OLDEST_READ_FORMAT: u32 = 1;
 /// Attachment holding the exact scenario text.
 pub const SCENARIO_ATTACHMENT: &str = "scenario.toml";

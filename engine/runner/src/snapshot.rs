@@ -6,7 +6,7 @@ use serde::{Deserialize, Serialize};
 use swarmsim_core::capture::{Keyframe, capture_keyframe};
 use swarmsim_core::scenario::Overrides;
 use swarmsim_core::sim::{SimOptions, Simulation};
-use swarmsim_record::mcap_sink::FORMAT_VERSION;
+use swarmsim_record::mcap_sink::{FORMAT_VERSION, OLDEST_READ_FORMAT};
 
 use crate::engine;
 use crate::error::{Result, RunError};
@@ -65,9 +65,10 @@ impl Snapshot {
             .ok()
             .filter(|s: &Snapshot| s.magic == MAGIC)
             .ok_or_else(|| RunError::BadSnapshot("these bytes are not a swarmsim snapshot".into()))?;
-        if snapshot.format_version != FORMAT_VERSION {
+        // A snapshot is a keyframe, whose layout every format this build reads shares.
+        if !(OLDEST_READ_FORMAT..=FORMAT_VERSION).contains(&snapshot.format_version) {
             return Err(RunError::BadSnapshot(format!(
-                "the snapshot is of format version {}, this engine reads version {FORMAT_VERSION}",
+                "the snapshot is of format version {}, this engine reads versions {OLDEST_READ_FORMAT} to {FORMAT_VERSION}",
                 snapshot.format_version
             )));
         }

@@ -210,10 +210,25 @@ mod tests {
             "unchanged values of a changed robot XOR to zero"
         );
         assert_eq!(bits(&before.with_difference(&stored).unwrap()), bits(&after));
-        // At rest, nothing is stored.
+        // At rest, nothing is stored, and the empty difference survives CBOR.
         let none = d.between(&before, &before).unwrap();
         assert!(none.is_empty() && none.sonar_ranges.is_empty());
-        assert_eq!(bits(&before.with_difference(none).unwrap()), bits(&before));
+        let mut bytes = Vec::new();
+        ciborium::into_writer(none, &mut bytes).unwrap();
+        let none: RobotColumns = ciborium::from_reader(&bytes[..]).unwrap();
+        assert_eq!(bits(&before.with_difference(&none).unwrap()), bits(&before));
+    }
+
+    #[test]
+    fn a_moved_goal_is_differenced_with_its_robot_alone() {
+        let mut before = columns(4, 0.0);
+        before.goal_x = vec![1.0, 2.0, 3.0, 4.0];
+        before.goal_y = vec![f64::NAN; 4];
+        let mut after = before.clone();
+        after.goal_x[2] = 9.5;
+        let stored = Differences::default().between(&after, &before).unwrap().clone();
+        assert_eq!((stored.id.as_slice(), stored.goal_x.len()), (&[4][..], 1));
+        assert_eq!(bits(&before.with_difference(&stored).unwrap()), bits(&after));
     }
 
     #[test]
