@@ -22,7 +22,7 @@ import importlib
 from importlib import metadata as _metadata
 from typing import Any
 
-from ._core import Batch, ScenarioError, Simulation, SimulationError
+from ._core import FORMAT_VERSION, Batch, ScenarioError, Simulation, SimulationError
 
 try:
     __version__: str = _metadata.version("swarmsim")
@@ -31,6 +31,7 @@ except _metadata.PackageNotFoundError:
     __version__ = "0+unknown"
 
 __all__ = [
+    "FORMAT_VERSION",
     "Batch",
     "ScenarioError",
     "Simulation",

@@ -166,6 +166,12 @@ def test_recording_writes_a_readable_mcap(tmp_path: Path) -> None:
     # One state message per recorded step (step 0 may be recorded too).
     assert topics["/world/state"] in (30, 31)
     assert topics["/world/keyframe"] >= 1
+    # The file names the recording format this build writes.
+    from mcap.reader import make_reader
+
+    with open(mcap, "rb") as f:
+        run = next(m for m in make_reader(f).iter_metadata() if m.name == "swarmsim.run")
+    assert run.metadata["format_version"] == str(swarmsim.FORMAT_VERSION) == "2"
 
 
 def test_recording_both_files_through_the_context_manager(tmp_path: Path) -> None:
