@@ -12,6 +12,8 @@ pub struct Differences {
     columns: RobotColumns,
     changed: Vec<u64>,
     rows: Vec<usize>,
+    /// Where each robot's sonar readings start, worked out once a step.
+    sonar_starts: Vec<usize>,
 }
 
 impl Differences {
@@ -62,8 +64,13 @@ impl Differences {
         let pairs = now.sonar_ranges.iter().zip(&base.sonar_ranges);
         out.sonar_ranges
             .extend(pairs.map(|(&x, &y)| f64::from_bits(x.to_bits() ^ y.to_bits())));
+        self.sonar_starts = if out.sonar_ranges.is_empty() {
+            Vec::new()
+        } else {
+            out.sonar_starts()
+        };
+        let starts = &self.sonar_starts;
         if !out.sonar_ranges.is_empty() {
-            let starts = out.sonar_starts();
             for (i, changed) in changed.iter_mut().enumerate() {
                 let span = starts[i]..starts[i] + out.sonar_counts[i] as usize;
                 *changed |= out.sonar_ranges[span].iter().fold(0, |acc, v| acc | v.to_bits());
@@ -80,7 +87,7 @@ impl Differences {
 
     /// Cuts every column down to the robots in `rows`, in place.
     fn keep_changed_rows(&mut self) {
-        let (c, rows) = (&mut self.columns, &self.rows);
+        let (c, rows, starts) = (&mut self.columns, &self.rows, &self.sonar_starts);
         fn keep<T: Copy>(rows: &[usize], column: &mut Vec<T>) {
             if column.is_empty() {
                 return;
@@ -92,7 +99,6 @@ impl Differences {
             column.truncate(rows.len());
         }
         if !c.sonar_ranges.is_empty() {
-            let starts = c.sonar_starts();
             let mut to = 0;
             for &i in rows {
                 let count = c.sonar_counts[i] as usize;
