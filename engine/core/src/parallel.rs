@@ -141,3 +141,162 @@ pub fn stripe_count(len: usize, work: usize) -> usize {
         rayon::current_num_threads().min(len)
     }
 }
+
+/// The rayon pool a simulation steps on.
+///
+/// A step forks and joins a dozen times, with a little serial work between.
+/// A rayon thread that finds no work for about 20 µs goes to sleep, and
+/// waking it takes a futex call and, on a virtual machine whose idle CPUs
+/// halt, tens of microseconds more: at 10,000 robots on two threads that was
+/// about a tenth of each step. So while a step runs, each other thread of the
+/// pool waits for work by polling (taking any the pool has, else yielding
+/// its CPU to the OS), and sleeps only once the step is over.
+#[derive(Debug)]
+pub struct StepPool {
+    pool: rayon::ThreadPool,
+    /// Whether a step is running: the pool's other threads poll until it is not.
+    stepping: std::sync::Arc<std::sync::atomic::AtomicBool>,
+}
+
+thread_local! {
+    /// Whether this thread runs a step or polls for one: a poller handed to it then returns at once.
+    static IN_STEP: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+impl StepPool {
+    /// A pool of `threads` threads.
+    pub fn new(threads: usize) -> Result<Self, rayon::ThreadPoolBuildError> {
+        Ok(Self {
+            pool: rayon::ThreadPoolBuilder::new().num_threads(threads).build()?,
+            stepping: Default::default(),
+        })
+    }
+
+    /// Runs `f` on one of the pool's threads.
+    pub fn install<R: Send>(&self, f: impl FnOnce() -> R + Send) -> R {
+        self.pool.install(f)
+    }
+
+    /// Runs `f` (a step over `work` items) on one of the pool's threads,
+    /// with the others polling for work until it returns. With fewer items
+    /// than [`MIN_PARALLEL`] the step runs on one thread, and nobody polls.
+    pub fn run_step<R: Send>(&self, work: usize, f: impl FnOnce() -> R + Send) -> R {
+        use std::sync::atomic::Ordering;
+        self.pool.install(|| {
+            if work < MIN_PARALLEL || IN_STEP.with(|s| s.replace(true)) {
+                // A step inside a step (or inside a poller): the pollers already run.
+                return f();
+            }
+            /// Ends the polling however `f` returns (a panic included).
+            struct Done<'a>(&'a std::sync::atomic::AtomicBool);
+            impl Drop for Done<'_> {
+                fn drop(&mut self) {
+                    self.0.store(false, Ordering::Release);
+                    IN_STEP.with(|s| s.set(false));
+                }
+            }
+            self.stepping.store(true, Ordering::Release);
+            let _done = Done(&self.stepping);
+            let stepping = self.stepping.clone();
+            self.pool.spawn_broadcast(move |_| poll_for_work(&stepping));
+            f()
+        })
+    }
+}
+
+/// How long a poller goes without finding work before it leaves polling.
+const POLL_IDLE_LIMIT: std::time::Duration = std::time::Duration::from_micros(200);
+
+/// Takes the pool's work as it comes until `stepping` is false, yielding
+/// the CPU when there is none. On the step's own thread, or on a thread
+/// already polling, it returns at once.
+///
+/// It also returns after [`POLL_IDLE_LIMIT`] without work. A thread that
+/// waits for its half of a join takes work too, so it may start polling
+/// there, on top of the half it waits for; the step cannot end until that
+/// half returns, so polling must end by itself. The step's serial stretches
+/// are shorter than the limit, so a poller at the top of its thread rarely
+/// reaches it.
+fn poll_for_work(stepping: &std::sync::atomic::AtomicBool) {
+    if IN_STEP.with(|s| s.replace(true)) {
+        return;
+    }
+    let mut idle_since = None;
+    while stepping.load(std::sync::atomic::Ordering::Acquire) {
+        if rayon::yield_now() == Some(rayon::Yield::Executed) {
+            idle_since = None;
+            continue;
+        }
+        let now = std::time::Instant::now();
+        match idle_since {
+            None => idle_since = Some(now),
+            Some(since) if now - since > POLL_IDLE_LIMIT => break,
+            Some(_) => {}
+        }
+        std::thread::yield_now();
+    }
+    IN_STEP.with(|s| s.set(false));
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Sums `0..n` by nested joins, so that threads wait on halves others took.
+    fn nested_sum(range: std::ops::Range<u64>) -> u64 {
+        if range.end - range.start <= 64 {
+            return range.sum();
+        }
+        let mid = range.start + (range.end - range.start) / 2;
+        let (a, b) = rayon::join(|| nested_sum(range.start..mid), || nested_sum(mid..range.end));
+        a + b
+    }
+
+    #[test]
+    fn polling_started_on_top_of_a_half_the_step_waits_for_ends_by_itself() {
+        // The step's join cannot end until the polling half returns, and the
+        // step stays on all along: only the idle limit can end the polling.
+        let (done, finished) = std::sync::mpsc::channel();
+        std::thread::spawn(move || {
+            let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
+            let stepping = std::sync::atomic::AtomicBool::new(true);
+            pool.install(|| {
+                rayon::join(
+                    || std::thread::sleep(std::time::Duration::from_millis(5)),
+                    || poll_for_work(&stepping),
+                )
+            });
+            done.send(()).unwrap();
+        });
+        finished
+            .recv_timeout(std::time::Duration::from_secs(60))
+            .expect("the poller returned while the step was still on");
+    }
+
+    #[test]
+    fn steps_on_a_polling_pool_agree_with_one_thread_and_end_the_polling() {
+        for threads in [2, 3] {
+            let pool = StepPool::new(threads).unwrap();
+            for step in 0..500_u64 {
+                let n = 20_000 + step;
+                let sum = pool.run_step(n as usize, || {
+                    let items: Vec<u64> = (0..n).collect();
+                    items.par_iter().with_min_len(64).sum::<u64>() + nested_sum(0..n)
+                });
+                assert_eq!(sum, n * (n - 1));
+                assert!(!pool.stepping.load(std::sync::atomic::Ordering::Acquire));
+            }
+        }
+    }
+
+    #[test]
+    fn a_step_that_panics_ends_the_polling_and_leaves_the_pool_usable() {
+        let pool = StepPool::new(2).unwrap();
+        let caught = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            pool.run_step(MIN_PARALLEL, || -> u64 { panic!("a system failed") })
+        }));
+        assert!(caught.is_err());
+        assert!(!pool.stepping.load(std::sync::atomic::Ordering::Acquire));
+        assert_eq!(pool.run_step(MIN_PARALLEL, || nested_sum(0..1000)), 499_500);
+    }
+}

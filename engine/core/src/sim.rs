@@ -16,6 +16,7 @@ use crate::index::{
 use crate::kinematics::integrate_unicycles;
 use crate::layers::{LayersWanted, VisualLayers};
 use crate::measures::{Proximity, RobotMeasures, update_measures};
+use crate::parallel::StepPool;
 use crate::plugin::{BehaviourRegistry, SimBuilder, SimPlugin};
 use crate::rng::{SimSeed, derive_stream};
 use crate::scenario::{EndCondition, Overrides, RobotSetup, Scenario, parse_scenario};
@@ -202,7 +203,7 @@ impl Default for SimOptions {
 pub struct Simulation {
     world: World,
     schedule: Schedule,
-    pool: Option<rayon::ThreadPool>,
+    pool: Option<StepPool>,
     scenario: Arc<Scenario>,
 }
 
@@ -271,15 +272,10 @@ impl Simulation {
         // The index must describe the start before the first Sense phase reads it.
         world.run_system_cached(index_robots)?;
         let pool = if options.threads > 1 {
-            Some(
-                rayon::ThreadPoolBuilder::new()
-                    .num_threads(options.threads)
-                    .build()
-                    .map_err(|source| EngineError::Threads {
-                        threads: options.threads,
-                        source,
-                    })?,
-            )
+            Some(StepPool::new(options.threads).map_err(|source| EngineError::Threads {
+                threads: options.threads,
+                source,
+            })?)
         } else {
             None
         };
@@ -298,7 +294,11 @@ impl Simulation {
         self.world.resource_mut::<StateHash>().forget();
         self.world.resource_mut::<SimClock>().step += 1;
         let (schedule, world) = (&mut self.schedule, &mut self.world);
-        in_pool(&self.pool, || schedule.run(world));
+        let robots = self.scenario.robots.len();
+        match &self.pool {
+            Some(pool) => pool.run_step(robots, || schedule.run(world)),
+            None => crate::parallel::sequentially(|| schedule.run(world)),
+        }
     }
 
     /// Puts the world into a keyframe's state (same scenario), ready to step on from it.
@@ -403,7 +403,7 @@ pub struct RobotSummary {
 }
 
 /// Runs `f` on the simulation's pool, or on the calling thread when it has none.
-fn in_pool<R: Send>(pool: &Option<rayon::ThreadPool>, f: impl FnOnce() -> R + Send) -> R {
+fn in_pool<R: Send>(pool: &Option<StepPool>, f: impl FnOnce() -> R + Send) -> R {
     match pool {
         Some(pool) => pool.install(f),
         None => crate::parallel::sequentially(f),
