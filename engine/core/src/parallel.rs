@@ -9,6 +9,10 @@
 //! splits where they lie: nothing is gathered, so no part of the pass runs
 //! on one thread.
 
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
 use rayon::prelude::*;
 
 /// Below this many items a step runs sequentially: spawning tasks costs more.
@@ -155,7 +159,7 @@ pub fn stripe_count(len: usize, work: usize) -> usize {
 pub struct StepPool {
     pool: rayon::ThreadPool,
     /// Whether a step is running: the pool's other threads poll until it is not.
-    stepping: std::sync::Arc<std::sync::atomic::AtomicBool>,
+    stepping: Arc<AtomicBool>,
 }
 
 thread_local! {
@@ -181,14 +185,13 @@ impl StepPool {
     /// with the others polling for work until it returns. With fewer items
     /// than [`MIN_PARALLEL`] the step runs on one thread, and nobody polls.
     pub fn run_step<R: Send>(&self, work: usize, f: impl FnOnce() -> R + Send) -> R {
-        use std::sync::atomic::Ordering;
         self.pool.install(|| {
             if work < MIN_PARALLEL || IN_STEP.with(|s| s.replace(true)) {
                 // A step inside a step (or inside a poller): the pollers already run.
                 return f();
             }
             /// Ends the polling however `f` returns (a panic included).
-            struct Done<'a>(&'a std::sync::atomic::AtomicBool);
+            struct Done<'a>(&'a AtomicBool);
             impl Drop for Done<'_> {
                 fn drop(&mut self) {
                     self.0.store(false, Ordering::Release);
@@ -205,7 +208,7 @@ impl StepPool {
 }
 
 /// How long a poller goes without finding work before it leaves polling.
-const POLL_IDLE_LIMIT: std::time::Duration = std::time::Duration::from_micros(200);
+const POLL_IDLE_LIMIT: Duration = Duration::from_micros(200);
 
 /// Takes the pool's work as it comes until `stepping` is false, yielding
 /// the CPU when there is none. On the step's own thread, or on a thread
@@ -217,23 +220,19 @@ const POLL_IDLE_LIMIT: std::time::Duration = std::time::Duration::from_micros(20
 /// half returns, so polling must end by itself. The step's serial stretches
 /// are shorter than the limit, so a poller at the top of its thread rarely
 /// reaches it.
-fn poll_for_work(stepping: &std::sync::atomic::AtomicBool) {
+fn poll_for_work(stepping: &AtomicBool) {
     if IN_STEP.with(|s| s.replace(true)) {
         return;
     }
-    let mut idle_since = None;
-    while stepping.load(std::sync::atomic::Ordering::Acquire) {
+    let mut last_work = Instant::now();
+    while stepping.load(Ordering::Acquire) {
         if rayon::yield_now() == Some(rayon::Yield::Executed) {
-            idle_since = None;
-            continue;
+            last_work = Instant::now();
+        } else if last_work.elapsed() > POLL_IDLE_LIMIT {
+            break;
+        } else {
+            std::thread::yield_now();
         }
-        let now = std::time::Instant::now();
-        match idle_since {
-            None => idle_since = Some(now),
-            Some(since) if now - since > POLL_IDLE_LIMIT => break,
-            Some(_) => {}
-        }
-        std::thread::yield_now();
     }
     IN_STEP.with(|s| s.set(false));
 }
@@ -259,7 +258,7 @@ mod tests {
         let (done, finished) = std::sync::mpsc::channel();
         std::thread::spawn(move || {
             let pool = rayon::ThreadPoolBuilder::new().num_threads(2).build().unwrap();
-            let stepping = std::sync::atomic::AtomicBool::new(true);
+            let stepping = AtomicBool::new(true);
             pool.install(|| {
                 rayon::join(
                     || std::thread::sleep(std::time::Duration::from_millis(5)),
@@ -284,7 +283,7 @@ mod tests {
                     items.par_iter().with_min_len(64).sum::<u64>() + nested_sum(0..n)
                 });
                 assert_eq!(sum, n * (n - 1));
-                assert!(!pool.stepping.load(std::sync::atomic::Ordering::Acquire));
+                assert!(!pool.stepping.load(Ordering::Acquire));
             }
         }
     }
@@ -296,7 +295,7 @@ mod tests {
             pool.run_step(MIN_PARALLEL, || -> u64 { panic!("a system failed") })
         }));
         assert!(caught.is_err());
-        assert!(!pool.stepping.load(std::sync::atomic::Ordering::Acquire));
+        assert!(!pool.stepping.load(Ordering::Acquire));
         assert_eq!(pool.run_step(MIN_PARALLEL, || nested_sum(0..1000)), 499_500);
     }
 }

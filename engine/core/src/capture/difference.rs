@@ -64,13 +64,10 @@ impl Differences {
         let pairs = now.sonar_ranges.iter().zip(&base.sonar_ranges);
         out.sonar_ranges
             .extend(pairs.map(|(&x, &y)| f64::from_bits(x.to_bits() ^ y.to_bits())));
-        self.sonar_starts = if out.sonar_ranges.is_empty() {
-            Vec::new()
-        } else {
-            out.sonar_starts()
-        };
-        let starts = &self.sonar_starts;
+        self.sonar_starts.clear();
         if !out.sonar_ranges.is_empty() {
+            self.sonar_starts = out.sonar_starts();
+            let starts = &self.sonar_starts;
             for (i, changed) in changed.iter_mut().enumerate() {
                 let span = starts[i]..starts[i] + out.sonar_counts[i] as usize;
                 *changed |= out.sonar_ranges[span].iter().fold(0, |acc, v| acc | v.to_bits());
