@@ -69,6 +69,20 @@ impl SimEvent {
         }
     }
 
+    /// The event's place in the canonical order, in the bits above the low 32:
+    /// robot, then kind, then (collisions) what was touched, as [`ContactWith`] orders it.
+    fn canonical_key(&self) -> u128 {
+        let detail = match self.kind {
+            EventKind::Collision { with } => match with {
+                ContactWith::Obstacle(id) => u64::from(id.0),
+                ContactWith::Robot(id) => 1 << 32 | u64::from(id.0),
+                ContactWith::Arena => 2 << 32,
+            },
+            _ => 0,
+        };
+        u128::from(self.robot.0) << 96 | u128::from(self.rank()) << 88 | u128::from(detail) << 32
+    }
+
     /// One line for logs and the text timeline.
     pub fn describe(&self) -> String {
         match &self.kind {
@@ -94,34 +108,25 @@ impl StepEvents {
 }
 
 /// Puts the step's events in a canonical order: by robot, then kind, then
-/// detail. The sort is stable, so equal keys keep the order systems wrote them.
+/// detail. Equal keys keep the order systems wrote them: each event's key
+/// ends with its place, so the keys are unique and an unstable sort of
+/// integers (on the pool, for many) gives the stable sort's order.
 pub fn sort_step_events(mut events: ResMut<StepEvents>) {
     let events = &mut events.0;
-    let ids = events.iter().map(|e| e.robot.0 as usize + 1).max().unwrap_or(0);
-    if events.len() < 64 || ids > 8 * events.len() {
-        events.sort_by(canonical_order);
+    if events.len() < 2 {
         return;
     }
-    // Many events (a crowd's collisions): a stable counting sort by robot,
-    // then each robot's few events by the rest of the key, gives the same order in linear time.
-    let robots: Vec<u32> = events.iter().map(|e| e.robot.0).collect();
-    let mut order = vec![0u32; events.len()];
-    let mut starts = Vec::new();
-    crate::spatial::counting_sort(&robots, ids, &mut starts, |event, at| order[at] = event as u32);
+    let Ok(places) = u32::try_from(events.len()) else {
+        events.sort_by_key(SimEvent::canonical_key);
+        return;
+    };
+    let mut keys: Vec<u128> = (0..places)
+        .zip(events.iter())
+        .map(|(at, e)| e.canonical_key() | u128::from(at))
+        .collect();
+    crate::parallel::sort_unique(&mut keys);
     let mut unsorted: Vec<Option<SimEvent>> = std::mem::take(events).into_iter().map(Some).collect();
-    events.extend(order.iter().filter_map(|&i| unsorted[i as usize].take()));
-    for robot in events.chunk_by_mut(|a, b| a.robot == b.robot) {
-        robot.sort_by(canonical_order);
-    }
-}
-
-fn canonical_order(a: &SimEvent, b: &SimEvent) -> std::cmp::Ordering {
-    (a.robot, a.rank())
-        .cmp(&(b.robot, b.rank()))
-        .then_with(|| match (&a.kind, &b.kind) {
-            (EventKind::Collision { with: x }, EventKind::Collision { with: y }) => x.cmp(y),
-            _ => std::cmp::Ordering::Equal,
-        })
+    events.extend(keys.iter().filter_map(|&key| unsorted[key as u32 as usize].take()));
 }
 
 #[cfg(test)]
@@ -129,17 +134,37 @@ mod tests {
     use super::*;
     use rand::{Rng, SeedableRng};
 
+    /// The canonical order as the documentation states it, for a stable sort.
+    fn canonical_order(a: &SimEvent, b: &SimEvent) -> std::cmp::Ordering {
+        (a.robot, a.rank())
+            .cmp(&(b.robot, b.rank()))
+            .then_with(|| match (&a.kind, &b.kind) {
+                (EventKind::Collision { with: x }, EventKind::Collision { with: y }) => x.cmp(y),
+                _ => std::cmp::Ordering::Equal,
+            })
+    }
+
     #[test]
     fn many_events_sort_as_a_stable_sort_would() {
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(2);
-        let kinds = |rng: &mut rand_chacha::ChaCha8Rng| match rng.random_range(0..4) {
+        let kinds = |rng: &mut rand_chacha::ChaCha8Rng| match rng.random_range(0..7) {
             0 => EventKind::GoalReached,
             1 => EventKind::Note(format!("n{}", rng.random_range(0..3))),
+            2 => EventKind::ModeSwitch {
+                from: "a".into(),
+                to: format!("m{}", rng.random_range(0..3)),
+            },
+            3 => EventKind::Collision {
+                with: ContactWith::Arena,
+            },
+            4 => EventKind::Collision {
+                with: ContactWith::Robot(RobotId(rng.random_range(0..3))),
+            },
             _ => EventKind::Collision {
-                with: ContactWith::Obstacle(ObstacleId(rng.random_range(0..4))),
+                with: ContactWith::Obstacle(ObstacleId([0, 1, 2, u32::MAX][rng.random_range(0..4)])),
             },
         };
-        for (count, robots) in [(10, 5), (500, 100), (3000, 4000)] {
+        for (count, robots) in [(1, 5), (10, 5), (500, 100), (3000, 4000), (5000, u32::MAX)] {
             let events: Vec<SimEvent> = (0..count)
                 .map(|_| SimEvent {
                     step: 1,
@@ -149,14 +174,18 @@ mod tests {
                 .collect();
             let mut want = events.clone();
             want.sort_by(canonical_order);
-            let mut world = bevy_ecs::world::World::new();
-            world.insert_resource(StepEvents(events));
-            world.run_system_cached(sort_step_events).unwrap();
-            assert_eq!(
-                world.resource::<StepEvents>().0,
-                want,
-                "{count} events of {robots} robots"
-            );
+            // On a pool too, where many events sort in parallel.
+            for threads in [1, 2] {
+                let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+                let mut world = bevy_ecs::world::World::new();
+                world.insert_resource(StepEvents(events.clone()));
+                pool.install(|| world.run_system_cached(sort_step_events).unwrap());
+                assert_eq!(
+                    world.resource::<StepEvents>().0,
+                    want,
+                    "{count} events of {robots} robots on {threads} threads"
+                );
+            }
         }
     }
 }

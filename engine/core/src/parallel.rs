@@ -121,6 +121,21 @@ pub fn wrapping_sum_rows<I: IndexedParallelIterator>(rows: I, f: impl Fn(I::Item
     rows.with_min_len(per_task).map(f).reduce(|| 0, u64::wrapping_add)
 }
 
+/// Whether `items` items are enough to split among several threads, and there are several.
+pub fn worth_splitting(items: usize) -> bool {
+    in_parallel() && items >= MIN_PARALLEL
+}
+
+/// Sorts `items`, all distinct, on the pool when [`worth_splitting`] them:
+/// distinct items have one sorted order, so it is the same on any number of threads.
+pub fn sort_unique<T: Ord + Send>(items: &mut [T]) {
+    if worth_splitting(items.len()) {
+        items.par_sort_unstable();
+    } else {
+        items.sort_unstable();
+    }
+}
+
 /// Cuts `0..len` into contiguous stripes, one per pool thread when there are
 /// `work` items at least [`MIN_PARALLEL`] and several threads (else one
 /// stripe), runs `f` on each, in parallel, and returns the results in stripe
