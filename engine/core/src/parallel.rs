@@ -60,7 +60,7 @@ pub const IN_TABLES: &str = "the engine's components are stored in tables";
 /// The least rows a task of the pool takes: every row on the calling thread
 /// (no split) unless the pool has several threads and there are enough rows.
 fn rows_per_task(rows: usize) -> usize {
-    if in_parallel() && rows >= MIN_PARALLEL {
+    if worth_splitting(rows) {
         256
     } else {
         usize::MAX
@@ -154,7 +154,7 @@ pub fn map_stripes<R: Send>(len: usize, work: usize, f: impl Fn(std::ops::Range<
 
 /// How many stripes [`map_stripes`] cuts `0..len` into for `work` items (1: it runs `f` once, here).
 pub fn stripe_count(len: usize, work: usize) -> usize {
-    if !in_parallel() || work < MIN_PARALLEL || len < 2 {
+    if !worth_splitting(work) || len < 2 {
         1
     } else {
         rayon::current_num_threads().min(len)
