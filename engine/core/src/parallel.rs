@@ -60,11 +60,7 @@ pub const IN_TABLES: &str = "the engine's components are stored in tables";
 /// The least rows a task of the pool takes: every row on the calling thread
 /// (no split) unless the pool has several threads and there are enough rows.
 fn rows_per_task(rows: usize) -> usize {
-    if worth_splitting(rows) {
-        256
-    } else {
-        usize::MAX
-    }
+    if worth_splitting(rows) { 256 } else { usize::MAX }
 }
 
 /// Runs `f` on every row (one table's component slices, zipped), in parallel

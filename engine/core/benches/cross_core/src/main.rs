@@ -83,5 +83,9 @@ fn write_after_read(bytes: usize) -> (f64, f64) {
 
 /// One word of every cache line of `words`, summed.
 fn read_lines(words: &[AtomicU64]) -> u64 {
-    words.iter().step_by(8).map(|w| w.load(Relaxed)).fold(0, u64::wrapping_add)
+    words
+        .iter()
+        .step_by(8)
+        .map(|w| w.load(Relaxed))
+        .fold(0, u64::wrapping_add)
 }
