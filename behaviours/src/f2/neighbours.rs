@@ -42,7 +42,7 @@ impl NeighbourPushes {
         self.found.clear();
         self.starts.clear();
         self.by_robot.clear();
-        if fields.count == 0 {
+        if fields.count() == 0 {
             return;
         }
         let robots = index.by_slot();
@@ -182,7 +182,7 @@ mod tests {
     /// the report states it: the stronger of its own field (scaled by
     /// priority) and the other's.
     fn pushes_by_brute_force(robots: &[RobotEntry], fields: &F2Fields) -> Vec<(RobotId, DVec2, usize)> {
-        let field = |r: &RobotEntry| fields.by_id[r.id.0 as usize];
+        let field = |r: &RobotEntry| fields.of(r.id).copied();
         let mut out = Vec::new();
         for a in robots {
             let Some(own) = field(a) else { continue };
@@ -215,7 +215,7 @@ mod tests {
         };
         // Crowded, mixed bodies and priorities, some robots not running F2.
         let n = 80;
-        let mut fields = F2Fields::default();
+        let mut with_fields = Vec::new();
         let robots: Vec<RobotEntry> = (0..n)
             .map(|i| {
                 let pose = Pose {
@@ -246,14 +246,18 @@ mod tests {
                     }
                     .shaped()
                 });
-                if let Some(f) = &field {
-                    fields.max_reach = fields.max_reach.max(f.reach());
+                if let Some(f) = field {
+                    with_fields.push((RobotId(i), f));
                 }
-                fields.count += usize::from(field.is_some());
-                fields.by_id.push(field);
                 RobotEntry::new(Entity::from_raw_u32(i + 1).unwrap(), RobotId(i), pose, body, false)
             })
             .collect();
+        // Fields in another order than the ids, as storage order may be.
+        with_fields.reverse();
+        let mut fields = F2Fields::default();
+        let (ids, shaped): (Vec<RobotId>, Vec<Field>) = with_fields.into_iter().unzip();
+        fields.set(&ids, shaped);
+        assert_eq!(fields.count(), ids.len());
         let mut index = RobotIndex::new(&arena, robots.len(), 0.3);
         // The index's order must not matter: hand it the robots reversed.
         index.rebuild(robots.iter().rev().copied());

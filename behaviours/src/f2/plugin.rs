@@ -1,5 +1,5 @@
 use rayon::prelude::*;
-use swarmsim_core::parallel::{IN_TABLES, for_each_row, map_rows};
+use swarmsim_core::parallel::{IN_TABLES, fold_row_chunks, for_each_row, map_rows};
 use swarmsim_core::prelude::*;
 
 use super::field::Field;
@@ -18,21 +18,55 @@ impl SimPlugin for F2Plugin {
     }
 }
 
-/// Every F2 robot's field this step, by robot id, and the largest reach.
+/// Every F2 robot's field this step, found by robot id, and the largest reach.
 #[derive(Resource, Default, Debug)]
 pub struct F2Fields {
-    /// Each robot's field, indexed by robot id (`None` for robots without F2).
-    pub by_id: Vec<Option<Field>>,
+    /// The fields, in the order they were shaped (storage order).
+    fields: Vec<Field>,
+    /// Each robot's place in `fields`, by robot id ([`NO_FIELD`] for robots without F2).
+    place_by_id: Vec<u32>,
     /// The largest reach of any field this step, m.
     pub max_reach: f64,
-    /// How many robots have a field (none: the sweep over robots is skipped).
-    pub count: usize,
 }
+
+/// In [`F2Fields::place_by_id`]: the robot has no field.
+const NO_FIELD: u32 = u32::MAX;
 
 impl F2Fields {
     /// Robot `id`'s field this step, if it has one.
     pub fn of(&self, id: RobotId) -> Option<&Field> {
-        self.by_id.get(id.0 as usize).and_then(Option::as_ref)
+        let &place = self.place_by_id.get(id.0 as usize)?;
+        self.fields.get(place as usize)
+    }
+
+    /// How many robots have a field (none: the sweep over robots is skipped).
+    pub fn count(&self) -> usize {
+        self.fields.len()
+    }
+
+    /// Replaces the fields: `fields[k]` is robot `ids[k]`'s, and no robot has two.
+    ///
+    /// Only the ids are placed by id, on this thread: a field is a dozen
+    /// numbers, and writing every field to its robot's place (and clearing the
+    /// places first) was the largest serial part of an F2 step.
+    pub fn set(&mut self, ids: &[RobotId], fields: Vec<Field>) {
+        debug_assert_eq!(ids.len(), fields.len(), "one id per field");
+        self.place_by_id.iter_mut().for_each(|p| *p = NO_FIELD);
+        for (place, id) in ids.iter().enumerate() {
+            let i = id.0 as usize;
+            if i >= self.place_by_id.len() {
+                self.place_by_id.resize(i + 1, NO_FIELD);
+            }
+            self.place_by_id[i] = place as u32;
+        }
+        // A maximum is exact and does not depend on the order it is taken in.
+        let chunks = fold_row_chunks(
+            fields.par_iter(),
+            || 0.0,
+            |most: &mut f64, f| *most = most.max(f.reach()),
+        );
+        self.max_reach = chunks.into_iter().fold(0.0, f64::max);
+        self.fields = fields;
     }
 }
 
@@ -50,18 +84,16 @@ pub fn shape_f2_fields(
         &Priority,
     )>,
 ) {
-    let fields = &mut *fields;
-    fields.by_id.iter_mut().for_each(|f| *f = None);
-    fields.max_reach = 0.0;
-    fields.count = 0;
-    // Fields are shaped in parallel (each needs its heading's sine and cosine), then placed by id.
-    let mut shaped = Vec::with_capacity(robots.iter().len());
+    // Fields are shaped in parallel (each needs its heading's sine and cosine), in storage order.
+    let robot_count = robots.iter().len();
+    let (mut ids, mut shaped) = (Vec::with_capacity(robot_count), Vec::with_capacity(robot_count));
     for rows in robots.contiguous_iter().expect(IN_TABLES) {
+        ids.extend_from_slice(rows.0);
         map_rows(
             &mut shaped,
             rows.into_par_iter(),
-            |(id, f2, pose, facing, twist, body, limits, priority)| {
-                let field = Field {
+            |(_, f2, pose, facing, twist, body, limits, priority)| {
+                Field {
                     position: pose.position,
                     direction: facing.unit(pose.heading),
                     scale: f2.k * priority.0 * body.0.circumradius(),
@@ -73,20 +105,11 @@ pub fn shape_f2_fields(
                     fmax: f2.fmax,
                     reach: 0.0,
                 }
-                .shaped();
-                (*id, field)
+                .shaped()
             },
         );
     }
-    for (id, field) in shaped {
-        let i = id.0 as usize;
-        if i >= fields.by_id.len() {
-            fields.by_id.resize(i + 1, None);
-        }
-        fields.max_reach = fields.max_reach.max(field.reach());
-        fields.count += 1;
-        fields.by_id[i] = Some(field);
-    }
+    fields.set(&ids, shaped);
 }
 
 /// Sums attraction and repulsions and turns the resultant into a command.
