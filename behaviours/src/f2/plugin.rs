@@ -47,8 +47,8 @@ impl F2Fields {
     /// Replaces the fields: `fields[k]` is robot `ids[k]`'s, and no robot has two.
     ///
     /// Only the ids are placed by id, on this thread: a field is a dozen
-    /// numbers, and writing every field to its robot's place (and clearing the
-    /// places first) was the largest serial part of an F2 step.
+    /// numbers, so placing whole fields there would write ten times as much
+    /// on one thread of the step.
     pub fn set(&mut self, ids: &[RobotId], fields: Vec<Field>) {
         debug_assert_eq!(ids.len(), fields.len(), "one id per field");
         self.place_by_id.iter_mut().for_each(|p| *p = NO_FIELD);
