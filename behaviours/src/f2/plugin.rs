@@ -85,8 +85,10 @@ pub fn shape_f2_fields(
     )>,
 ) {
     // Fields are shaped in parallel (each needs its heading's sine and cosine), in storage order.
-    let robot_count = robots.iter().len();
-    let (mut ids, mut shaped) = (Vec::with_capacity(robot_count), Vec::with_capacity(robot_count));
+    // Last step's list is refilled: no allocation after the first step.
+    let mut shaped = std::mem::take(&mut fields.fields);
+    shaped.clear();
+    let mut ids = Vec::with_capacity(robots.iter().len());
     for rows in robots.contiguous_iter().expect(IN_TABLES) {
         ids.extend_from_slice(rows.0);
         map_rows(

@@ -197,7 +197,7 @@ impl StepPool {
     /// than [`MIN_PARALLEL`] the step runs on one thread, and nobody polls.
     pub fn run_step<R: Send>(&self, work: usize, f: impl FnOnce() -> R + Send) -> R {
         self.pool.install(|| {
-            if work < MIN_PARALLEL || IN_STEP.with(|s| s.replace(true)) {
+            if !worth_splitting(work) || IN_STEP.with(|s| s.replace(true)) {
                 // A step inside a step (or inside a poller): the pollers already run.
                 return f();
             }
