@@ -131,6 +131,32 @@ fn replay_matches_and_names_the_first_differing_step() {
     );
 }
 
+#[test]
+fn a_recording_that_starts_after_a_warm_up_replays_from_the_start() {
+    let dir = temp_dir("warm_up");
+    let path = dir.join("run.mcap");
+    let text = common::crowd(40, 60);
+    let engine = common::engine();
+    let mut sim = Simulation::new(&engine, &common::parse(&text), SimOptions::default()).unwrap();
+    for _ in 0..20 {
+        sim.step();
+    }
+    let mut recorder = swarmsim_record::Recorder::start(&mut sim, &mcap_only(&path)).unwrap();
+    while !sim.is_finished() {
+        sim.step();
+        recorder.record(&mut sim).unwrap();
+    }
+    recorder.finish(&mut sim, true).unwrap();
+    let file = RecordingFile::open(&path).unwrap();
+    assert_eq!(file.frames().next().unwrap().unwrap().step, 21);
+    let mut fresh = Simulation::new(&engine, &common::parse(&text), SimOptions::default()).unwrap();
+    assert_eq!(compare(&mut fresh, &file, 0).unwrap(), Verdict::Matches { steps: 40 });
+    assert_eq!(
+        swarmsim_runner::recordings::replay(&path, 2).unwrap(),
+        Verdict::Matches { steps: 40 }
+    );
+}
+
 fn check_resume(name: &str, text: &str) {
     check_resume_from(name, text, &[0, 37, 50, 119]);
 }

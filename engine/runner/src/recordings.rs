@@ -58,21 +58,25 @@ pub enum Verdict {
 }
 
 /// Steps `sim` alongside the recording's frames after `from_step`, comparing hashes.
+///
+/// The simulation steps up to each frame's step, so a recording that begins after a
+/// warm-up, or skips steps, is compared at the steps it holds.
 pub fn compare(sim: &mut Simulation, file: &RecordingFile, from_step: u64) -> Result<Verdict> {
     let mut checked = 0;
-    let mut last = from_step;
     for frame in file.frames() {
         let frame = frame?;
         if frame.step <= from_step {
             continue;
         }
-        if sim.is_finished() {
-            return Ok(Verdict::LengthDiffers {
-                recorded: frame.step,
-                replayed: sim.step_count(),
-            });
+        while sim.step_count() < frame.step {
+            if sim.is_finished() {
+                return Ok(Verdict::LengthDiffers {
+                    recorded: frame.step,
+                    replayed: sim.step_count(),
+                });
+            }
+            sim.step();
         }
-        sim.step();
         if sim.step_count() != frame.step || sim.state_hash() != frame.hash {
             return Ok(Verdict::Differs {
                 step: frame.step,
@@ -81,9 +85,7 @@ pub fn compare(sim: &mut Simulation, file: &RecordingFile, from_step: u64) -> Re
             });
         }
         checked += 1;
-        last = frame.step;
     }
-    let _ = last;
     Ok(Verdict::Matches { steps: checked })
 }
 
