@@ -10,6 +10,7 @@ use swarmsim_record::{DEFAULT_KEYFRAME_EVERY, RecordConfig, Recorder, RerunTarge
 
 use crate::config::{BenchConfig, Sinks};
 use crate::engine;
+use crate::thread_cpu::ThreadTimes;
 
 /// One benchmark scene.
 #[derive(Clone, Debug)]
@@ -179,6 +180,10 @@ pub struct BenchResult {
     pub rays_per_step: u64,
     /// Time of the sonar system alone over the same number of steps, s (0 without sonar).
     pub sonar_seconds: f64,
+    /// With recording, CPU seconds of the recorder's own threads (its writers)
+    /// over those of the threads that step the simulation, up to finishing;
+    /// `None` without recording or where the system does not tell.
+    pub writer_cpu_share: Option<f64>,
 }
 
 impl BenchResult {
@@ -226,6 +231,7 @@ pub fn measure(
         keyframe_every: DEFAULT_KEYFRAME_EVERY,
         resumed_from: None,
     });
+    let cpu_before = ThreadTimes::now();
     let started = Instant::now();
     let mut recorder = config.as_ref().map(|c| Recorder::start(&mut sim, c)).transpose()?;
     for _ in 0..steps {
@@ -234,6 +240,11 @@ pub fn measure(
             r.record(&mut sim)?;
         }
     }
+    // Before finishing, while the writers' threads are still there to read.
+    let writer_cpu_share = recorder.as_ref().and(cpu_before).and_then(|before| {
+        let (simulation, writers) = ThreadTimes::now()?.since(&before);
+        (simulation > 0.0).then(|| writers / simulation)
+    });
     let files = recorder.map(|r| r.finish(&mut sim, true)).transpose()?;
     let seconds = started.elapsed().as_secs_f64();
     let size = |p: &Option<std::path::PathBuf>| {
@@ -259,6 +270,7 @@ pub fn measure(
         rrd_bytes,
         rays_per_step,
         sonar_seconds,
+        writer_cpu_share,
     })
 }
 
@@ -307,8 +319,8 @@ pub fn run(config: &BenchConfig) -> Result<()> {
     );
     if config.record.is_some() {
         header += &format!(
-            "  {:>11}  {:>9}  {:>10}  {:>12}  {:>12}",
-            "rec seconds", "overhead", "pair ratio", "mcap B/r-step", "rrd B/r-step"
+            "  {:>11}  {:>9}  {:>10}  {:>10}  {:>12}  {:>12}",
+            "rec seconds", "overhead", "pair ratio", "writer CPU", "mcap B/r-step", "rrd B/r-step"
         );
     }
     println!("{header}");
@@ -337,6 +349,7 @@ pub fn run(config: &BenchConfig) -> Result<()> {
         // before it: beside the fastest-of ratio, it shows whether the two
         // fastest runs came from minutes of the same host speed.
         let mut pair_ratios = Vec::new();
+        let mut writer_shares = Vec::new();
         for _ in 0..config.repeat {
             let this = measure(&scene, config.warmup, steps, config.threads, None)?;
             let plain_seconds = this.seconds;
@@ -344,6 +357,7 @@ pub fn run(config: &BenchConfig) -> Result<()> {
             if let Some(sinks) = sinks {
                 let this = measure_recorded(&scene, config, steps, sinks)?;
                 pair_ratios.push(this.seconds / plain_seconds.max(1e-12));
+                writer_shares.extend(this.writer_cpu_share);
                 recorded = fastest(recorded, this);
             }
         }
@@ -364,11 +378,17 @@ pub fn run(config: &BenchConfig) -> Result<()> {
         }
         if let Some(recorded) = recorded {
             let robot_steps = f64::from(robots) * steps as f64;
+            let writer_cpu = if writer_shares.is_empty() {
+                "-".to_owned()
+            } else {
+                format!("{:.2}", median(&mut writer_shares))
+            };
             line += &format!(
-                "  {:>11.3}  {:>8.2}x  {:>9.2}x  {:>12.1}  {:>12.1}",
+                "  {:>11.3}  {:>8.2}x  {:>9.2}x  {:>10}  {:>12.1}  {:>12.1}",
                 recorded.seconds,
                 recorded.seconds / plain.seconds,
                 median(&mut pair_ratios),
+                writer_cpu,
                 recorded.mcap_bytes as f64 / robot_steps,
                 recorded.rrd_bytes as f64 / robot_steps
             );

@@ -13,6 +13,7 @@ pub mod run;
 pub mod seed_table;
 pub mod snapshot;
 pub mod table;
+pub mod thread_cpu;
 pub mod tune;
 
 pub use error::{Result, RunError};
