@@ -19,7 +19,7 @@ use glam::DVec2;
 use swarmsim_core::math;
 
 mod wire;
-pub use wire::encode_scene_update;
+pub use wire::{PrimitiveFields, encode_scene_update, encode_scene_update_with};
 
 /// The schema of a Foxglove message type: name, encoding and descriptor set.
 pub fn schema<T: Encode>() -> foxglove::Schema {

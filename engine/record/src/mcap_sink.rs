@@ -356,6 +356,7 @@ fn write_messages(
     };
     let mut buffer = Vec::with_capacity(1 << 16);
     let mut pictures = HeldPictures::default();
+    let mut bodies = fg::PrimitiveFields::default();
     let mut wrote_static = false;
     let visual_every = scene.visual_every();
     let mut last_step = 0;
@@ -396,9 +397,8 @@ fn write_messages(
                     wrote_static = true;
                 }
                 if frame.step.is_multiple_of(visual_every) {
-                    let update = scene.dynamic_update(&frame, stamp);
                     pictures.hold(ch.scene, time, |data| {
-                        fg::encode_scene_update(update, data);
+                        scene.encode_dynamic_update(&frame, stamp, &mut bodies, data);
                     });
                     let tf = scene.transforms(&frame, stamp);
                     pictures.hold(ch.tf, time, |data| {

@@ -152,21 +152,81 @@ impl SceneInfo {
 
     /// Robot bodies, headings and behaviour layers at one step.
     pub fn dynamic_update(&self, frame: &StepFrame, time: fg::Timestamp) -> fg::SceneUpdate {
-        let mut robots = fg::entity("robots", time);
-        // The ticks' height is the line's pose, so each point leaves its z out.
-        let mut headings = fg::line(LineType::LineList, &[], HEADING_Z, 0.03, [255, 255, 255, 255]);
+        let mut bodies = GatheredBodies {
+            entity: fg::entity("robots", time),
+            headings: Self::headings_line(),
+        };
+        bodies.entity.cylinders.reserve(frame.robots.len());
+        bodies.headings.points.reserve(2 * frame.robots.len());
+        self.draw_robots(frame, &mut bodies);
+        let GatheredBodies { mut entity, headings } = bodies;
+        entity.lines.push(headings);
+        let mut entities = vec![entity];
+        entities.extend(self.other_entities(frame, time));
+        fg::SceneUpdate {
+            deletions: Vec::new(),
+            entities,
+        }
+    }
+
+    /// [`Self::dynamic_update`] encoded into `buffer`, the robots written
+    /// straight into `fields` (kept between calls) instead of messages first:
+    /// the same bytes at a fraction of the work.
+    pub fn encode_dynamic_update<'a>(
+        &self,
+        frame: &StepFrame,
+        time: fg::Timestamp,
+        fields: &mut fg::PrimitiveFields,
+        buffer: &'a mut Vec<u8>,
+    ) -> &'a [u8] {
+        fields.clear();
+        self.draw_robots(frame, fields);
+        fg::encode_scene_update_with(
+            &fg::entity("robots", time),
+            fields,
+            &Self::headings_line(),
+            self.other_entities(frame, time),
+            buffer,
+        )
+    }
+
+    /// The line the robots' heading ticks are points of; the ticks' height is
+    /// the line's pose, so each point leaves its z out.
+    fn headings_line() -> fg::LinePrimitive {
+        fg::line(LineType::LineList, &[], HEADING_Z, 0.03, [255, 255, 255, 255])
+    }
+
+    /// Each robot's body (a cylinder or a cube) and heading tick, in frame order.
+    fn draw_robots(&self, frame: &StepFrame, out: &mut impl DrawBodies) {
         let r = &frame.robots;
-        robots.cylinders.reserve(r.len());
-        headings.points.reserve(2 * r.len());
+        let palette = [ROBOT_COLOR, HALTED_COLOR, REACHED_COLOR].map(fg::rgba);
+        // Most robots share a body size: its rounded size is worked out once.
+        let mut disc_size: Option<(u64, fg::Vector3)> = None;
         for k in 0..r.len() {
             let info = &self.robots[r.id[k] as usize];
-            let color = fg::rgba(Self::robot_color(frame, k));
+            let color = palette[match Self::robot_color(frame, k) {
+                HALTED_COLOR => 1,
+                REACHED_COLOR => 2,
+                _ => 0,
+            }];
             let (x, y, h) = (r.x[k], r.y[k], r.heading[k]);
             let reach = match info.footprint {
                 Footprint::Disc { radius } => {
-                    robots
-                        .cylinders
-                        .push(fg::cylinder(fg::upright(x, y, 0.1), 2.0 * radius, 0.2, color));
+                    let size = match disc_size {
+                        Some((bits, size)) if bits == radius.to_bits() => size,
+                        _ => {
+                            let size = fg::vector(2.0 * radius, 2.0 * radius, 0.2);
+                            disc_size = Some((radius.to_bits(), size));
+                            size
+                        }
+                    };
+                    out.cylinder(fg::CylinderPrimitive {
+                        pose: Some(fg::upright(x, y, 0.1)),
+                        size: Some(size),
+                        bottom_scale: 1.0,
+                        top_scale: 1.0,
+                        color: Some(color),
+                    });
                     radius
                 }
                 Footprint::Rect {
@@ -175,7 +235,7 @@ impl SceneInfo {
                     half_width,
                 } => {
                     let centre = DVec2::new(x, y) + rotate(DVec2::new(0.5 * (front - back), 0.0), h);
-                    robots.cubes.push(fg::CubePrimitive {
+                    out.cube(fg::CubePrimitive {
                         pose: Some(fg::planar_pose(centre.x, centre.y, 0.1, h)),
                         size: Some(fg::vector(front + back, 2.0 * half_width, 0.2)),
                         color: Some(color),
@@ -185,11 +245,15 @@ impl SceneInfo {
             };
             // Headings as one line list for the whole swarm: a tick from the centre forwards.
             let tip = DVec2::new(x, y) + swarmsim_core::geometry::unit(h) * (1.3 * reach);
-            headings.points.push(fg::point(x, y, 0.0));
-            headings.points.push(fg::point(tip.x, tip.y, 0.0));
+            out.point(fg::point(x, y, 0.0));
+            out.point(fg::point(tip.x, tip.y, 0.0));
         }
-        robots.lines.push(headings);
-        let mut entities = vec![robots];
+    }
+
+    /// The moving goals and the behaviour layers, an entity each.
+    fn other_entities(&self, frame: &StepFrame, time: fg::Timestamp) -> Vec<fg::SceneEntity> {
+        let r = &frame.robots;
+        let mut entities = Vec::new();
         if !r.goal_x.is_empty() {
             let mut goals = fg::entity("goals", time);
             for (&x, &y) in r.goal_x.iter().zip(&r.goal_y).filter(|(x, _)| x.is_finite()) {
@@ -233,10 +297,7 @@ impl SceneInfo {
             }
             entities.push(e);
         }
-        fg::SceneUpdate {
-            deletions: Vec::new(),
-            entities,
-        }
+        entities
     }
 
     /// `world` -> `robot_<id>` for the first [`MAX_ROBOT_FRAMES`] robots by id.
@@ -256,6 +317,43 @@ impl SceneInfo {
     }
 }
 
+/// Where [`SceneInfo::draw_robots`] puts each robot's primitives.
+trait DrawBodies {
+    fn cylinder(&mut self, c: fg::CylinderPrimitive);
+    fn cube(&mut self, c: fg::CubePrimitive);
+    fn point(&mut self, p: fg::Point3);
+}
+
+/// The robots as messages: an entity of bodies, and the line of their ticks.
+struct GatheredBodies {
+    entity: fg::SceneEntity,
+    headings: fg::LinePrimitive,
+}
+
+impl DrawBodies for GatheredBodies {
+    fn cylinder(&mut self, c: fg::CylinderPrimitive) {
+        self.entity.cylinders.push(c);
+    }
+    fn cube(&mut self, c: fg::CubePrimitive) {
+        self.entity.cubes.push(c);
+    }
+    fn point(&mut self, p: fg::Point3) {
+        self.headings.points.push(p);
+    }
+}
+
+impl DrawBodies for fg::PrimitiveFields {
+    fn cylinder(&mut self, c: fg::CylinderPrimitive) {
+        fg::PrimitiveFields::cylinder(self, &c);
+    }
+    fn cube(&mut self, c: fg::CubePrimitive) {
+        fg::PrimitiveFields::cube(self, &c);
+    }
+    fn point(&mut self, p: fg::Point3) {
+        fg::PrimitiveFields::point(self, &p);
+    }
+}
+
 /// Whether an event is shown as a warning (collisions) rather than as information.
 pub fn is_warning(event: &swarmsim_core::capture::frame::EventRecord) -> bool {
     event.kind == "collision"
@@ -270,6 +368,98 @@ pub fn outline(footprint: &Footprint, position: DVec2, heading: f64) -> Vec<DVec
             (0..16)
                 .map(|i| position + r * swarmsim_core::geometry::unit(std::f64::consts::TAU * i as f64 / 16.0))
                 .collect()
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarmsim_core::geometry::Aabb;
+
+    /// Robots of 25 kinds: discs of three sizes (one size beyond the tail
+    /// cache's reach when `many_sizes`) and rectangles.
+    fn scene(n: u32, many_sizes: bool) -> SceneInfo {
+        SceneInfo {
+            name: "test".into(),
+            dt: 0.05,
+            max_steps: 10,
+            arena: Aabb {
+                min: DVec2::ZERO,
+                max: DVec2::splat(10.0),
+            },
+            obstacles: Vec::new(),
+            robots: (0..n)
+                .map(|id| RobotInfo {
+                    id,
+                    name: format!("r{id}"),
+                    footprint: match id % 5 {
+                        4 => Footprint::Rect {
+                            front: 0.3,
+                            back: 0.1,
+                            half_width: 0.2,
+                        },
+                        k if many_sizes => Footprint::Disc {
+                            radius: 0.05 + 0.001 * f64::from(id) + 0.01 * f64::from(k),
+                        },
+                        k => Footprint::Disc {
+                            radius: [0.1, 0.25, 0.1, 0.4][k as usize],
+                        },
+                    },
+                    goal: None,
+                })
+                .collect(),
+        }
+    }
+
+    /// A frame of `n` robots in a scrambled id order, with values that test
+    /// the zero rule (0 and -0), unfinished values and every colour.
+    fn frame(n: u32, goals: bool) -> StepFrame {
+        let mut f = StepFrame {
+            step: 30,
+            time: 1.5,
+            ..StepFrame::default()
+        };
+        let r = &mut f.robots;
+        let value = |k: u32| [0.0, -0.0, 1.5, -2.25e-9, 1e6, 123.456, -7.0, f64::NAN][k as usize % 8];
+        for k in 0..n {
+            r.id.push((k * 7) % n);
+            r.x.push(value(k));
+            r.y.push(value(k + 3));
+            r.heading.push(value(k + 5));
+            r.halted.push(k % 3 == 1);
+            r.reached.push(k % 4 == 2);
+            if goals {
+                r.goal_x.push(if k % 6 == 0 { f64::NAN } else { value(k + 1) });
+                r.goal_y.push(value(k + 2));
+            }
+        }
+        if goals {
+            f.layers.arrow("f2", DVec2::ONE, DVec2::new(0.5, -0.25), [1, 2, 3, 4]);
+            f.layers.layer("empty");
+        }
+        f
+    }
+
+    #[test]
+    fn robots_written_straight_are_the_bytes_of_the_update_built_as_messages() {
+        let mut fields = fg::PrimitiveFields::default();
+        let (mut theirs, mut ours) = (Vec::new(), Vec::new());
+        for (n, goals, many_sizes) in [
+            (0, false, false),
+            (1, true, false),
+            (40, false, true),
+            (997, true, false),
+        ] {
+            let s = scene(n.max(1), many_sizes);
+            let f = frame(n, goals);
+            let time = fg::time_from_nanos(1_500_000_000);
+            fg::encode_scene_update(s.dynamic_update(&f, time), &mut theirs);
+            // Twice with the same fields: what the first update leaves must not leak.
+            for _ in 0..2 {
+                s.encode_dynamic_update(&f, time, &mut fields, &mut ours);
+                assert!(ours == theirs, "{n} robots, goals {goals}, many sizes {many_sizes}");
+            }
         }
     }
 }

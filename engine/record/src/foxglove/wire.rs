@@ -247,6 +247,120 @@ pub fn encode_scene_update(update: SceneUpdate, buffer: &mut Vec<u8>) -> &[u8] {
     buffer
 }
 
+/// The bulky primitive fields of one entity, written as each robot comes
+/// rather than gathered into messages first: a swarm's bodies and headings.
+/// A cylinder's fields after its pose (size, scales and colour) are the same
+/// for most robots, so each distinct set of them is encoded once and copied.
+#[derive(Default)]
+pub struct PrimitiveFields {
+    cubes: Vec<u8>,
+    cylinders: Vec<u8>,
+    points: Vec<u8>,
+    tails: Vec<([u64; 11], Vec<u8>)>,
+}
+
+/// Distinct cylinder tails kept: a swarm of many body sizes writes the rest in full.
+const MAX_TAILS: usize = 16;
+
+impl PrimitiveFields {
+    /// Empties the fields for the next entity.
+    pub fn clear(&mut self) {
+        self.cubes.clear();
+        self.cylinders.clear();
+        self.points.clear();
+    }
+
+    /// Adds a cylinder, as a `SceneEntity.cylinders` entry.
+    pub fn cylinder(&mut self, c: &CylinderPrimitive) {
+        let (size, color) = (c.size.unwrap_or_default(), c.color.unwrap_or_default());
+        let key = [
+            u64::from(c.size.is_some()),
+            size.x.to_bits(),
+            size.y.to_bits(),
+            size.z.to_bits(),
+            c.bottom_scale.to_bits(),
+            c.top_scale.to_bits(),
+            u64::from(c.color.is_some()),
+            color.r.to_bits(),
+            color.g.to_bits(),
+            color.b.to_bits(),
+            color.a.to_bits(),
+        ];
+        let tail = |t: &mut Vec<u8>| {
+            optional(t, 2, &c.size);
+            double(t, 3, c.bottom_scale);
+            double(t, 4, c.top_scale);
+            optional(t, 5, &c.color);
+        };
+        let found = self.tails.iter().position(|(k, _)| *k == key);
+        let found = found.or_else(|| {
+            (self.tails.len() < MAX_TAILS).then(|| {
+                let mut t = Vec::new();
+                tail(&mut t);
+                self.tails.push((key, t));
+                self.tails.len() - 1
+            })
+        });
+        let buf = &mut self.cylinders;
+        match found {
+            Some(i) => {
+                let rest = &self.tails[i].1;
+                varint(buf, CYLINDERS << 3 | DELIMITED);
+                varint(buf, (optional_len(&c.pose) + rest.len()) as u64);
+                optional(buf, 1, &c.pose);
+                buf.extend_from_slice(rest);
+            }
+            None => nested(buf, CYLINDERS, c),
+        }
+    }
+
+    /// Adds a cube, as a `SceneEntity.cubes` entry.
+    pub fn cube(&mut self, c: &CubePrimitive) {
+        nested(&mut self.cubes, CUBES, c);
+    }
+
+    /// Adds a point to the entity's one line.
+    pub fn point(&mut self, p: &Point3) {
+        nested(&mut self.points, POINTS, p);
+    }
+}
+
+/// A scene update (without deletions) whose first entity is `head` (its
+/// primitives left empty) with `fields`' cubes and cylinders and one line,
+/// `line` (its points left empty) with `fields`' points, followed by
+/// `others`: the bytes [`encode_scene_update`] gives for the same update.
+pub fn encode_scene_update_with<'a>(
+    head: &SceneEntity,
+    fields: &PrimitiveFields,
+    line: &LinePrimitive,
+    others: Vec<SceneEntity>,
+    buffer: &'a mut Vec<u8>,
+) -> &'a [u8] {
+    debug_assert!(head.cubes.is_empty() && head.cylinders.is_empty() && head.lines.is_empty());
+    debug_assert!(head.spheres.is_empty() && line.points.is_empty());
+    buffer.clear();
+    let line_len = line.encoded_len().unwrap_or(0) + fields.points.len();
+    let entity_len = head.encoded_len().unwrap_or(0)
+        + fields.cubes.len()
+        + fields.cylinders.len()
+        + 1
+        + varint_len(line_len as u64)
+        + line_len;
+    varint(buffer, ENTITIES << 3 | DELIMITED);
+    varint(buffer, entity_len as u64);
+    prost_into(buffer, head);
+    buffer.extend_from_slice(&fields.cubes);
+    buffer.extend_from_slice(&fields.cylinders);
+    varint(buffer, LINES << 3 | DELIMITED);
+    varint(buffer, line_len as u64);
+    prost_into(buffer, line);
+    buffer.extend_from_slice(&fields.points);
+    for e in others {
+        nested(buffer, ENTITIES, &Entity::new(e));
+    }
+    buffer
+}
+
 #[cfg(test)]
 mod tests {
     use super::super::*;
