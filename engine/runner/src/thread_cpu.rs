@@ -46,31 +46,48 @@ impl ThreadTimes {
 mod tests {
     use super::*;
 
+    /// This thread's CPU time so far, s.
+    fn own_cpu() -> f64 {
+        let text = std::fs::read_to_string("/proc/thread-self/schedstat").expect("/proc is there");
+        text.split_whitespace()
+            .next()
+            .and_then(|s| s.parse::<u64>().ok())
+            .expect("a count") as f64
+            * 1e-9
+    }
+
+    /// Spins until this thread has used `seconds` more of CPU time, however
+    /// busy the machine (the tests beside this one share it).
+    fn spin(seconds: f64) {
+        let start = own_cpu();
+        let mut x = 0u64;
+        while own_cpu() - start < seconds {
+            for _ in 0..10_000 {
+                x = std::hint::black_box(x.wrapping_add(1));
+            }
+        }
+    }
+
     #[test]
     fn a_busy_new_thread_counts_as_new_and_this_one_as_old() {
         let Some(before) = ThreadTimes::now() else {
             return; // no /proc here
         };
-        let spin = |seconds: f64| {
-            let start = std::time::Instant::now();
-            let mut x = 0u64;
-            while start.elapsed().as_secs_f64() < seconds {
-                x = std::hint::black_box(x.wrapping_add(1));
-            }
-        };
         let (sender, receiver) = std::sync::mpsc::channel();
+        let (spun, done) = std::sync::mpsc::channel();
         let worker = std::thread::spawn(move || {
             spin(0.05);
+            spun.send(()).unwrap();
             // Stay alive until sampled, as a recorder's writers do.
             receiver.recv().ok();
         });
         spin(0.02);
-        std::thread::sleep(std::time::Duration::from_millis(80));
+        done.recv().unwrap();
         let after = ThreadTimes::now().expect("read before");
         sender.send(()).unwrap();
         worker.join().unwrap();
         let (old, new) = after.since(&before);
-        assert!(new >= 0.04, "the new thread spun 0.05 s, counted {new}");
-        assert!(old >= 0.015, "this thread spun 0.02 s, counted {old}");
+        assert!(new >= 0.05, "the new thread spun 0.05 s, counted {new}");
+        assert!(old >= 0.02, "this thread spun 0.02 s, counted {old}");
     }
 }
