@@ -27,11 +27,13 @@ mod robots;
 mod rrd_file;
 mod series;
 mod static_scene;
+mod trails;
 
 use blueprint::default_blueprint;
 use columns::{BodyBlock, EventBlock, Timeline};
 use swarmsim_core::geometry::ObstacleShape;
 use swarmsim_core::hashing::{StableHasher, hash_str};
+use trails::{TRAIL_EVERY, Trails};
 
 /// Where the Rerun record goes.
 #[derive(Clone, Debug, PartialEq, Eq)]
@@ -46,15 +48,6 @@ pub enum RerunTarget {
 
 /// Per-robot scalar series are logged for at most this many robots; swarm aggregates always.
 pub const MAX_ROBOT_SERIES: usize = 64;
-/// Trails are re-sent every this many steps.
-const TRAIL_EVERY: u64 = 20;
-/// Longest trail kept per robot (older points are thinned out, never dropped at the start).
-const TRAIL_POINTS: usize = 128;
-/// Trail points re-sent per update across the whole swarm: big swarms get
-/// shorter (coarser) trails, so trails cost about as much as the bodies.
-const TRAIL_BUDGET: usize = 32_000;
-/// Shortest trail a robot gets, however big the swarm.
-const MIN_TRAIL_POINTS: usize = 16;
 /// Scalar columns are flushed after this many steps.
 const SERIES_BLOCK: usize = 256;
 /// Robot bodies are sent as columns of about this many instances (a few
@@ -171,10 +164,7 @@ struct Logger {
     step: u64,
     scene: Arc<SceneInfo>,
     horizon: f64,
-    trails: Vec<Vec<Vec2>>,
-    trail_stride: Vec<u64>,
-    /// Points per trail before it is thinned.
-    trail_points: usize,
+    trails: Trails,
     /// Steps of the buffered scalar series.
     series_times: Timeline,
     /// Robots with their own series (the lowest ids, at most [`MAX_ROBOT_SERIES`]).
@@ -216,9 +206,7 @@ impl Logger {
             file,
             step: 0,
             horizon,
-            trails: vec![Vec::new(); n],
-            trail_stride: vec![1; n],
-            trail_points: (TRAIL_BUDGET / n.max(1)).clamp(MIN_TRAIL_POINTS, TRAIL_POINTS),
+            trails: Trails::new(n),
             series_times: Timeline::default(),
             series_robots: per_robot,
             series: vec![Vec::new(); METRICS.len()],

@@ -85,33 +85,34 @@ impl Logger {
     }
 
     pub(super) fn log_trails(&mut self, frame: &StepFrame, positions: &[Vec2]) -> Result<()> {
-        for (k, &id) in frame.robots.id.iter().enumerate() {
-            let i = id as usize;
-            if frame.step.is_multiple_of(self.trail_stride[i]) {
-                self.trails[i].push(positions[k]);
-                if self.trails[i].len() >= self.trail_points {
-                    // Thin to every other point and halve the sampling rate from now on.
-                    let thinned: Vec<Vec2> = self.trails[i].iter().step_by(2).copied().collect();
-                    self.trails[i] = thinned;
-                    self.trail_stride[i] *= 2;
-                }
-            }
-        }
+        let ids = &frame.robots.id;
+        self.trails.add(frame.step, ids, positions);
         if frame.step.is_multiple_of(TRAIL_EVERY) {
-            let strips = (frame.robots.id.iter().zip(positions))
-                .map(|(&id, &now)| self.trails[id as usize].iter().copied().chain([now]));
-            let trails = rerun::LineStrips2D {
-                strips: Some(columns::strips_batch(strips, rerun::LineStrips2D::descriptor_strips())),
-                ..rerun::LineStrips2D::update_fields()
-            };
-            self.rec
-                .log(
+            // The kept points go again only when a trail has changed, which
+            // grows rarer as the trails thin; each robot's tip, from its last
+            // kept point to where it is now, goes every time. Together they
+            // draw one strip from the start to the robot.
+            if self.trails.take_change() {
+                self.log_strips(
                     "world/trails",
-                    &trails.with_colors([[60u8, 140, 230, 110]]).with_radii([0.01]),
-                )
-                .map_err(rerun_error)?;
+                    ids.iter().map(|&id| self.trails.kept(id).iter().copied()),
+                )?;
+            }
+            let tips = ids.iter().zip(positions).map(|(&id, &now)| self.trails.tip(id, now));
+            self.log_strips("world/trail_tips", tips)?;
         }
         Ok(())
+    }
+
+    /// One strip per robot, in the trails' colour and width.
+    fn log_strips(&self, path: &str, strips: impl IntoIterator<Item = impl IntoIterator<Item = Vec2>>) -> Result<()> {
+        let strips = rerun::LineStrips2D {
+            strips: Some(columns::strips_batch(strips, rerun::LineStrips2D::descriptor_strips())),
+            ..rerun::LineStrips2D::update_fields()
+        };
+        self.rec
+            .log(path, &strips.with_colors([[60u8, 140, 230, 110]]).with_radii([0.01]))
+            .map_err(rerun_error)
     }
 }
 
