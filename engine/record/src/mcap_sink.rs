@@ -281,6 +281,12 @@ impl HeldPictures {
         let mut data = Vec::with_capacity(*longest);
         encode(&mut data);
         *longest = (*longest).max(data.len());
+        self.hold_once(channel, time, data);
+    }
+
+    /// Holds a message sent once (the static scene), whose length does not
+    /// set the room of the channel's later messages.
+    fn hold_once(&mut self, channel: u16, time: u64, data: Vec<u8>) {
         self.bytes += data.len();
         self.messages.push((channel, time, data));
     }
@@ -390,10 +396,9 @@ fn write_messages(
                 put(&mut w, ch.state, time, &buffer).map_err(err)?;
                 let stamp = fg::time_from_nanos(time);
                 if !wrote_static {
-                    let update = scene.static_update(stamp);
-                    pictures.hold(ch.scene, time, |data| {
-                        fg::encode_scene_update(update, data);
-                    });
+                    let mut data = Vec::new();
+                    fg::encode_scene_update(scene.static_update(stamp), &mut data);
+                    pictures.hold_once(ch.scene, time, data);
                     wrote_static = true;
                 }
                 if frame.step.is_multiple_of(visual_every) {

@@ -52,6 +52,8 @@ pub const ROBOT_COLOR: [u8; 4] = [60, 140, 230, 255];
 pub const HALTED_COLOR: [u8; 4] = [220, 60, 50, 255];
 /// Colour of a robot that has reached its goal.
 pub const REACHED_COLOR: [u8; 4] = [60, 180, 90, 255];
+/// A robot's colours: moving, halted, arrived.
+const ROBOT_COLORS: [[u8; 4]; 3] = [ROBOT_COLOR, HALTED_COLOR, REACHED_COLOR];
 /// Colour of obstacles.
 pub const OBSTACLE_COLOR: [u8; 4] = [120, 120, 120, 255];
 /// Colour of goal markers.
@@ -93,12 +95,17 @@ impl SceneInfo {
 
     /// Colour of a robot in a frame: halted red, arrived green, else blue.
     pub fn robot_color(frame: &StepFrame, k: usize) -> [u8; 4] {
+        ROBOT_COLORS[Self::robot_shade(frame, k)]
+    }
+
+    /// Which of [`ROBOT_COLORS`] a robot takes in a frame.
+    fn robot_shade(frame: &StepFrame, k: usize) -> usize {
         if frame.robots.halted[k] {
-            HALTED_COLOR
+            1
         } else if frame.robots.reached[k] {
-            REACHED_COLOR
+            2
         } else {
-            ROBOT_COLOR
+            0
         }
     }
 
@@ -150,7 +157,9 @@ impl SceneInfo {
         }
     }
 
-    /// Robot bodies, headings and behaviour layers at one step.
+    /// Robot bodies, headings and behaviour layers at one step, built as
+    /// messages: what [`Self::encode_dynamic_update`] is checked against.
+    #[cfg(test)]
     pub fn dynamic_update(&self, frame: &StepFrame, time: fg::Timestamp) -> fg::SceneUpdate {
         let mut bodies = GatheredBodies {
             entity: fg::entity("robots", time),
@@ -169,9 +178,9 @@ impl SceneInfo {
         }
     }
 
-    /// [`Self::dynamic_update`] encoded into `buffer`, the robots written
-    /// straight into `fields` (kept between calls) instead of messages first:
-    /// the same bytes at a fraction of the work.
+    /// Robot bodies, headings and behaviour layers at one step, encoded into
+    /// `buffer`. The robots go straight into `fields` (kept between calls)
+    /// rather than into messages first: the same bytes at a fraction of the work.
     pub fn encode_dynamic_update<'a>(
         &self,
         frame: &StepFrame,
@@ -199,16 +208,12 @@ impl SceneInfo {
     /// Each robot's body (a cylinder or a cube) and heading tick, in frame order.
     fn draw_robots(&self, frame: &StepFrame, out: &mut impl DrawBodies) {
         let r = &frame.robots;
-        let palette = [ROBOT_COLOR, HALTED_COLOR, REACHED_COLOR].map(fg::rgba);
+        let palette = ROBOT_COLORS.map(fg::rgba);
         // Most robots share a body size: its rounded size is worked out once.
         let mut disc_size: Option<(u64, fg::Vector3)> = None;
         for k in 0..r.len() {
             let info = &self.robots[r.id[k] as usize];
-            let color = palette[match Self::robot_color(frame, k) {
-                HALTED_COLOR => 1,
-                REACHED_COLOR => 2,
-                _ => 0,
-            }];
+            let color = palette[Self::robot_shade(frame, k)];
             let (x, y, h) = (r.x[k], r.y[k], r.heading[k]);
             let reach = match info.footprint {
                 Footprint::Disc { radius } => {
@@ -325,11 +330,13 @@ trait DrawBodies {
 }
 
 /// The robots as messages: an entity of bodies, and the line of their ticks.
+#[cfg(test)]
 struct GatheredBodies {
     entity: fg::SceneEntity,
     headings: fg::LinePrimitive,
 }
 
+#[cfg(test)]
 impl DrawBodies for GatheredBodies {
     fn cylinder(&mut self, c: fg::CylinderPrimitive) {
         self.entity.cylinders.push(c);

@@ -231,7 +231,7 @@ pub fn measure(
         keyframe_every: DEFAULT_KEYFRAME_EVERY,
         resumed_from: None,
     });
-    let cpu_before = ThreadTimes::now();
+    let cpu_before = config.as_ref().and_then(|_| ThreadTimes::now());
     let started = Instant::now();
     let mut recorder = config.as_ref().map(|c| Recorder::start(&mut sim, c)).transpose()?;
     for _ in 0..steps {
@@ -240,13 +240,16 @@ pub fn measure(
             r.record(&mut sim)?;
         }
     }
-    // Before finishing, while the writers' threads are still there to read.
-    let writer_cpu_share = recorder.as_ref().and(cpu_before).and_then(|before| {
+    let stepping = started.elapsed();
+    // Before finishing, while the writers' threads are still there to read,
+    // and outside the timed span.
+    let writer_cpu_share = cpu_before.and_then(|before| {
         let (simulation, writers) = ThreadTimes::now()?.since(&before);
         (simulation > 0.0).then(|| writers / simulation)
     });
+    let finishing = Instant::now();
     let files = recorder.map(|r| r.finish(&mut sim, true)).transpose()?;
-    let seconds = started.elapsed().as_secs_f64();
+    let seconds = (stepping + finishing.elapsed()).as_secs_f64();
     let size = |p: &Option<std::path::PathBuf>| {
         p.as_ref()
             .and_then(|p| std::fs::metadata(p).ok())

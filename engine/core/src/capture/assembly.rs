@@ -271,17 +271,13 @@ impl FrameAssembler {
         let Some(columns) = base.columns.as_mut().filter(|_| few) else {
             return (self.whole(snapshot, base.order, few), None);
         };
-        let mut rows: Vec<u32> = (self.changed.iter()).map(|&k| base.order.place(k) as u32).collect();
-        rows.sort_unstable();
-        let changed = ChangedRows {
-            since: base.snapshot.step,
-            rows,
-        };
+        let mut rows = Vec::with_capacity(self.changed.len());
         let mut places = Places::of(columns);
         for &k in &self.changed {
             let old = base.snapshot.robot_hash(k);
             base.sum = base.sum.wrapping_sub(old).wrapping_add(snapshot.robot_hash(k));
             let at = base.order.place(k);
+            rows.push(at as u32);
             let s = &snapshot;
             places.put(
                 at,
@@ -294,6 +290,11 @@ impl FrameAssembler {
                 s.halted[k],
             );
         }
+        rows.sort_unstable();
+        let changed = ChangedRows {
+            since: base.snapshot.step,
+            rows,
+        };
         let hash = snapshot.hash(base.sum);
         let frame = snapshot.take_frame(columns.clone(), hash);
         base.snapshot = snapshot;

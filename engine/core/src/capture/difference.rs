@@ -56,8 +56,8 @@ impl Differences {
             self.rows.clear();
             let n = now.len();
             let rows = candidates.iter().map(|&i| i as usize);
+            // A place past the robots (candidates of other columns) is not theirs to compare.
             self.rows.extend(rows.filter(|&i| i < n && row_differs(now, base, i)));
-            self.sonar_starts.clear();
             return Some(self.gather(now, base));
         }
         // First the robots that changed, reading both steps and writing only
