@@ -378,11 +378,8 @@ mod cli {
             .expect("binary runs")
     }
 
-    fn temp_dir(name: &str) -> std::path::PathBuf {
-        let dir = std::env::temp_dir().join(format!("swarmsim-bad-input-{name}-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&dir);
-        std::fs::create_dir_all(&dir).unwrap();
-        dir
+    fn temp_dir(name: &str) -> crate::common::Scratch {
+        crate::common::temp_dir("bad-input", name)
     }
 
     #[test]

@@ -24,7 +24,7 @@ fn swarmsim(args: &[&str]) -> (Option<i32>, String, String) {
     )
 }
 
-fn temp_dir(name: &str) -> PathBuf {
+fn temp_dir(name: &str) -> common::Scratch {
     common::temp_dir("crash", name)
 }
 

@@ -8,7 +8,6 @@
 
 mod common;
 
-use std::path::PathBuf;
 use std::process::Command;
 use std::sync::OnceLock;
 
@@ -32,8 +31,7 @@ fn shipped() -> &'static [String] {
 fn recording() -> &'static [u8] {
     static BYTES: OnceLock<Vec<u8>> = OnceLock::new();
     BYTES.get_or_init(|| {
-        let dir = std::env::temp_dir().join(format!("swarmsim-fuzz-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = common::temp_dir("fuzz", "seed");
         let path = dir.join("seed.mcap");
         let scenario = common::parse(&common::crowd(30, 120));
         let engine = common::engine();
@@ -213,18 +211,12 @@ proptest! {
     }
 }
 
-fn scratch() -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("swarmsim-fuzz-cli-{}", std::process::id()));
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 proptest! {
     #![proptest_config(ProptestConfig { cases: cases(48).min(2000), ..ProptestConfig::default() })]
 
     #[test]
     fn the_binary_exits_0_or_2_on_mutated_files(which in any::<prop::sample::Index>(), m in mutation()) {
-        let dir = scratch();
+        let dir = common::temp_dir("fuzz", "cli");
         let texts = shipped();
         let scenario = dir.join("fuzzed.toml");
         std::fs::write(&scenario, apply(texts[which.index(texts.len())].as_bytes(), &m, true)).unwrap();

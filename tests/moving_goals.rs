@@ -173,7 +173,7 @@ fn recordings_carry_the_goals_as_they_move_and_resume_exactly() {
     let bin = env!("CARGO_BIN_EXE_swarmsim");
     let status = std::process::Command::new(bin)
         .args(["run", scenario.to_str().unwrap(), "--out"])
-        .arg(&dir)
+        .arg(dir.as_os_str())
         .args(["--rerun", "save", "--keyframe-every", "40", "--quiet"])
         .status()
         .unwrap();

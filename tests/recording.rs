@@ -3,7 +3,7 @@
 
 mod common;
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::sync::Arc;
 use std::sync::atomic::AtomicBool;
 
@@ -16,7 +16,7 @@ use swarmsim_runner::config::{RecordOptions, RerunOutput, ResumeConfig};
 use swarmsim_runner::recordings::{Verdict, compare};
 use swarmsim_runner::run::drive_until;
 
-fn temp_dir(name: &str) -> PathBuf {
+fn temp_dir(name: &str) -> common::Scratch {
     common::temp_dir("recording", name)
 }
 

@@ -70,9 +70,37 @@ pub fn first_difference(a: &[u64], b: &[u64]) -> Option<usize> {
 }
 
 /// A fresh, empty scratch folder `swarmsim-<kind>-<name>-<pid>` in the temp dir.
-pub fn temp_dir(kind: &str, name: &str) -> std::path::PathBuf {
+pub fn temp_dir(kind: &str, name: &str) -> Scratch {
     let dir = std::env::temp_dir().join(format!("swarmsim-{kind}-{name}-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
-    dir
+    Scratch(dir)
+}
+
+/// A test's scratch folder, removed when the test is done with it. A failing
+/// test (a panicking thread) keeps it, and says where, so its files can be read.
+pub struct Scratch(std::path::PathBuf);
+
+impl std::ops::Deref for Scratch {
+    type Target = std::path::Path;
+
+    fn deref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::path::Path> for Scratch {
+    fn as_ref(&self) -> &std::path::Path {
+        &self.0
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        if std::thread::panicking() {
+            eprintln!("kept for the failing test: {}", self.0.display());
+        } else {
+            let _ = std::fs::remove_dir_all(&self.0);
+        }
+    }
 }
