@@ -340,20 +340,24 @@ fn goals_that_move_on_arrival_are_the_same_on_one_two_and_three_threads() {
 }
 
 #[test]
-fn f2_is_the_same_on_one_and_two_threads() {
-    // 2,300 F2 discs among 400 pillars: steer_by_f2 over 2,300 robots. About 1 s.
+fn f2_is_the_same_on_one_two_and_three_threads() {
+    // 2,300 F2 discs among 100 pillars in a 40 m arena, a few robots within
+    // each one's field: steer_by_f2 over 2,300 robots, and the pushes between
+    // robots summed in two and three stripes of grid rows. About 1 s.
     let steps = 50;
     let defaults = r#"preset = "disc"
 radius = 0.2
 behaviour = { type = "f2" }"#;
-    check(&Scene {
+    let scene = Scene {
         name: "f2",
-        text: scattered("pp_f2", 2300, steps, 100.0, 400, defaults),
+        text: scattered("pp_f2", 2300, steps, 40.0, 100, defaults),
         steps,
         min_moved: 0.5,
         items: |sim| vec![("f2 robots", count::<F2>(sim))],
         setup: no_setup,
-    });
+    };
+    let one = check(&scene);
+    check_on_three_threads(&scene, &one);
 }
 
 #[test]

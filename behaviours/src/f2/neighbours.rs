@@ -30,6 +30,8 @@ pub struct NeighbourPushes {
     /// `by_robot[starts[s]..starts[s + 1]]`: the pushes on slot `s`, in the order found.
     starts: Vec<u32>,
     by_robot: Vec<(DVec2, DVec2)>,
+    /// Each stripe's pushes on robots that another stripe may also push, in the order found.
+    shared: Vec<Vec<(u32, DVec2)>>,
 }
 
 impl NeighbourPushes {
@@ -73,10 +75,14 @@ impl NeighbourPushes {
                 found.push((from, force));
             }
         };
-        if stripe_count(rows, robots.len()) == 1 {
+        let stripes = stripe_count(rows, robots.len());
+        if stripes == 1 {
             index.for_each_pair_within_reaches_rows(reach, reaches2, 0..rows, |a, b, d2| {
                 pair_pushes(robots, slot_fields, a, b, d2, &mut add)
             });
+        } else if !keep_detail {
+            let shared = &mut self.shared;
+            sum_in_stripes(index, robots, slot_fields, reaches2, reach, stripes, totals, shared);
         } else {
             // Stripes of grid rows find their pushes in parallel; laid end to
             // end they are the whole sweep's pushes in its order, so each
@@ -115,6 +121,69 @@ impl NeighbourPushes {
             (Some(&from), Some(&to)) => &self.by_robot[from as usize..to as usize],
             _ => &[],
         }
+    }
+}
+
+/// Sums the pushes of `stripes` stripes of grid rows in parallel into
+/// `totals` (by slot), each total adding the same terms in the same order as
+/// one sweep of every row.
+///
+/// The sweep pairs each robot with robots in its own row and the rows above,
+/// so a stripe's pairs push robots in its own rows and in the first rows of
+/// the stripes after it. A robot that only its own stripe's pairs reach gets
+/// its pushes added straight into its total, on the stripe's thread. Those in
+/// a stripe's first rows, which an earlier stripe's pairs can also reach, get
+/// theirs in the stripes' `shared` lists, which are added after, in stripe
+/// order: the order of one sweep.
+#[allow(clippy::too_many_arguments)]
+fn sum_in_stripes(
+    index: &RobotIndex,
+    robots: &[RobotEntry],
+    slot_fields: &[Option<Field>],
+    reaches2: &[f64],
+    reach: f64,
+    stripes: usize,
+    totals: &mut [DVec2],
+    shared: &mut Vec<Vec<(u32, DVec2)>>,
+) {
+    let rows = index.grid_rows();
+    shared.resize_with(stripes, Vec::new);
+    let mut rest = &mut totals[..];
+    let mut tasks = Vec::with_capacity(stripes);
+    for (k, shared) in shared.iter_mut().enumerate() {
+        let stripe_rows = k * rows / stripes..(k + 1) * rows / stripes;
+        let own = index.slots_of_rows(stripe_rows.clone());
+        let reached_before = match k {
+            0 => own.start,
+            _ => index.slots_paired_with_rows(reach, 0..stripe_rows.start).end,
+        };
+        let (mine, after) = std::mem::take(&mut rest).split_at_mut(own.len());
+        rest = after;
+        tasks.push((
+            stripe_rows,
+            reached_before.clamp(own.start, own.end)..own.end,
+            own.start,
+            mine,
+            shared,
+        ));
+    }
+    debug_assert!(rest.is_empty(), "the stripes' rows hold every robot");
+    tasks
+        .into_par_iter()
+        .for_each(|(stripe_rows, alone, first, mine, shared)| {
+            shared.clear();
+            index.for_each_pair_within_reaches_rows(reach, reaches2, stripe_rows, |a, b, d2| {
+                pair_pushes(robots, slot_fields, a, b, d2, |slot, _, force| {
+                    if alone.contains(&slot) {
+                        mine[slot - first] += force;
+                    } else {
+                        shared.push((slot as u32, force));
+                    }
+                });
+            });
+        });
+    for &(slot, force) in shared.iter().flatten() {
+        totals[slot as usize] += force;
     }
 }
 

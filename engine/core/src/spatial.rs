@@ -458,6 +458,13 @@ impl UniformGrid {
         self.starts[first * self.nx] as usize..self.starts[last.max(first) * self.nx] as usize
     }
 
+    /// The slots of the points in the cells of `rows_of_cells`.
+    pub fn slots_of_rows(&self, rows_of_cells: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        let first = rows_of_cells.start.min(self.ny);
+        let last = rows_of_cells.end.clamp(first, self.ny);
+        self.starts[first * self.nx] as usize..self.starts[last * self.nx] as usize
+    }
+
     /// Items in slot order: cell by cell, ascending within a cell.
     pub fn entries(&self) -> &[u32] {
         &self.entries

@@ -506,7 +506,7 @@ mod tests {
                 let last = previous.as_ref().expect("a patched frame has one before it");
                 assert_eq!(changed.since, step - 1);
                 let differs = crate::capture::difference::Differences::default()
-                    .between(&frame.robots, &last)
+                    .between(&frame.robots, last)
                     .map(|d| d.id.clone());
                 for id in differs.expect("the same robots") {
                     let place = frame.robots.id.iter().position(|&i| i == id).unwrap() as u32;

@@ -487,6 +487,20 @@ impl RobotIndex {
         self.grid.rows()
     }
 
+    /// The slots (of [`Self::by_slot`]) of the robots in the grid rows `rows`.
+    pub fn slots_of_rows(&self, rows: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        self.check_fresh();
+        self.grid.slots_of_rows(rows)
+    }
+
+    /// The slots that the pairs [`Self::for_each_pair_within_reaches_rows`]
+    /// finds for `reach` and `rows` can name: those rows' robots and those of
+    /// the rows the pairs reach above them.
+    pub fn slots_paired_with_rows(&self, reach: f64, rows: std::ops::Range<usize>) -> std::ops::Range<usize> {
+        self.check_fresh();
+        self.grid.slots_paired_with_rows(reach, rows)
+    }
+
     /// Calls `f(slot_a, slot_b, squared centre distance)` once for every pair
     /// of robots whose first lies in a grid row of `rows`, whose centres are at
     /// most `reach` apart and whose squared distance is at most the larger of
