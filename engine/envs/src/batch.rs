@@ -119,10 +119,12 @@ impl Batch {
             pool,
             pristine: true,
         };
+        let per_task = batch.worlds_per_task();
         let rest = batch.in_pool(|engine, config| {
-            (1..config.num_envs as u64)
+            (1..config.num_envs)
                 .into_par_iter()
-                .map(|i| Self::build(engine, config, i, 0))
+                .with_min_len(per_task)
+                .map(|i| Self::build(engine, config, i as u64, 0))
                 .collect::<Result<Vec<_>, _>>()
         })?;
         batch.worlds = std::iter::once(first).chain(rest).collect();
@@ -155,6 +157,13 @@ impl Batch {
             episode,
             ended: false,
         })
+    }
+
+    /// The least worlds a task takes: all of them, on the calling thread,
+    /// when the batch has one thread. Unsplit, a parallel loop runs where it
+    /// is called; split, it would go to rayon's global pool of every core.
+    fn worlds_per_task(&self) -> usize {
+        if self.pool.is_some() { 1 } else { usize::MAX }
     }
 
     fn in_pool<R: Send>(&self, f: impl FnOnce(&Engine, &BatchConfig) -> R + Send) -> R {
@@ -219,10 +228,12 @@ impl Batch {
         let row = self.row_floats();
         let mut worlds = std::mem::take(&mut self.worlds);
         let layout = &self.layout;
+        let per_task = self.worlds_per_task();
         let result = self.in_pool(|engine, config| {
             worlds
                 .par_iter_mut()
                 .zip(observations.par_chunks_mut(row))
+                .with_min_len(per_task)
                 .try_for_each(|(world, obs)| {
                     if rebuild {
                         let episode = if next { world.episode + 1 } else { 0 };
@@ -262,6 +273,7 @@ impl Batch {
         let max_steps = self.max_steps;
         let layout = &self.layout;
         let mut worlds = std::mem::take(&mut self.worlds);
+        let per_task = self.worlds_per_task();
         let result = self.in_pool(|engine, config| {
             worlds
                 .par_iter_mut()
@@ -270,6 +282,7 @@ impl Batch {
                 .zip(out.rewards.par_chunks_mut(a))
                 .zip(out.terminated.par_chunks_mut(a))
                 .zip(out.truncated.par_iter_mut())
+                .with_min_len(per_task)
                 .try_for_each(|(((((world, actions), obs), rewards), terminated), truncated)| {
                     if world.ended {
                         *world = Self::build(engine, config, world.index, world.episode + 1)?;
