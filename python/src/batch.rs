@@ -103,13 +103,18 @@ impl PyBatch {
     fn new(
         py: Python<'_>,
         scenario: &str,
-        num_envs: usize,
+        num_envs: i64,
         seed: u64,
-        threads: usize,
+        threads: i64,
         observation: Option<&Bound<'_, PyDict>>,
         reward: Option<&Bound<'_, PyDict>>,
         max_steps: Option<u64>,
     ) -> PyResult<Self> {
+        // Counts are taken as signed, so a negative one is refused by name (not as an overflow).
+        let count = |value: i64, name: &str| {
+            usize::try_from(value).map_err(|_| bad_input(format!("{name} must be at least 1, not {value}")))
+        };
+        let (num_envs, threads) = (count(num_envs, "num_envs")?, count(threads, "threads")?);
         let observation = observation_spec(observation)?;
         let reward = reward_weights(reward)?;
         // The text and file name as the loader would give them, so errors are located the same way.

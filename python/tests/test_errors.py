@@ -13,6 +13,7 @@ import pytest
 from conftest import MIXED, QUICK
 
 import swarmsim
+import swarmsim.vector
 
 BAD_RADIUS = """\
 name = "bad_radius"
@@ -122,6 +123,18 @@ def test_bad_snapshot_bytes(sim: swarmsim.Simulation) -> None:
 def test_bad_snapshot_params(sim: swarmsim.Simulation) -> None:
     with pytest.raises(swarmsim.ScenarioError, match="k_v"):
         swarmsim.Simulation.from_snapshot(sim.snapshot(), params={"defaults.behaviour.k_v": -1.0})
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "name"),
+    [({"threads": 0}, "threads"), ({"threads": -1}, "threads"), ({"num_envs": 0}, "num_envs"), ({"num_envs": -3}, "num_envs")],
+)
+def test_batch_counts_below_one_are_refused_by_name(kwargs: dict, name: str) -> None:
+    args = {"num_envs": 2, **kwargs}
+    with pytest.raises(swarmsim.ScenarioError, match=f"{name} must be at least 1"):
+        swarmsim.Batch(QUICK, **args)
+    with pytest.raises(swarmsim.ScenarioError, match=f"{name} must be at least 1"):
+        swarmsim.vector.VectorEnv(QUICK, **args)
 
 
 def test_batch_step_with_wrong_actions() -> None:
