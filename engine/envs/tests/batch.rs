@@ -1,50 +1,27 @@
 //! A batch repeats exactly: on any thread count, and world `i` alike in
 //! batches of any size; a world that ends is reset on the next step.
 
-use swarmsim_envs::{Batch, BatchConfig, ObservationSpec, RewardWeights, StepBuffers};
+mod common;
 
-fn config(num_envs: usize, threads: usize, max_steps: Option<u64>) -> BatchConfig {
-    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/rl_navigation.toml");
-    BatchConfig {
-        scenario_text: std::fs::read_to_string(file).unwrap(),
-        file: file.into(),
-        num_envs,
-        seed: 11,
-        threads,
-        observation: ObservationSpec {
-            sonar: false,
-            k_robots: 3,
-            k_obstacles: 2,
-            ..ObservationSpec::default()
-        },
-        reward: RewardWeights::default(),
-        max_steps,
-    }
-}
+use common::{Buffers, config};
+use swarmsim_envs::{Batch, BatchConfig};
 
 /// Observations and rewards of `steps` steps under a fixed action pattern.
 fn rollout(config: BatchConfig, steps: usize) -> (Vec<f32>, Vec<f32>, Vec<bool>) {
     let mut batch = Batch::new(swarmsim_runner::engine(), config).unwrap();
-    let (n, a, d) = (batch.num_envs(), batch.num_agents(), batch.layout().dim());
-    let mut obs = vec![0.0; n * a * d];
-    let (mut rewards, mut terminated, mut truncated) = (vec![0.0; n * a], vec![false; n * a], vec![false; n]);
-    batch.reset(None, &mut obs).unwrap();
-    let mut trace = (obs.clone(), Vec::new(), Vec::new());
+    let (n, a) = (batch.num_envs(), batch.num_agents());
+    let mut out = Buffers::of(&batch);
+    batch.reset(None, &mut out.obs).unwrap();
+    let mut trace = (out.obs.clone(), Vec::new(), Vec::new());
     for step in 0..steps {
         // Each agent drives forward and turns by its own pattern.
         let actions: Vec<f64> = (0..n * a)
             .flat_map(|i| [0.6, (((i + step) % 7) as f64 - 3.0) * 0.4])
             .collect();
-        let out = StepBuffers {
-            observations: &mut obs,
-            rewards: &mut rewards,
-            terminated: &mut terminated,
-            truncated: &mut truncated,
-        };
-        batch.step(&actions, out).unwrap();
-        trace.0.extend_from_slice(&obs);
-        trace.1.extend_from_slice(&rewards);
-        trace.2.extend_from_slice(&truncated);
+        out.step(&mut batch, &actions).unwrap();
+        trace.0.extend_from_slice(&out.obs);
+        trace.1.extend_from_slice(&out.rewards);
+        trace.2.extend_from_slice(&out.truncated);
     }
     trace
 }
@@ -67,43 +44,29 @@ fn two_threads_give_the_same_batch_as_one_and_worlds_do_not_depend_on_batch_size
 #[test]
 fn a_truncated_world_resets_on_the_next_step_into_its_next_episode() {
     let mut batch = Batch::new(swarmsim_runner::engine(), config(2, 1, Some(5))).unwrap();
-    let (n, a, d) = (2, batch.num_agents(), batch.layout().dim());
-    let mut obs = vec![0.0; n * a * d];
-    let (mut rewards, mut terminated, mut truncated) = (vec![0.0; n * a], vec![false; n * a], vec![false; n]);
-    batch.reset(None, &mut obs).unwrap();
-    let first = obs.clone();
+    let (n, a) = (2, batch.num_agents());
+    let mut out = Buffers::of(&batch);
+    batch.reset(None, &mut out.obs).unwrap();
+    let first = out.obs.clone();
     let actions = vec![0.5; n * a * 2];
     for step in 1..=6 {
-        let out = StepBuffers {
-            observations: &mut obs,
-            rewards: &mut rewards,
-            terminated: &mut terminated,
-            truncated: &mut truncated,
-        };
-        batch.step(&actions, out).unwrap();
-        assert_eq!(truncated, vec![step == 5; n], "step {step}");
+        out.step(&mut batch, &actions).unwrap();
+        assert_eq!(out.truncated, vec![step == 5; n], "step {step}");
     }
     assert_eq!(batch.episode(0), Some(1));
     assert_eq!(batch.world(0).unwrap().step_count(), 0);
-    assert_ne!(obs, first, "the next episode is seeded anew");
-    assert!(rewards.iter().all(|r| *r == 0.0), "a reset step earns nothing");
+    assert_ne!(out.obs, first, "the next episode is seeded anew");
+    assert!(out.rewards.iter().all(|r| *r == 0.0), "a reset step earns nothing");
 }
 
 #[test]
 fn bad_actions_are_refused_with_the_place_named() {
     let mut batch = Batch::new(swarmsim_runner::engine(), config(2, 1, None)).unwrap();
-    let (n, a, d) = (2, batch.num_agents(), batch.layout().dim());
-    let mut obs = vec![0.0; n * a * d];
-    let (mut rewards, mut terminated, mut truncated) = (vec![0.0; n * a], vec![false; n * a], vec![false; n]);
+    let (n, a) = (2, batch.num_agents());
+    let mut out = Buffers::of(&batch);
     let mut actions = vec![0.1; n * a * 2];
     actions[2 * a + 3] = f64::NAN;
-    let out = StepBuffers {
-        observations: &mut obs,
-        rewards: &mut rewards,
-        terminated: &mut terminated,
-        truncated: &mut truncated,
-    };
-    let err = batch.step(&actions, out).unwrap_err().to_string();
+    let err = out.step(&mut batch, &actions).unwrap_err().to_string();
     assert!(err.contains("actions[1, 1, 1] is NaN"), "{err}");
     let none = Batch::new(
         swarmsim_runner::engine(),

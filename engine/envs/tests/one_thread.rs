@@ -4,7 +4,10 @@
 
 #![cfg(target_os = "linux")]
 
-use swarmsim_envs::{Batch, BatchConfig, ObservationSpec, RewardWeights, StepBuffers};
+mod common;
+
+use common::{Buffers, config};
+use swarmsim_envs::Batch;
 
 /// The CPU time so far of every thread of this process named `global-*`, in ns.
 fn global_pool_cpu_ns() -> u64 {
@@ -27,32 +30,13 @@ fn global_pool_cpu_ns() -> u64 {
 
 /// The global pool's CPU time while a batch of one thread builds, resets and steps 8 worlds 150 times.
 fn global_pool_cpu_of_a_one_thread_batch() -> u64 {
-    let file = concat!(env!("CARGO_MANIFEST_DIR"), "/../../scenarios/rl_navigation.toml");
-    let config = BatchConfig {
-        scenario_text: std::fs::read_to_string(file).unwrap(),
-        file: file.into(),
-        num_envs: 8,
-        seed: 3,
-        threads: 1,
-        observation: ObservationSpec::default(),
-        reward: RewardWeights::default(),
-        max_steps: Some(60),
-    };
     let before = global_pool_cpu_ns();
-    let mut batch = Batch::new(swarmsim_runner::engine(), config).unwrap();
-    let (n, a, d) = (batch.num_envs(), batch.num_agents(), batch.layout().dim());
-    let mut obs = vec![0.0; n * a * d];
-    let (mut rewards, mut terminated, mut truncated) = (vec![0.0; n * a], vec![false; n * a], vec![false; n]);
-    batch.reset(Some(3), &mut obs).unwrap();
-    let actions = vec![0.4; n * a * 2];
+    let mut batch = Batch::new(swarmsim_runner::engine(), config(8, 1, Some(60))).unwrap();
+    let mut out = Buffers::of(&batch);
+    batch.reset(Some(3), &mut out.obs).unwrap();
+    let actions = vec![0.4; batch.num_envs() * batch.num_agents() * 2];
     for _ in 0..150 {
-        let out = StepBuffers {
-            observations: &mut obs,
-            rewards: &mut rewards,
-            terminated: &mut terminated,
-            truncated: &mut truncated,
-        };
-        batch.step(&actions, out).unwrap();
+        out.step(&mut batch, &actions).unwrap();
     }
     global_pool_cpu_ns() - before
 }
