@@ -192,6 +192,52 @@ pub struct IterationView<'a> {
     pub best: &'a [Solution],
 }
 
+/// An optimiser's run, asked and told: [`AskTell::ask`] gives the points to
+/// evaluate, [`AskTell::tell`] takes them back with their objective values,
+/// until [`AskTell::is_finished`]. The caller evaluates, so a run can be
+/// spread over processes or machines, and a state that serialises can stop
+/// between any two calls.
+pub trait AskTell {
+    /// What a finished run gives.
+    type Output;
+    /// The optimiser's name, for messages.
+    const NAME: &'static str;
+    /// The points to evaluate next; asking again before telling gives the same points.
+    fn ask(&mut self) -> Vec<Vec<f64>>;
+    /// The points last asked, with their objective values, one vector a point.
+    fn tell(&mut self, points: &[Vec<f64>], values: &[Vec<f64>]) -> Result<(), OptimiseError>;
+    /// The iteration last told, as an observer sees it.
+    fn view(&self) -> IterationView<'_>;
+    /// Whether the run has spent its budget.
+    fn is_finished(&self) -> bool;
+    /// The run's result, consuming the state.
+    fn into_result(self) -> Self::Output;
+}
+
+/// Runs `state` to its end on `problem`, evaluating on `pool` when given and
+/// calling `observe` after every iteration.
+///
+/// # Panics
+/// When `problem`'s objective values do not fit what was asked.
+pub(crate) fn run_to_end<S: AskTell, P: Problem + ?Sized>(
+    mut state: S,
+    problem: &P,
+    pool: Option<&rayon::ThreadPool>,
+    mut observe: impl FnMut(&IterationView),
+) -> S::Output {
+    loop {
+        let points = state.ask();
+        let values = evaluate_all(problem, &points, pool);
+        if let Err(e) = state.tell(&points, &values) {
+            panic!("{}: the problem's objective values do not fit: {e}", S::NAME);
+        }
+        observe(&state.view());
+        if state.is_finished() {
+            return state.into_result();
+        }
+    }
+}
+
 /// Checks a told batch against the asked one: as many points and objective
 /// vectors as were asked, each point inside `bounds`, each objective vector
 /// of one length (`objectives`, or the first vector's when none is known yet;

@@ -52,7 +52,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Bounds, IterationView, OptimiseError, Problem, Solution, check_told, dominates, evaluate_all, initial_swarm,
+    AskTell, Bounds, IterationView, OptimiseError, Problem, Solution, check_told, dominates, initial_swarm, run_to_end,
     solutions,
 };
 use swarmsim_math::stream::derive_stream;
@@ -247,7 +247,7 @@ impl Mopso {
 
     /// Minimises every objective of `problem`, evaluating on `pool` when given and calling
     /// `observe` after every iteration; returns the final archive. A loop over
-    /// [`MopsoState::ask`] and [`MopsoState::tell`].
+    /// [`AskTell::ask`] and [`AskTell::tell`].
     ///
     /// # Panics
     /// When `problem` returns objective vectors of different lengths.
@@ -255,20 +255,9 @@ impl Mopso {
         &self,
         problem: &P,
         pool: Option<&rayon::ThreadPool>,
-        mut observe: impl FnMut(&IterationView),
+        observe: impl FnMut(&IterationView),
     ) -> MopsoResult {
-        let mut state = self.state(problem.bounds());
-        loop {
-            let points = state.ask();
-            let values = evaluate_all(problem, &points, pool);
-            if let Err(e) = state.tell(&points, &values) {
-                panic!("MOPSO: the problem's objective values do not fit: {e}");
-            }
-            observe(&state.view());
-            if state.is_finished() {
-                return state.into_result();
-            }
-        }
+        run_to_end(self.state(problem.bounds()), problem, pool, observe)
     }
 }
 
@@ -322,67 +311,6 @@ impl MopsoState {
         }
     }
 
-    /// The points to evaluate next: the initial swarm first, then the swarm
-    /// after each move. Asking again before telling gives the same points.
-    pub fn ask(&mut self) -> Vec<Vec<f64>> {
-        if let Some(points) = &self.pending {
-            return points.clone();
-        }
-        let points = match self.iteration {
-            None => initial_swarm(
-                &self.config.initial,
-                &self.bounds,
-                self.config.particles.max(1),
-                &mut self.rng,
-            ),
-            Some(done) => self.moved(done + 1),
-        };
-        self.pending = Some(points.clone());
-        points
-    }
-
-    /// Takes the asked points back with their objective values (all minimised;
-    /// +infinity for "as bad as it gets"). The points must be as many as were
-    /// asked and inside the bounds (an evaluator that had to adjust one tells
-    /// the point it evaluated); every objective vector as long as the first
-    /// batch's, and none NaN. On an error nothing changes, and the points are
-    /// still outstanding.
-    pub fn tell(&mut self, points: &[Vec<f64>], values: &[Vec<f64>]) -> Result<(), OptimiseError> {
-        let asked = self.pending.as_ref().ok_or(OptimiseError::NothingAsked)?.len();
-        self.objectives = Some(check_told(&self.bounds, asked, points, values, self.objectives)?);
-        self.pending = None;
-        self.positions = points.to_vec();
-        self.values = values.to_vec();
-        self.evaluations += points.len();
-        let swarm = solutions(points, values);
-        self.archive.insert_all(&swarm);
-        match self.iteration {
-            None => {
-                self.pbest = swarm;
-                self.iteration = Some(0);
-            }
-            Some(done) => {
-                for (best, new) in self.pbest.iter_mut().zip(swarm) {
-                    let replace = if dominates(&new.f, &best.f) {
-                        true
-                    } else if dominates(&best.f, &new.f) {
-                        false
-                    } else {
-                        match self.config.memory {
-                            MemoryRule::CoinFlip => self.rng.random::<bool>(),
-                            MemoryRule::UnlessDominated => true,
-                        }
-                    };
-                    if replace {
-                        *best = new;
-                    }
-                }
-                self.iteration = Some(done + 1);
-            }
-        }
-        Ok(())
-    }
-
     /// The swarm moved for iteration `iteration` (from 1): leaders, velocities, mutation.
     fn moved(&mut self, iteration: usize) -> Vec<Vec<f64>> {
         let cfg = &self.config;
@@ -430,18 +358,6 @@ impl MopsoState {
         x
     }
 
-    /// What [`Mopso::run`] shows its observer: the points last told, their
-    /// values and the archive.
-    pub fn view(&self) -> IterationView<'_> {
-        IterationView {
-            iteration: self.iteration.unwrap_or(0),
-            evaluations: self.evaluations,
-            positions: &self.positions,
-            objectives: &self.values,
-            best: &self.archive.members,
-        }
-    }
-
     /// Iterations told after the initial swarm (0 before it is told, too).
     pub fn iteration(&self) -> usize {
         self.iteration.unwrap_or(0)
@@ -450,11 +366,6 @@ impl MopsoState {
     /// Objective evaluations told so far.
     pub fn evaluations(&self) -> usize {
         self.evaluations
-    }
-
-    /// Whether the initial swarm and [`MopsoConfig::iterations`] iterations have been told.
-    pub fn is_finished(&self) -> bool {
-        self.iteration.is_some_and(|t| t >= self.config.iterations)
     }
 
     /// The settings.
@@ -471,9 +382,92 @@ impl MopsoState {
     pub fn result(&self) -> MopsoResult {
         self.clone().into_result()
     }
+}
+
+impl AskTell for MopsoState {
+    type Output = MopsoResult;
+    const NAME: &'static str = "MOPSO";
+
+    /// The points to evaluate next: the initial swarm first, then the swarm
+    /// after each move. Asking again before telling gives the same points.
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        if let Some(points) = &self.pending {
+            return points.clone();
+        }
+        let points = match self.iteration {
+            None => initial_swarm(
+                &self.config.initial,
+                &self.bounds,
+                self.config.particles.max(1),
+                &mut self.rng,
+            ),
+            Some(done) => self.moved(done + 1),
+        };
+        self.pending = Some(points.clone());
+        points
+    }
+
+    /// Takes the asked points back with their objective values (all minimised;
+    /// +infinity for "as bad as it gets"). The points must be as many as were
+    /// asked and inside the bounds (an evaluator that had to adjust one tells
+    /// the point it evaluated); every objective vector as long as the first
+    /// batch's, and none NaN. On an error nothing changes, and the points are
+    /// still outstanding.
+    fn tell(&mut self, points: &[Vec<f64>], values: &[Vec<f64>]) -> Result<(), OptimiseError> {
+        let asked = self.pending.as_ref().ok_or(OptimiseError::NothingAsked)?.len();
+        self.objectives = Some(check_told(&self.bounds, asked, points, values, self.objectives)?);
+        self.pending = None;
+        self.positions = points.to_vec();
+        self.values = values.to_vec();
+        self.evaluations += points.len();
+        let swarm = solutions(points, values);
+        self.archive.insert_all(&swarm);
+        match self.iteration {
+            None => {
+                self.pbest = swarm;
+                self.iteration = Some(0);
+            }
+            Some(done) => {
+                for (best, new) in self.pbest.iter_mut().zip(swarm) {
+                    let replace = if dominates(&new.f, &best.f) {
+                        true
+                    } else if dominates(&best.f, &new.f) {
+                        false
+                    } else {
+                        match self.config.memory {
+                            MemoryRule::CoinFlip => self.rng.random::<bool>(),
+                            MemoryRule::UnlessDominated => true,
+                        }
+                    };
+                    if replace {
+                        *best = new;
+                    }
+                }
+                self.iteration = Some(done + 1);
+            }
+        }
+        Ok(())
+    }
+
+    /// What [`Mopso::run`] shows its observer: the points last told, their
+    /// values and the archive.
+    fn view(&self) -> IterationView<'_> {
+        IterationView {
+            iteration: self.iteration.unwrap_or(0),
+            evaluations: self.evaluations,
+            positions: &self.positions,
+            objectives: &self.values,
+            best: &self.archive.members,
+        }
+    }
+
+    /// Whether the initial swarm and [`MopsoConfig::iterations`] iterations have been told.
+    fn is_finished(&self) -> bool {
+        self.iteration.is_some_and(|t| t >= self.config.iterations)
+    }
 
     /// [`MopsoState::result`], consuming the state.
-    pub fn into_result(self) -> MopsoResult {
+    fn into_result(self) -> MopsoResult {
         let mut front = self.archive.members;
         front.sort_by(|a, b| {
             a.f.iter()

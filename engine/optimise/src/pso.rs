@@ -30,7 +30,8 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    Bounds, IterationView, OptimiseError, Problem, Solution, check_told, evaluate_all, initial_swarm, random_point,
+    AskTell, Bounds, IterationView, OptimiseError, Problem, Solution, check_told, initial_swarm, random_point,
+    run_to_end,
 };
 use swarmsim_math as math;
 use swarmsim_math::stream::derive_stream;
@@ -193,7 +194,7 @@ impl Pso {
     }
 
     /// Minimises the first objective of `problem`; `observe` sees every
-    /// iteration. A loop over [`PsoState::ask`] and [`PsoState::tell`].
+    /// iteration. A loop over [`AskTell::ask`] and [`AskTell::tell`].
     ///
     /// # Panics
     /// When `problem` returns no objective values, or vectors of different lengths.
@@ -201,20 +202,9 @@ impl Pso {
         &self,
         problem: &P,
         pool: Option<&rayon::ThreadPool>,
-        mut observe: impl FnMut(&IterationView),
+        observe: impl FnMut(&IterationView),
     ) -> PsoResult {
-        let mut state = self.state(problem.bounds());
-        loop {
-            let points = state.ask();
-            let values = evaluate_all(problem, &points, pool);
-            if let Err(e) = state.tell(&points, &values) {
-                panic!("PSO: the problem's objective values do not fit: {e}");
-            }
-            observe(&state.view());
-            if state.is_finished() {
-                return state.into_result();
-            }
-        }
+        run_to_end(self.state(problem.bounds()), problem, pool, observe)
     }
 }
 
@@ -326,29 +316,6 @@ impl PsoState {
             .collect()
     }
 
-    /// The points to evaluate next: the initial swarm first, then the swarm
-    /// after each move (or a fresh scatter, after `restart_after` iterations
-    /// without progress). Asking again before telling gives the same points.
-    pub fn ask(&mut self) -> Vec<Vec<f64>> {
-        if let Some((points, _)) = &self.pending {
-            return points.clone();
-        }
-        let n = self.particles();
-        let (points, asked) = if self.iteration.is_none() {
-            let x = initial_swarm(&self.config.initial, &self.bounds, n, &mut self.rng);
-            self.velocities = self.scatter_velocity();
-            (x, Asked::Moved)
-        } else if self.config.restart_after.is_some_and(|k| self.stagnant >= k) {
-            let x = (0..n).map(|_| random_point(&self.bounds, &mut self.rng)).collect();
-            self.velocities = self.scatter_velocity();
-            (x, Asked::Restart)
-        } else {
-            (self.moved(), Asked::Moved)
-        };
-        self.pending = Some((points.clone(), asked));
-        points
-    }
-
     /// The swarm after one move.
     fn moved(&mut self) -> Vec<Vec<f64>> {
         let cfg = &self.config;
@@ -406,13 +373,114 @@ impl PsoState {
         x
     }
 
+    /// CLPSO's exemplars for particle `i`: per variable, with its learning
+    /// probability, the better personal best of two other particles drawn
+    /// at random, else its own; at least one variable learns from another.
+    fn draw_exemplars(&mut self, i: usize) -> Vec<usize> {
+        let n = self.pbest.len();
+        let dims = self.bounds.dimensions();
+        if n < 2 {
+            return vec![i; dims];
+        }
+        let rank = i as f64 / (n - 1) as f64;
+        let pc = 0.05 + 0.45 * (math::exp(10.0 * rank) - 1.0) / (math::exp(10.0) - 1.0);
+        let mut exemplars: Vec<usize> = (0..dims)
+            .map(|_| match self.rng.random::<f64>() < pc {
+                true => self.tournament(i),
+                false => i,
+            })
+            .collect();
+        if exemplars.iter().all(|&e| e == i) {
+            let d = self.rng.random_range(0..dims);
+            exemplars[d] = self.tournament(i);
+        }
+        exemplars
+    }
+
+    /// The better personal best of two particles other than `i`, drawn at random.
+    fn tournament(&mut self, i: usize) -> usize {
+        let explorers = self.explorers();
+        let n = match explorers >= 2 && i < explorers {
+            true => explorers,
+            false => self.pbest.len(),
+        };
+        let mut other = || {
+            let j = self.rng.random_range(0..n - 1);
+            if j >= i { j + 1 } else { j }
+        };
+        let (a, b) = (other(), other());
+        if self.pbest_f[b] < self.pbest_f[a] { b } else { a }
+    }
+
+    /// Iterations told after the initial swarm (0 before it is told, too).
+    pub fn iteration(&self) -> usize {
+        self.iteration.unwrap_or(0)
+    }
+
+    /// Objective evaluations told so far.
+    pub fn evaluations(&self) -> usize {
+        self.evaluations
+    }
+
+    /// The settings.
+    pub fn config(&self) -> &PsoConfig {
+        &self.config
+    }
+
+    /// The best point told so far (`None` before the first tell).
+    pub fn best(&self) -> Option<&Solution> {
+        self.best.as_ref()
+    }
+
+    /// The best point, the best value after each iteration and the
+    /// evaluations told; `None` before the first tell.
+    pub fn result(&self) -> Option<PsoResult> {
+        self.clone().into_result_checked()
+    }
+
+    fn into_result_checked(self) -> Option<PsoResult> {
+        Some(PsoResult {
+            best: self.best?,
+            history: self.history,
+            evaluations: self.evaluations,
+        })
+    }
+}
+
+impl AskTell for PsoState {
+    type Output = PsoResult;
+    const NAME: &'static str = "PSO";
+
+    /// The points to evaluate next: the initial swarm first, then the swarm
+    /// after each move (or a fresh scatter, after `restart_after` iterations
+    /// without progress). Asking again before telling gives the same points.
+    fn ask(&mut self) -> Vec<Vec<f64>> {
+        if let Some((points, _)) = &self.pending {
+            return points.clone();
+        }
+        let n = self.particles();
+        let (points, asked) = if self.iteration.is_none() {
+            let x = initial_swarm(&self.config.initial, &self.bounds, n, &mut self.rng);
+            self.velocities = self.scatter_velocity();
+            (x, Asked::Moved)
+        } else if self.config.restart_after.is_some_and(|k| self.stagnant >= k) {
+            let x = (0..n).map(|_| random_point(&self.bounds, &mut self.rng)).collect();
+            self.velocities = self.scatter_velocity();
+            (x, Asked::Restart)
+        } else {
+            (self.moved(), Asked::Moved)
+        };
+        self.pending = Some((points.clone(), asked));
+        points
+    }
+
     /// Takes the asked points back with their objective values (the first is
     /// minimised; +infinity for "as bad as it gets"). The points must be as
     /// many as were asked and inside the bounds (an evaluator that had to
     /// adjust one tells the point it evaluated); every objective vector as
     /// long as the first batch's, at least 1, and none NaN. On an error
     /// nothing changes, and the points are still outstanding.
-    pub fn tell(&mut self, points: &[Vec<f64>], values: &[Vec<f64>]) -> Result<(), OptimiseError> {
+    fn tell(&mut self, points: &[Vec<f64>], values: &[Vec<f64>]) -> Result<(), OptimiseError> {
         let (asked, kind) = match &self.pending {
             Some((p, kind)) => (p.len(), *kind),
             None => return Err(OptimiseError::NothingAsked),
@@ -471,48 +539,9 @@ impl PsoState {
         Ok(())
     }
 
-    /// CLPSO's exemplars for particle `i`: per variable, with its learning
-    /// probability, the better personal best of two other particles drawn
-    /// at random, else its own; at least one variable learns from another.
-    fn draw_exemplars(&mut self, i: usize) -> Vec<usize> {
-        let n = self.pbest.len();
-        let dims = self.bounds.dimensions();
-        if n < 2 {
-            return vec![i; dims];
-        }
-        let rank = i as f64 / (n - 1) as f64;
-        let pc = 0.05 + 0.45 * (math::exp(10.0 * rank) - 1.0) / (math::exp(10.0) - 1.0);
-        let mut exemplars: Vec<usize> = (0..dims)
-            .map(|_| match self.rng.random::<f64>() < pc {
-                true => self.tournament(i),
-                false => i,
-            })
-            .collect();
-        if exemplars.iter().all(|&e| e == i) {
-            let d = self.rng.random_range(0..dims);
-            exemplars[d] = self.tournament(i);
-        }
-        exemplars
-    }
-
-    /// The better personal best of two particles other than `i`, drawn at random.
-    fn tournament(&mut self, i: usize) -> usize {
-        let explorers = self.explorers();
-        let n = match explorers >= 2 && i < explorers {
-            true => explorers,
-            false => self.pbest.len(),
-        };
-        let mut other = || {
-            let j = self.rng.random_range(0..n - 1);
-            if j >= i { j + 1 } else { j }
-        };
-        let (a, b) = (other(), other());
-        if self.pbest_f[b] < self.pbest_f[a] { b } else { a }
-    }
-
     /// What [`Pso::run`] shows its observer: the points last told, their
     /// values and the best point so far.
-    pub fn view(&self) -> IterationView<'_> {
+    fn view(&self) -> IterationView<'_> {
         IterationView {
             iteration: self.iteration.unwrap_or(0),
             evaluations: self.evaluations,
@@ -522,50 +551,16 @@ impl PsoState {
         }
     }
 
-    /// Iterations told after the initial swarm (0 before it is told, too).
-    pub fn iteration(&self) -> usize {
-        self.iteration.unwrap_or(0)
-    }
-
-    /// Objective evaluations told so far.
-    pub fn evaluations(&self) -> usize {
-        self.evaluations
-    }
-
     /// Whether the initial swarm and [`PsoConfig::iterations`] iterations have been told.
-    pub fn is_finished(&self) -> bool {
+    fn is_finished(&self) -> bool {
         self.iteration.is_some_and(|t| t >= self.config.iterations)
-    }
-
-    /// The settings.
-    pub fn config(&self) -> &PsoConfig {
-        &self.config
-    }
-
-    /// The best point told so far (`None` before the first tell).
-    pub fn best(&self) -> Option<&Solution> {
-        self.best.as_ref()
-    }
-
-    /// The best point, the best value after each iteration and the
-    /// evaluations told; `None` before the first tell.
-    pub fn result(&self) -> Option<PsoResult> {
-        self.clone().into_result_checked()
-    }
-
-    fn into_result_checked(self) -> Option<PsoResult> {
-        Some(PsoResult {
-            best: self.best?,
-            history: self.history,
-            evaluations: self.evaluations,
-        })
     }
 
     /// [`PsoState::result`], consuming the state.
     ///
     /// # Panics
     /// Before the first tell.
-    pub fn into_result(self) -> PsoResult {
+    fn into_result(self) -> PsoResult {
         self.into_result_checked()
             .expect("PSO: a result needs at least the initial swarm told")
     }

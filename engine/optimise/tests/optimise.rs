@@ -5,8 +5,8 @@ mod problems;
 
 use problems::{Ackley, Rastrigin, Sphere, Zdt};
 use swarmsim_optimise::{
-    Bounds, Mopso, MopsoConfig, MopsoResult, MopsoState, OptimiseError, Problem, Pso, PsoConfig, PsoResult, PsoState,
-    hypervolume_2d, worker_pool,
+    AskTell, Bounds, Mopso, MopsoConfig, MopsoResult, MopsoState, OptimiseError, Problem, Pso, PsoConfig, PsoResult,
+    PsoState, hypervolume_2d, worker_pool,
 };
 
 const REFERENCE: [f64; 2] = [1.1, 1.1];

@@ -5,7 +5,8 @@
 
 use serde::{Deserialize, Serialize};
 use swarmsim_optimise::{
-    Bounds, IterationView, MopsoConfig, MopsoState, OptimiseError, PsoConfig, PsoState, Solution, non_dominated,
+    AskTell, Bounds, IterationView, MopsoConfig, MopsoState, OptimiseError, PsoConfig, PsoState, Solution,
+    non_dominated,
 };
 
 use crate::config::TuneMethod;
