@@ -110,7 +110,7 @@ impl StepEvents {
 /// Puts the step's events in a canonical order: by robot, then kind, then
 /// detail. Equal keys keep the order systems wrote them: each event's key
 /// ends with its place, so the keys are unique and an unstable sort of
-/// integers (on the pool, for many) gives the stable sort's order.
+/// integers gives the stable sort's order.
 pub fn sort_step_events(mut events: ResMut<StepEvents>) {
     let events = &mut events.0;
     if events.len() < 2 {
@@ -124,10 +124,56 @@ pub fn sort_step_events(mut events: ResMut<StepEvents>) {
         .zip(events.iter())
         .map(|(at, e)| e.canonical_key() | u128::from(at))
         .collect();
-    crate::parallel::sort_unique(&mut keys);
-    let mut unsorted: Vec<Option<SimEvent>> = std::mem::take(events).into_iter().map(Some).collect();
-    events.extend(keys.iter().filter_map(|&key| unsorted[key as u32 as usize].take()));
+    sort_keys(&mut keys);
+    // Each place takes the event its key came from, moved in place a cycle
+    // of places at a time: no second list of events.
+    let mut from: Vec<u32> = keys.iter().map(|&key| key as u32).collect();
+    for start in 0..from.len() {
+        let mut at = start;
+        while from[at] != MOVED {
+            let next = from[at] as usize;
+            from[at] = MOVED;
+            if next != start {
+                events.swap(at, next);
+            }
+            at = next;
+        }
+    }
 }
+
+/// A place whose event is in order (no place is this large: there are fewer events).
+const MOVED: u32 = u32::MAX;
+
+/// The robot a canonical key belongs to (its top 32 bits).
+fn robot_of(key: u128) -> u32 {
+    (key >> 96) as u32
+}
+
+/// Sorts unique canonical keys. When the robots' ids span at most
+/// [`COUNTED_SPAN`] times as many places as there are keys (a swarm that
+/// collides as it moves has an event for a robot in four or so), the keys
+/// are counted out by robot, in one pass over them and one over the robots,
+/// and then each robot's few keys are sorted among themselves, which takes
+/// time in proportion to the keys and robots where a comparison sort takes
+/// more a key the more keys there are. Keys of sparser robots, and fewer
+/// than 64, are sorted by comparison (on the pool, for many).
+fn sort_keys(keys: &mut Vec<u128>) {
+    let span = keys.iter().map(|&k| robot_of(k) as usize + 1).max().unwrap_or(0);
+    if keys.len() < 64 || span > COUNTED_SPAN * keys.len() {
+        crate::parallel::sort_unique(keys);
+        return;
+    }
+    let robots: Vec<u32> = keys.iter().map(|&k| robot_of(k)).collect();
+    let mut by_robot = vec![0; keys.len()];
+    crate::spatial::counting_sort(&robots, span, &mut Vec::new(), |item, at| by_robot[at] = keys[item]);
+    for one_robots in by_robot.chunk_by_mut(|a, b| robot_of(*a) == robot_of(*b)) {
+        one_robots.sort_unstable();
+    }
+    *keys = by_robot;
+}
+
+/// How many robot ids a key may stand for before [`sort_keys`] sorts by comparison.
+const COUNTED_SPAN: usize = 16;
 
 #[cfg(test)]
 mod tests {
@@ -164,7 +210,16 @@ mod tests {
                 with: ContactWith::Obstacle(ObstacleId([0, 1, 2, u32::MAX][rng.random_range(0..4)])),
             },
         };
-        for (count, robots) in [(1, 5), (10, 5), (500, 100), (3000, 4000), (5000, u32::MAX)] {
+        // Counted out by robot where the ids span few places a key, sorted whole elsewhere.
+        for (count, robots) in [
+            (1, 5),
+            (10, 5),
+            (300, 1),
+            (500, 100),
+            (2000, 30_000),
+            (3000, 4000),
+            (5000, u32::MAX),
+        ] {
             let events: Vec<SimEvent> = (0..count)
                 .map(|_| SimEvent {
                     step: 1,
