@@ -8,12 +8,14 @@
 //! are reported in ascending item order within a cell, so a query's visiting
 //! order depends only on the inputs.
 
+use std::sync::atomic::{AtomicU32, Ordering};
+
 use glam::DVec2;
 use rayon::prelude::*;
 
 use crate::geometry::Aabb;
 use crate::lanes::RUN_LANES;
-use crate::parallel::{map_rows, stripe_count};
+use crate::parallel::{map_rows, stripe_count, worth_splitting};
 
 /// Most cells a grid will allocate; past that the cells grow instead.
 const MAX_CELLS: usize = 1 << 22;
@@ -185,17 +187,23 @@ impl UniformGrid {
     }
 
     /// The slot of every item (`out[item]`): the inverse of [`Self::entries`].
-    /// On the pool each task fills one range of items, reading every slot.
-    pub fn slots_of_items(&self, out: &mut Vec<u32>) {
-        out.resize(self.entries.len(), 0);
-        let n = out.len();
-        let per_band = n.div_ceil(stripe_count(n, n)).max(1);
-        out.par_chunks_mut(per_band).enumerate().for_each(|(band, own)| {
-            let first = band * per_band;
+    /// On the pool each task takes a range of slots and stores each at its
+    /// item; every item has one slot, so every place is stored once,
+    /// wherever the ranges are cut.
+    pub fn slots_of_items(&self, out: &mut Vec<AtomicU32>) {
+        out.resize_with(self.entries.len(), AtomicU32::default);
+        if !worth_splitting(self.entries.len()) {
             for (slot, &item) in self.entries.iter().enumerate() {
-                if let Some(at) = own.get_mut((item as usize).wrapping_sub(first)) {
-                    *at = slot as u32;
-                }
+                *out[item as usize].get_mut() = slot as u32;
+            }
+            return;
+        }
+        let out = &*out;
+        let per_task = self.entries.len().div_ceil(4 * rayon::current_num_threads());
+        self.entries.par_chunks(per_task).enumerate().for_each(|(task, items)| {
+            let first = task * per_task;
+            for (k, &item) in items.iter().enumerate() {
+                out[item as usize].store((first + k) as u32, Ordering::Relaxed);
             }
         });
     }
@@ -592,13 +600,20 @@ impl SortedPoints<'_> {
             counters.push((cut(band) as u32, own));
             rest = tail;
         }
-        // Each band counts its cells' items and sums them up to each cell's end, within the band.
-        let totals: Vec<u32> = counters
+        // Each band counts its cells' items and sums them up to each cell's
+        // end, within the band; with several bands it lists its items too,
+        // so that it places only those.
+        let several = bands > 1;
+        let found: Vec<(u32, Vec<u32>)> = counters
             .par_iter_mut()
             .map(|(first, own)| {
-                for &k in keys {
+                let mut mine = Vec::new();
+                for (item, &k) in keys.iter().enumerate() {
                     if let Some(count) = own.get_mut(k.wrapping_sub(*first) as usize) {
                         *count += 1;
+                        if several {
+                            mine.push(item as u32);
+                        }
                     }
                 }
                 let mut end = 0;
@@ -606,28 +621,37 @@ impl SortedPoints<'_> {
                     end += *count;
                     *count = end;
                 }
-                end
+                (end, mine)
             })
             .collect();
         let mut entries = self.entries;
         let mut entry_points = self.entry_points;
         let mut bands_out = Vec::with_capacity(bands);
         let mut before = 0;
-        for ((first, own), total) in counters.into_iter().zip(totals) {
+        for ((first, own), (total, mine)) in counters.into_iter().zip(found) {
             let (items, items_rest) = entries.split_at_mut(total as usize);
             let (places, places_rest) = entry_points.split_at_mut(total as usize);
-            bands_out.push((first, own, before, items, places));
+            bands_out.push((first, own, before, items, places, mine));
             (entries, entry_points) = (items_rest, places_rest);
             before += total;
         }
         bands_out
             .into_par_iter()
-            .for_each(|(first, own, before, items, places)| {
-                for (item, &k) in keys.iter().enumerate().rev() {
+            .for_each(|(first, own, before, items, places, mine)| {
+                let mut place = |item: usize, k: u32| {
                     if let Some(end) = own.get_mut(k.wrapping_sub(first) as usize) {
                         *end -= 1;
                         items[*end as usize] = item as u32;
                         places[*end as usize] = points[item];
+                    }
+                };
+                if several {
+                    for &item in mine.iter().rev() {
+                        place(item as usize, keys[item as usize]);
+                    }
+                } else {
+                    for (item, &k) in keys.iter().enumerate().rev() {
+                        place(item, k);
                     }
                 }
                 // The counters now hold each cell's start within the band.
@@ -753,6 +777,7 @@ mod tests {
                 grid.rebuild_points(&points);
                 let mut slots = Vec::new();
                 grid.slots_of_items(&mut slots);
+                let slots: Vec<u32> = slots.into_iter().map(AtomicU32::into_inner).collect();
                 (
                     grid.starts.clone(),
                     grid.entries.clone(),

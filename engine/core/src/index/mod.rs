@@ -13,6 +13,7 @@ use crate::parallel::{IN_TABLES, map_rows, map_stripes};
 use crate::spatial::UniformGrid;
 use rayon::prelude::*;
 use std::sync::OnceLock;
+use std::sync::atomic::{AtomicU32, Ordering};
 use wide::f64x4;
 
 mod separations;
@@ -261,7 +262,7 @@ pub struct RobotIndex {
     /// Whether something reads [`Self::by_slot`] every step ([`RobotIndexReaders`]).
     eager_slot_entries: bool,
     /// `slot_of_rank[r]` is the robot of rank `r`'s place in `by_slot`.
-    slot_of_rank: Vec<u32>,
+    slot_of_rank: Vec<AtomicU32>,
     /// Scratch: positions by rank, for the grid rebuild.
     positions: Vec<DVec2>,
     grid: UniformGrid,
@@ -477,7 +478,7 @@ impl RobotIndex {
     pub fn slot_of(&self, id: RobotId) -> Option<usize> {
         self.check_fresh();
         match self.slots.get(id.0 as usize) {
-            Some(&r) if r != NO_ROBOT => Some(self.slot_of_rank[r as usize] as usize),
+            Some(&r) if r != NO_ROBOT => Some(self.slot_of_rank[r as usize].load(Ordering::Relaxed) as usize),
             _ => None,
         }
     }
