@@ -15,7 +15,7 @@ use rayon::prelude::*;
 
 use crate::geometry::Aabb;
 use crate::lanes::RUN_LANES;
-use crate::parallel::{map_rows, stripe_count, worth_splitting};
+use crate::parallel::{for_each_row, map_rows, stripe_count};
 
 /// Most cells a grid will allocate; past that the cells grow instead.
 const MAX_CELLS: usize = 1 << 22;
@@ -192,19 +192,9 @@ impl UniformGrid {
     /// wherever the ranges are cut.
     pub fn slots_of_items(&self, out: &mut Vec<AtomicU32>) {
         out.resize_with(self.entries.len(), AtomicU32::default);
-        if !worth_splitting(self.entries.len()) {
-            for (slot, &item) in self.entries.iter().enumerate() {
-                *out[item as usize].get_mut() = slot as u32;
-            }
-            return;
-        }
         let out = &*out;
-        let per_task = self.entries.len().div_ceil(4 * rayon::current_num_threads());
-        self.entries.par_chunks(per_task).enumerate().for_each(|(task, items)| {
-            let first = task * per_task;
-            for (k, &item) in items.iter().enumerate() {
-                out[item as usize].store((first + k) as u32, Ordering::Relaxed);
-            }
+        for_each_row(self.entries.par_iter().enumerate(), |(slot, &item)| {
+            out[item as usize].store(slot as u32, Ordering::Relaxed);
         });
     }
 
