@@ -64,6 +64,9 @@ pub struct UniformGrid {
     entry_points: Vec<DVec2>,
     /// Scratch for point rebuilds: each point's cell.
     scratch: Vec<u32>,
+    /// Scratch for point rebuilds on several threads: each band's items, with
+    /// their cells counted from the band's first.
+    band_items: Vec<Vec<(u32, u32)>>,
 }
 
 impl UniformGrid {
@@ -90,6 +93,7 @@ impl UniformGrid {
             entry_cells: Vec::new(),
             entry_points: Vec::new(),
             scratch: Vec::new(),
+            band_items: Vec::new(),
         }
     }
 
@@ -181,6 +185,7 @@ impl UniformGrid {
             starts: &mut self.starts,
             entries: &mut self.entries,
             entry_points: &mut self.entry_points[..n],
+            band_items: &mut self.band_items,
         };
         sorted.fill(&cells, points, self.nx * self.ny, bands);
         self.scratch = cells;
@@ -568,16 +573,24 @@ struct SortedPoints<'a> {
     starts: &'a mut Vec<u32>,
     entries: &'a mut [u32],
     entry_points: &'a mut [DVec2],
+    band_items: &'a mut Vec<Vec<(u32, u32)>>,
 }
 
 impl SortedPoints<'_> {
     /// [`counting_sort`] of point items by their cell `keys` into `entries`
-    /// (item numbers) and `entry_points` (their positions). The cells are cut
-    /// into `bands` ranges that are sorted in parallel: each band reads every
-    /// key and writes only its own cells' slots, so the result is the same
-    /// for any cut. Items fill each cell from its end, walking backwards, which
-    /// leaves the cell's counter at its start and the order ascending.
+    /// (item numbers) and `entry_points` (their positions). With several
+    /// `bands`, the cells are cut into that many ranges sorted in parallel:
+    /// each band lists its items from every key and writes only its own
+    /// cells' slots, so the result is the same for any cut.
     fn fill(self, keys: &[u32], points: &[DVec2], cells: usize, bands: usize) {
+        let (entries, entry_points) = (self.entries, self.entry_points);
+        if bands <= 1 {
+            counting_sort(keys, cells, self.starts, |item, slot| {
+                entries[slot] = item as u32;
+                entry_points[slot] = points[item];
+            });
+            return;
+        }
         let starts = self.starts;
         starts.clear();
         starts.resize(cells + 1, 0);
@@ -590,64 +603,65 @@ impl SortedPoints<'_> {
             counters.push((cut(band) as u32, own));
             rest = tail;
         }
-        // Each band counts its cells' items and sums them up to each cell's
-        // end, within the band; with several bands it lists its items too,
-        // so that it places only those.
-        let several = bands > 1;
-        let found: Vec<(u32, Vec<u32>)> = counters
-            .par_iter_mut()
-            .map(|(first, own)| {
-                let mut mine = Vec::new();
-                for (item, &k) in keys.iter().enumerate() {
-                    if let Some(count) = own.get_mut(k.wrapping_sub(*first) as usize) {
-                        *count += 1;
-                        if several {
-                            mine.push(item as u32);
-                        }
-                    }
+        // Each band lists its items, counts them by cell and sums the counts
+        // up to each cell's end, within the band.
+        self.band_items.resize_with(bands, Vec::new);
+        let totals: Vec<u32> = (&mut counters[..], &mut self.band_items[..])
+            .into_par_iter()
+            .map(|((first, own), mine)| {
+                list_band_items(keys, *first, own.len() as u32, mine);
+                for &(_, cell) in mine.iter() {
+                    own[cell as usize] += 1;
                 }
                 let mut end = 0;
                 for count in own.iter_mut() {
                     end += *count;
                     *count = end;
                 }
-                (end, mine)
+                end
             })
             .collect();
-        let mut entries = self.entries;
-        let mut entry_points = self.entry_points;
+        let (mut entries, mut entry_points) = (entries, entry_points);
         let mut bands_out = Vec::with_capacity(bands);
         let mut before = 0;
-        for ((first, own), (total, mine)) in counters.into_iter().zip(found) {
+        for (((_, own), mine), total) in counters.into_iter().zip(&self.band_items[..]).zip(totals) {
             let (items, items_rest) = entries.split_at_mut(total as usize);
             let (places, places_rest) = entry_points.split_at_mut(total as usize);
-            bands_out.push((first, own, before, items, places, mine));
+            bands_out.push((own, before, items, places, mine));
             (entries, entry_points) = (items_rest, places_rest);
             before += total;
         }
+        // Items fill each cell from its end, walking backwards, which leaves
+        // the cell's counter at its start and the order ascending.
         bands_out
             .into_par_iter()
-            .for_each(|(first, own, before, items, places, mine)| {
-                let mut place = |item: usize, k: u32| {
-                    if let Some(end) = own.get_mut(k.wrapping_sub(first) as usize) {
-                        *end -= 1;
-                        items[*end as usize] = item as u32;
-                        places[*end as usize] = points[item];
-                    }
-                };
-                if several {
-                    for &item in mine.iter().rev() {
-                        place(item as usize, keys[item as usize]);
-                    }
-                } else {
-                    for (item, &k) in keys.iter().enumerate().rev() {
-                        place(item, k);
-                    }
+            .for_each(|(own, before, items, places, mine)| {
+                for &(item, cell) in mine.iter().rev() {
+                    let end = &mut own[cell as usize];
+                    *end -= 1;
+                    items[*end as usize] = item;
+                    places[*end as usize] = points[item as usize];
                 }
                 // The counters now hold each cell's start within the band.
                 own.iter_mut().for_each(|start| *start += before);
             });
     }
+}
+
+/// Lists in `mine`, ascending, the items whose `keys` fall in the `span`
+/// cells from `first`, each with its cell counted from `first`. Each item is
+/// written and kept only if it is the band's, with no branch: with two bands
+/// that is a coin flip per key, and a mispredicted branch per key costs
+/// more than the rest of the band's count.
+fn list_band_items(keys: &[u32], first: u32, span: u32, mine: &mut Vec<(u32, u32)>) {
+    mine.resize(keys.len(), (0, 0));
+    let mut len = 0;
+    for (item, &k) in keys.iter().enumerate() {
+        let cell = k.wrapping_sub(first);
+        mine[len] = (item as u32, cell);
+        len += usize::from(cell < span);
+    }
+    mine.truncate(len);
 }
 
 /// Groups items by key with a counting sort: `place(item, slot)` is called
@@ -740,12 +754,15 @@ mod tests {
                 want_entries[slot] = item as u32
             });
             let want_points: Vec<DVec2> = want_entries.iter().map(|&i| points[i as usize]).collect();
+            // Scratch left over from other sorts, as a grid reuses it.
+            let mut band_items = vec![vec![(7, 7); 3]; 2];
             for bands in 1..=5 {
                 let (mut starts, mut entries, mut entry_points) = (vec![9; 3], vec![0u32; n], vec![DVec2::NAN; n]);
                 let sorted = SortedPoints {
                     starts: &mut starts,
                     entries: &mut entries,
                     entry_points: &mut entry_points,
+                    band_items: &mut band_items,
                 };
                 sorted.fill(&keys, &points, cells, bands);
                 assert_eq!(starts, want_starts, "{cells} cells, {bands} bands");
