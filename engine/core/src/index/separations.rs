@@ -10,6 +10,8 @@ use super::{NearestFound, RobotIndex};
 use crate::components::RobotId;
 use crate::parallel::map_stripes;
 use crate::spatial::counting_sort;
+use rayon::prelude::*;
+use std::ops::Range;
 
 /// Each robot's separation and touching robots, from [`RobotIndex::separations`].
 #[derive(Default, Debug)]
@@ -34,17 +36,29 @@ struct DiscSweep {
     /// `touching[starts[s]..starts[s + 1]]`: the robots slot `s` touches.
     starts: Vec<u32>,
     touching: Vec<RobotId>,
-    /// Scratch: the slot each entry of `touching` belongs to, as found.
+    /// Scratch on one thread: the slot each entry of `touching` belongs to, as found.
     touch_slots: Vec<u32>,
     touch_found: Vec<RobotId>,
+    /// Scratch on several: a list per stripe, each touch of a robot in the stripe's own
+    /// slots, as (slot counted from the stripe's first own slot, the robot touched), in the order found.
+    touches: Vec<Vec<(u32, RobotId)>>,
 }
 
 /// What one stripe of grid rows found: the least squared distances of the
 /// slots its pairs name (from `first`), and its touching pairs.
 struct StripeFound {
+    /// The slots of the stripe's own rows: the stripes' own slots tile every slot.
+    own: Range<usize>,
     first: usize,
     nearest2: Vec<f64>,
     touching: Vec<(u32, u32)>,
+}
+
+impl StripeFound {
+    /// The slots whose least distances the stripe measured.
+    fn window(&self) -> Range<usize> {
+        self.first..self.first + self.nearest2.len()
+    }
 }
 
 impl RobotIndex {
@@ -69,9 +83,11 @@ impl RobotIndex {
         let touch2 = touch_distance2(radius);
         let slots = self.grid.entries().len();
         let mut stripes = map_stripes(self.grid.rows(), slots, |rows| {
+            let own = self.grid.slots_of_rows(rows.clone());
             let window = self.grid.slots_paired_with_rows(near, rows.clone());
             let first = window.start;
             let mut found = StripeFound {
+                own,
                 first,
                 nearest2: vec![f64::INFINITY; window.len()],
                 touching: Vec::new(),
@@ -87,26 +103,24 @@ impl RobotIndex {
             );
             found
         });
-        if let [only] = &mut stripes[..]
-            && only.first == 0
-            && only.nearest2.len() == slots
-        {
-            // One stripe is the whole answer: taken, not copied.
-            sweep.nearest2 = std::mem::take(&mut only.nearest2);
-        } else {
-            sweep.nearest2.clear();
-            sweep.nearest2.resize(slots, f64::INFINITY);
-            for stripe in &stripes {
-                let window = &mut sweep.nearest2[stripe.first..stripe.first + stripe.nearest2.len()];
-                for (least, &d2) in window.iter_mut().zip(&stripe.nearest2) {
-                    *least = least.min(d2);
-                }
+        match &mut stripes[..] {
+            [only] if only.first == 0 && only.nearest2.len() == slots => {
+                // One stripe is the whole answer: taken, not copied.
+                sweep.nearest2 = std::mem::take(&mut only.nearest2);
+                self.list_touches(&only.touching, sweep);
+            }
+            _ => {
+                sweep.nearest2.resize(slots, f64::INFINITY);
+                self.merge_stripes(&stripes, sweep);
             }
         }
-        // Each touching pair is listed under both of its robots.
+    }
+
+    /// Lists each of one stripe's touching pairs under both of its robots, in the order found.
+    fn list_touches(&self, pairs: &[(u32, u32)], sweep: &mut DiscSweep) {
         sweep.touch_slots.clear();
         sweep.touch_found.clear();
-        for &(a, b) in stripes.iter().flat_map(|s| &s.touching) {
+        for &(a, b) in pairs {
             sweep.touch_slots.extend([a, b]);
             sweep
                 .touch_found
@@ -114,8 +128,92 @@ impl RobotIndex {
         }
         sweep.touching.resize(sweep.touch_found.len(), RobotId(0));
         let (touching, found) = (&mut sweep.touching, &sweep.touch_found);
-        counting_sort(&sweep.touch_slots, slots, &mut sweep.starts, |i, at| {
+        counting_sort(&sweep.touch_slots, sweep.nearest2.len(), &mut sweep.starts, |i, at| {
             touching[at] = found[i];
+        });
+    }
+
+    /// Merges several stripes' answers into `sweep` in parallel, a stripe's
+    /// own slots to a task: each slot's least distance is the least over the
+    /// stripes that measured it (a minimum, the same in any order), and its
+    /// touches are listed in the stripes' order, as one stripe lists them.
+    fn merge_stripes(&self, stripes: &[StripeFound], sweep: &mut DiscSweep) {
+        let slots = sweep.nearest2.len();
+        sweep.touches.resize_with(stripes.len(), Vec::new);
+        sweep.starts.resize(slots + 1, 0);
+        let mut nearest2 = &mut sweep.nearest2[..];
+        let (mut starts, last) = sweep.starts.split_at_mut(slots);
+        let mut tasks = Vec::with_capacity(stripes.len());
+        for (stripe, touches) in stripes.iter().zip(&mut sweep.touches) {
+            let (least, nearest_rest) = std::mem::take(&mut nearest2).split_at_mut(stripe.own.len());
+            let (own_starts, starts_rest) = std::mem::take(&mut starts).split_at_mut(stripe.own.len());
+            (nearest2, starts) = (nearest_rest, starts_rest);
+            tasks.push((stripe.own.clone(), least, own_starts, touches));
+        }
+        debug_assert!(nearest2.is_empty(), "the stripes' own slots tile every slot");
+        let totals: Vec<u32> = tasks
+            .par_iter_mut()
+            .map(|(own, least, own_starts, touches)| {
+                least.fill(f64::INFINITY);
+                touches.clear();
+                // A stripe's pairs name only slots of its window: its own
+                // and those of the next stripe's first rows.
+                for stripe in stripes {
+                    let window = stripe.window();
+                    let Some(both) = overlap(&window, own) else {
+                        continue;
+                    };
+                    let measured = &stripe.nearest2[both.start - window.start..both.end - window.start];
+                    for (l, &d2) in least[both.start - own.start..both.end - own.start]
+                        .iter_mut()
+                        .zip(measured)
+                    {
+                        *l = l.min(d2);
+                    }
+                    for &(a, b) in &stripe.touching {
+                        let (a, b) = (a as usize, b as usize);
+                        if own.contains(&a) {
+                            touches.push(((a - own.start) as u32, self.id_in_slot(b)));
+                        }
+                        if own.contains(&b) {
+                            touches.push(((b - own.start) as u32, self.id_in_slot(a)));
+                        }
+                    }
+                }
+                // Each own slot's count, then its end within the stripe's list.
+                own_starts.fill(0);
+                for &(slot, _) in touches.iter() {
+                    own_starts[slot as usize] += 1;
+                }
+                let mut end = 0;
+                for count in own_starts.iter_mut() {
+                    end += *count;
+                    *count = end;
+                }
+                end
+            })
+            .collect();
+        let total: u32 = totals.iter().sum();
+        last[0] = total;
+        sweep.touching.resize(total as usize, RobotId(0));
+        let mut touching = &mut sweep.touching[..];
+        let mut before = 0;
+        let mut places = Vec::with_capacity(tasks.len());
+        for ((_, _, own_starts, touches), count) in tasks.into_iter().zip(totals) {
+            let (mine, rest) = std::mem::take(&mut touching).split_at_mut(count as usize);
+            touching = rest;
+            places.push((own_starts, &touches[..], mine, before));
+            before += count;
+        }
+        // Each slot fills from its end, walking backwards: the order found, and
+        // the counter left at the slot's start.
+        places.into_par_iter().for_each(|(own_starts, touches, mine, before)| {
+            for &(slot, id) in touches.iter().rev() {
+                let end = &mut own_starts[slot as usize];
+                *end -= 1;
+                mine[*end as usize] = id;
+            }
+            own_starts.iter_mut().for_each(|start| *start += before);
         });
     }
 
@@ -123,6 +221,12 @@ impl RobotIndex {
     fn id_in_slot(&self, slot: usize) -> RobotId {
         self.ids_by_rank[self.grid.entries()[slot] as usize]
     }
+}
+
+/// The slots in both ranges, if any.
+fn overlap(a: &Range<usize>, b: &Range<usize>) -> Option<Range<usize>> {
+    let both = a.start.max(b.start)..a.end.min(b.end);
+    (!both.is_empty()).then_some(both)
 }
 
 impl Separations {
@@ -223,6 +327,24 @@ mod tests {
                 let pool = rayon::ThreadPoolBuilder::new().num_threads(3).build().unwrap();
                 let striped = pool.install(|| swept(&index, &robots, horizon));
                 assert_eq!(striped, asked, "{count} robots, horizon {horizon}, three stripes");
+                // Each robot's touches come in one order however many stripes found them.
+                let in_order = |index: &RobotIndex| {
+                    let mut separations = Separations::default();
+                    index.separations(horizon, &mut separations);
+                    let mut lists = Vec::new();
+                    for r in &robots {
+                        let mut touching = Vec::new();
+                        separations.of(index, index.slot_of(r.id).unwrap(), |id| touching.push(id.0));
+                        lists.push(touching);
+                    }
+                    lists
+                };
+                let one = crate::parallel::sequentially(|| in_order(&index));
+                assert_eq!(
+                    pool.install(|| in_order(&index)),
+                    one,
+                    "{count} robots, horizon {horizon}"
+                );
                 let touches: usize = asked.iter().map(|a| a.1.len()).sum();
                 assert!(touches > 50, "the crowd touches ({touches})");
             }
