@@ -137,6 +137,9 @@ impl RobotIndex {
     /// own slots to a task: each slot's least distance is the least over the
     /// stripes that measured it (a minimum, the same in any order), and its
     /// touches are listed in the stripes' order, as one stripe lists them.
+    // Out of line: inlined into `separations`, it made the one-stripe
+    // sweep that every one-thread step runs about 6% slower.
+    #[inline(never)]
     fn merge_stripes(&self, stripes: &[StripeFound], sweep: &mut DiscSweep) {
         let slots = sweep.nearest2.len();
         sweep.touches.resize_with(stripes.len(), Vec::new);
