@@ -592,7 +592,7 @@ impl SortedPoints<'_> {
             return;
         }
         let starts = self.starts;
-        starts.clear();
+        // Each band clears its own counters.
         starts.resize(cells + 1, 0);
         starts[cells] = keys.len() as u32;
         let cut = |band: usize| band * cells / bands;
@@ -610,15 +610,7 @@ impl SortedPoints<'_> {
             .into_par_iter()
             .map(|((first, own), mine)| {
                 list_band_items(keys, *first, own.len() as u32, mine);
-                for &(_, cell) in mine.iter() {
-                    own[cell as usize] += 1;
-                }
-                let mut end = 0;
-                for count in own.iter_mut() {
-                    end += *count;
-                    *count = end;
-                }
-                end
+                count_to_ends(mine.iter().map(|&(_, cell)| cell), own)
             })
             .collect();
         let (mut entries, mut entry_points) = (entries, entry_points);
@@ -646,6 +638,21 @@ impl SortedPoints<'_> {
                 own.iter_mut().for_each(|start| *start += before);
             });
     }
+}
+
+/// Counts each key into `counts` (cleared first), then turns each count
+/// into its key's end among them, and returns the total.
+pub(crate) fn count_to_ends(keys: impl Iterator<Item = u32>, counts: &mut [u32]) -> u32 {
+    counts.fill(0);
+    for k in keys {
+        counts[k as usize] += 1;
+    }
+    let mut end = 0;
+    for count in counts.iter_mut() {
+        end += *count;
+        *count = end;
+    }
+    end
 }
 
 /// Lists in `mine`, ascending, the items whose `keys` fall in the `span`

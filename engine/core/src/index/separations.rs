@@ -9,7 +9,7 @@
 use super::{NearestFound, RobotIndex};
 use crate::components::RobotId;
 use crate::parallel::map_stripes;
-use crate::spatial::counting_sort;
+use crate::spatial::{count_to_ends, counting_sort};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -183,17 +183,8 @@ impl RobotIndex {
                         }
                     }
                 }
-                // Each own slot's count, then its end within the stripe's list.
-                own_starts.fill(0);
-                for &(slot, _) in touches.iter() {
-                    own_starts[slot as usize] += 1;
-                }
-                let mut end = 0;
-                for count in own_starts.iter_mut() {
-                    end += *count;
-                    *count = end;
-                }
-                end
+                // Each own slot's end within the stripe's list.
+                count_to_ends(touches.iter().map(|&(slot, _)| slot), own_starts)
             })
             .collect();
         let total: u32 = totals.iter().sum();
