@@ -623,19 +623,14 @@ impl SortedPoints<'_> {
             (entries, entry_points) = (items_rest, places_rest);
             before += total;
         }
-        // Items fill each cell from its end, walking backwards, which leaves
-        // the cell's counter at its start and the order ascending.
         bands_out
             .into_par_iter()
             .for_each(|(own, before, items, places, mine)| {
-                for &(item, cell) in mine.iter().rev() {
-                    let end = &mut own[cell as usize];
-                    *end -= 1;
-                    items[*end as usize] = item;
-                    places[*end as usize] = points[item as usize];
-                }
-                // The counters now hold each cell's start within the band.
-                own.iter_mut().for_each(|start| *start += before);
+                let listed = mine.iter().map(|&(item, cell)| (cell, item));
+                place_from_ends(own, listed, before, |at, item| {
+                    items[at] = item;
+                    places[at] = points[item as usize];
+                });
             });
     }
 }
@@ -653,6 +648,25 @@ pub(crate) fn count_to_ends(keys: impl Iterator<Item = u32>, counts: &mut [u32])
         *count = end;
     }
     end
+}
+
+/// Places a band's `listed` (key, value) pairs, whose keys [`count_to_ends`]
+/// counted into `ends`: `put(place, value)` within the band, each key's
+/// values in their listed order. It walks the list backwards from each key's
+/// end, which leaves each counter at its key's start; `before` (the places
+/// of the bands before) is then added to each.
+pub(crate) fn place_from_ends<T>(
+    ends: &mut [u32],
+    listed: impl DoubleEndedIterator<Item = (u32, T)>,
+    before: u32,
+    mut put: impl FnMut(usize, T),
+) {
+    for (key, value) in listed.rev() {
+        let end = &mut ends[key as usize];
+        *end -= 1;
+        put(*end as usize, value);
+    }
+    ends.iter_mut().for_each(|start| *start += before);
 }
 
 /// Lists in `mine`, ascending, the items whose `keys` fall in the `span`

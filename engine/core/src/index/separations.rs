@@ -9,7 +9,7 @@
 use super::{NearestFound, RobotIndex};
 use crate::components::RobotId;
 use crate::parallel::map_stripes;
-use crate::spatial::{count_to_ends, counting_sort};
+use crate::spatial::{count_to_ends, place_from_ends};
 use rayon::prelude::*;
 use std::ops::Range;
 
@@ -36,29 +36,21 @@ struct DiscSweep {
     /// `touching[starts[s]..starts[s + 1]]`: the robots slot `s` touches.
     starts: Vec<u32>,
     touching: Vec<RobotId>,
-    /// Scratch on one thread: the slot each entry of `touching` belongs to, as found.
-    touch_slots: Vec<u32>,
-    touch_found: Vec<RobotId>,
-    /// Scratch on several: a list per stripe, each touch of a robot in the stripe's own
+    /// Scratch: a list per stripe, each touch of a robot in the stripe's own
     /// slots, as (slot counted from the stripe's first own slot, the robot touched), in the order found.
     touches: Vec<Vec<(u32, RobotId)>>,
 }
 
 /// What one stripe of grid rows found: the least squared distances of the
-/// slots its pairs name (from `first`), and its touching pairs.
+/// slots its pairs name (its `window`), and its touching pairs.
 struct StripeFound {
     /// The slots of the stripe's own rows: the stripes' own slots tile every slot.
     own: Range<usize>,
-    first: usize,
+    /// The slots its pairs name: its own and those of the next stripe's first rows.
+    window: Range<usize>,
+    /// By slot of `window`, until the merge takes them.
     nearest2: Vec<f64>,
     touching: Vec<(u32, u32)>,
-}
-
-impl StripeFound {
-    /// The slots whose least distances the stripe measured.
-    fn window(&self) -> Range<usize> {
-        self.first..self.first + self.nearest2.len()
-    }
 }
 
 impl RobotIndex {
@@ -88,8 +80,8 @@ impl RobotIndex {
             let first = window.start;
             let mut found = StripeFound {
                 own,
-                first,
                 nearest2: vec![f64::INFINITY; window.len()],
+                window,
                 touching: Vec::new(),
             };
             let mut close = Vec::new();
@@ -103,44 +95,29 @@ impl RobotIndex {
             );
             found
         });
-        match &mut stripes[..] {
-            [only] if only.first == 0 && only.nearest2.len() == slots => {
-                // One stripe is the whole answer: taken, not copied.
+        let merge_minima = match &mut stripes[..] {
+            [only] if only.window == (0..slots) => {
+                // One stripe's minima are the whole answer: taken, not copied.
                 sweep.nearest2 = std::mem::take(&mut only.nearest2);
-                self.list_touches(&only.touching, sweep);
+                false
             }
             _ => {
                 sweep.nearest2.resize(slots, f64::INFINITY);
-                self.merge_stripes(&stripes, sweep);
+                true
             }
-        }
+        };
+        self.merge_stripes(&stripes, sweep, merge_minima);
     }
 
-    /// Lists each of one stripe's touching pairs under both of its robots, in the order found.
-    fn list_touches(&self, pairs: &[(u32, u32)], sweep: &mut DiscSweep) {
-        sweep.touch_slots.clear();
-        sweep.touch_found.clear();
-        for &(a, b) in pairs {
-            sweep.touch_slots.extend([a, b]);
-            sweep
-                .touch_found
-                .extend([self.id_in_slot(b as usize), self.id_in_slot(a as usize)]);
-        }
-        sweep.touching.resize(sweep.touch_found.len(), RobotId(0));
-        let (touching, found) = (&mut sweep.touching, &sweep.touch_found);
-        counting_sort(&sweep.touch_slots, sweep.nearest2.len(), &mut sweep.starts, |i, at| {
-            touching[at] = found[i];
-        });
-    }
-
-    /// Merges several stripes' answers into `sweep` in parallel, a stripe's
-    /// own slots to a task: each slot's least distance is the least over the
-    /// stripes that measured it (a minimum, the same in any order), and its
-    /// touches are listed in the stripes' order, as one stripe lists them.
+    /// Merges the stripes' answers into `sweep`, in parallel when there are
+    /// several, a stripe's own slots to a task: each slot's touches listed
+    /// in the stripes' order, and with `merge_minima` its least distance as
+    /// the least over the stripes that measured it (a minimum, the same in
+    /// any order).
     // Out of line: inlined into `separations`, it made the one-stripe
     // sweep that every one-thread step runs about 6% slower.
     #[inline(never)]
-    fn merge_stripes(&self, stripes: &[StripeFound], sweep: &mut DiscSweep) {
+    fn merge_stripes(&self, stripes: &[StripeFound], sweep: &mut DiscSweep, merge_minima: bool) {
         let slots = sweep.nearest2.len();
         sweep.touches.resize_with(stripes.len(), Vec::new);
         sweep.starts.resize(slots + 1, 0);
@@ -157,21 +134,24 @@ impl RobotIndex {
         let totals: Vec<u32> = tasks
             .par_iter_mut()
             .map(|(own, least, own_starts, touches)| {
-                least.fill(f64::INFINITY);
+                if merge_minima {
+                    least.fill(f64::INFINITY);
+                }
                 touches.clear();
-                // A stripe's pairs name only slots of its window: its own
-                // and those of the next stripe's first rows.
+                // A stripe's pairs name only slots of its window.
                 for stripe in stripes {
-                    let window = stripe.window();
-                    let Some(both) = overlap(&window, own) else {
+                    let window = &stripe.window;
+                    let Some(both) = overlap(window, own) else {
                         continue;
                     };
-                    let measured = &stripe.nearest2[both.start - window.start..both.end - window.start];
-                    for (l, &d2) in least[both.start - own.start..both.end - own.start]
-                        .iter_mut()
-                        .zip(measured)
-                    {
-                        *l = l.min(d2);
+                    if merge_minima {
+                        let measured = &stripe.nearest2[both.start - window.start..both.end - window.start];
+                        for (l, &d2) in least[both.start - own.start..both.end - own.start]
+                            .iter_mut()
+                            .zip(measured)
+                        {
+                            *l = l.min(d2);
+                        }
                     }
                     for &(a, b) in &stripe.touching {
                         let (a, b) = (a as usize, b as usize);
@@ -199,15 +179,8 @@ impl RobotIndex {
             places.push((own_starts, &touches[..], mine, before));
             before += count;
         }
-        // Each slot fills from its end, walking backwards: the order found, and
-        // the counter left at the slot's start.
         places.into_par_iter().for_each(|(own_starts, touches, mine, before)| {
-            for &(slot, id) in touches.iter().rev() {
-                let end = &mut own_starts[slot as usize];
-                *end -= 1;
-                mine[*end as usize] = id;
-            }
-            own_starts.iter_mut().for_each(|start| *start += before);
+            place_from_ends(own_starts, touches.iter().copied(), before, |at, id| mine[at] = id);
         });
     }
 
